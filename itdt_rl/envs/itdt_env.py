@@ -1,0 +1,237 @@
+"""The ITDT environment as a batched TorchRL :class:`~torchrl.envs.EnvBase`."""
+from __future__ import annotations
+
+import logging
+import math
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.envs.observation import STATE_KEYS, UAVObservation, sensor_observation
+from itdt_rl.envs.physics import evaluate_slot, move_uavs, offloading_decision
+
+logger = logging.getLogger(__name__)
+
+#: Per-slot diagnostics, zeros after reset: name -> (group or None, dtype).
+DIAGNOSTICS = {
+    "uav_index": "sensor",
+    "steps": "sensor",
+    "fidelity": "sensor",
+    "rate": "sensor",
+    "delay": "sensor",
+    "penalty": "sensor",
+    "makespan": "uav",
+    "utility": None,
+}
+
+
+class ITDTEnv(EnvBase):
+    """The GAI-empowered intelligent-transportation digital twin of the paper.
+
+    B parallel environments of R roadside sensors and N UAVs. Each step is one slot of
+    ``shared/spec/model.md``: sensors choose a UAV, UAVs choose heading, speed and step
+    weights, the slot is evaluated, the UAVs move. The state lives in the tensordict (the
+    public keys ``("sensor", "position")``, ``("uav", "position")`` and the like), so a
+    slot can be recomputed, or set up by hand, from a tensordict alone.
+
+    Groups: ``"sensor"`` (shape ``[B, R]``) and ``"uav"`` (shape ``[B, N]``). One shared
+    ``"reward"``; ``"done"``, ``"terminated"`` and ``"truncated"`` at the root. Episodes
+    are truncated (never terminated) after ``config.episode_length`` slots.
+
+    The UAV observation depends on the sensors' actions of the same slot, so it is not an
+    output of ``reset`` or ``step``: it is declared in the state spec, built by
+    :class:`~itdt_rl.envs.observation.UAVObservation` in a policy pipeline, and filled in
+    by :meth:`_step` with the same module when a policy did not provide it (for example
+    random actions), so every stored transition carries the UAV observation that matches
+    its sensor actions.
+
+    Args:
+        config: the environment config (default: the spec's defaults).
+
+    Keyword Args:
+        batch_size: ``[B]``, the number of parallel environments.
+        seed: seed of the environment's own generator (None: unseeded).
+        device: the device of every tensor.
+
+    Examples:
+        >>> from torchrl.envs.utils import check_env_specs
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> check_env_specs(env)
+        >>> td = env.rollout(5)
+        >>> td["next", "sensor", "fidelity"].shape, td["next", "reward"].shape
+        (torch.Size([4, 5, 3]), torch.Size([4, 5, 1]))
+    """
+
+    batch_locked = True
+
+    def __init__(
+        self,
+        config: ITDTConfig | None = None,
+        *,
+        batch_size=(1,),
+        seed: int | None = None,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        batch_size = torch.Size(batch_size)
+        if len(batch_size) != 1 or batch_size[0] <= 0:
+            raise ValueError(f"batch_size must be [B] with B > 0, got {list(batch_size)}")
+        super().__init__(batch_size=batch_size, device=device)
+        self.config = config if config is not None else ITDTConfig()
+        self.uav_observation = UAVObservation(self.config)
+        self._generator = torch.Generator(device=self.device)
+        self._make_specs()
+        if seed is not None:
+            self.set_seed(seed)
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        cfg, (b,) = self.config, self.batch_size
+        r, n = cfg.num_sensors, cfg.num_uavs
+        f32 = torch.float32
+
+        def box(*shape, low=0.0, high=math.inf, dtype=f32):
+            if math.isinf(high):
+                return Unbounded(shape=shape, dtype=dtype, device=self.device)
+            return Bounded(low, high, shape=shape, dtype=dtype, device=self.device)
+
+        sensor = Composite(
+            observation=box(b, r, cfg.sensor_obs_dim, high=1.0),
+            position=box(b, r, 2, high=cfg.area_size),
+            data_size=box(b, r),
+            s_max=box(b, r),
+            f_max=box(b, r),
+            uav_index=box(b, r, high=n - 1, dtype=torch.int64),
+            steps=box(b, r),
+            fidelity=box(b, r),
+            rate=box(b, r),
+            delay=box(b, r),
+            penalty=box(b, r),
+            shape=(b, r),
+        )
+        uav = Composite(
+            position=box(b, n, 2, high=cfg.area_size),
+            frequency=box(b, n),
+            makespan=box(b, n),
+            shape=(b, n),
+        )
+        self.observation_spec = Composite(
+            sensor=sensor,
+            uav=uav,
+            utility=Unbounded(shape=(b, 1), device=self.device),
+            slot=box(b, 1, high=cfg.episode_length, dtype=torch.int64),
+            shape=(b,),
+        )
+        self.action_spec = Composite(
+            sensor=Composite(
+                action=Bounded(-1.0, 1.0, shape=(b, r, n), device=self.device), shape=(b, r)
+            ),
+            uav=Composite(
+                action=Bounded(-1.0, 1.0, shape=(b, n, cfg.uav_action_dim), device=self.device),
+                shape=(b, n),
+            ),
+            shape=(b,),
+        )
+        self.state_spec = Composite(
+            uav=Composite(observation=box(b, n, cfg.uav_obs_dim, high=1.0), shape=(b, n)),
+            shape=(b,),
+        )
+        self.reward_spec = Unbounded(shape=(b, 1), device=self.device)
+        flag = Categorical(2, shape=(b, 1), dtype=torch.bool, device=self.device)
+        self.done_spec = Composite(
+            done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=(b,)
+        )
+
+    # ------------------------------------------------------------------ seeding
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is None:
+            self._generator.seed()
+        else:
+            self._generator.manual_seed(int(seed))
+
+    def _uniform(self, bounds: tuple[float, float], *shape: int) -> torch.Tensor:
+        low, high = bounds
+        u = torch.rand(*self.batch_size, *shape, generator=self._generator, device=self.device)
+        return low + (high - low) * u
+
+    def _draw_data_size(self) -> torch.Tensor:
+        return self._uniform(self.config.data_size_kb, self.config.num_sensors) * (
+            self.config.bits_per_kb
+        )
+
+    # ------------------------------------------------------------------ reset / step
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        cfg, (b,) = self.config, self.batch_size
+        r, n, l = cfg.num_sensors, cfg.num_uavs, cfg.area_size
+        state = {
+            "sensor_position": self._uniform((0.0, l), r, 2),
+            "data_size": self._draw_data_size(),
+            "s_max": self._uniform(cfg.sensor_max_steps, r),
+            "f_max": self._uniform(cfg.sensor_max_fidelity, r),
+            "uav_position": self._uniform((0.0, l), n, 2),
+            "frequency": self._uniform(cfg.uav_frequency, n),
+        }
+        reset_mask = None if tensordict is None else tensordict.get("_reset", None)
+        if reset_mask is not None and not bool(reset_mask.all()):
+            keep = ~reset_mask.reshape(b)
+            for name, key in STATE_KEYS.items():
+                old = tensordict.get(key)
+                mask = keep.reshape(b, *([1] * (old.dim() - 1)))
+                state[name] = torch.where(mask, old, state[name])
+        zeros = torch.zeros(b, r, device=self.device)
+        out = self._output(state, slot=torch.zeros(b, 1, dtype=torch.int64, device=self.device))
+        for name, group in DIAGNOSTICS.items():
+            if group == "sensor":
+                out.set((group, name), zeros.long() if name == "uav_index" else zeros.clone())
+        out.set(("uav", "makespan"), torch.zeros(b, n, device=self.device))
+        out.set("utility", torch.zeros(b, 1, device=self.device))
+        for key in ("done", "terminated", "truncated"):
+            out.set(key, torch.zeros(b, 1, dtype=torch.bool, device=self.device))
+        return out
+
+    def _output(self, state: dict, slot: torch.Tensor) -> TensorDictBase:
+        cfg, (b,) = self.config, self.batch_size
+        out = TensorDict(
+            {
+                "sensor": TensorDict(batch_size=(b, cfg.num_sensors)),
+                "uav": TensorDict(batch_size=(b, cfg.num_uavs)),
+                "slot": slot,
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )
+        for name, key in STATE_KEYS.items():
+            out.set(key, state[name])
+        out.set(("sensor", "observation"), sensor_observation(config=cfg, **state))
+        return out
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        cfg = self.config
+        state = {name: tensordict.get(key) for name, key in STATE_KEYS.items()}
+        sensor_action = tensordict.get(("sensor", "action"))
+        uav_action = tensordict.get(("uav", "action")).clamp(-1.0, 1.0)
+        uav_index = offloading_decision(sensor_action)
+        if tensordict.get(("uav", "observation"), None) is None:
+            # A policy that did not build the UAV observation (e.g. random actions): fill it
+            # in with the same builder, so the stored transition stays consistent.
+            self.uav_observation(tensordict, uav_index=uav_index)
+
+        outcome = evaluate_slot(
+            sensor_action, uav_action, config=cfg, uav_index=uav_index, **state
+        )
+        next_state = dict(state)
+        next_state["uav_position"] = move_uavs(uav_action, state["uav_position"], cfg)
+        next_state["data_size"] = self._draw_data_size()
+        slot = tensordict.get("slot") + 1
+
+        out = self._output(next_state, slot=slot)
+        for name, group in DIAGNOSTICS.items():
+            out.set(name if group is None else (group, name), getattr(outcome, name))
+        truncated = slot >= cfg.episode_length
+        out.set("reward", outcome.reward)
+        out.set("done", truncated.clone())
+        out.set("truncated", truncated)
+        out.set("terminated", torch.zeros_like(truncated))
+        return out
