@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import logging
 import math
+import random
+
+import numpy as np
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -44,7 +47,7 @@ class ITDTEnv(EnvBase):
     The UAV observation depends on the sensors' actions of the same slot, so it is not an
     output of ``reset`` or ``step``: it is declared in the state spec, built by
     :class:`~itdt_rl.envs.observation.UAVObservation` in a policy pipeline, and filled in
-    by :meth:`_step` with the same module when a policy did not provide it (for example
+    again by :meth:`_step` with the same module (a policy may not have built it, e.g.
     random actions), so every stored transition carries the UAV observation that matches
     its sensor actions.
 
@@ -83,8 +86,7 @@ class ITDTEnv(EnvBase):
         self.uav_observation = UAVObservation(self.config)
         self._generator = torch.Generator(device=self.device)
         self._make_specs()
-        if seed is not None:
-            self.set_seed(seed)
+        self.set_seed(seed)
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
@@ -147,9 +149,35 @@ class ITDTEnv(EnvBase):
     # ------------------------------------------------------------------ seeding
     def _set_seed(self, seed: int | None) -> None:
         if seed is None:
-            self._generator.seed()
-        else:
-            self._generator.manual_seed(int(seed))
+            seed = random.SystemRandom().randrange(2**62)
+        self._seed, self._episodes = int(seed), 0
+        self._generator.manual_seed(self._seed)
+
+    def _start_episode(self) -> None:
+        """Reseeds the generator from (seed, episode index) at every full reset.
+
+        Every episode is then a function of the seed and its index alone, so a run
+        restored with :meth:`set_rng_state` replays exactly the episodes it would have.
+        """
+        state = np.random.SeedSequence([self._seed, self._episodes]).generate_state(2)
+        self._generator.manual_seed(int(state[0]) << 31 ^ int(state[1]))
+        self._episodes += 1
+
+    def get_rng_state(self) -> dict:
+        """The seed and the number of full resets so far (for checkpoints).
+
+        Examples:
+            >>> env = ITDTEnv(ITDTConfig(num_uavs=1, num_sensors=2), batch_size=[2], seed=3)
+            >>> _ = env.reset(); state = env.get_rng_state(); first = env.reset()
+            >>> env.set_rng_state(state)
+            >>> torch.equal(env.reset()["sensor", "position"], first["sensor", "position"])
+            True
+        """
+        return {"seed": self._seed, "episodes": self._episodes}
+
+    def set_rng_state(self, state: dict) -> None:
+        """Restores :meth:`get_rng_state`; the next full reset starts that episode."""
+        self._seed, self._episodes = int(state["seed"]), int(state["episodes"])
 
     def _uniform(self, bounds: tuple[float, float], *shape: int) -> torch.Tensor:
         low, high = bounds
@@ -165,6 +193,10 @@ class ITDTEnv(EnvBase):
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         cfg, (b,) = self.config, self.batch_size
         r, n, l = cfg.num_sensors, cfg.num_uavs, cfg.area_size
+        reset_mask = None if tensordict is None else tensordict.get("_reset", None)
+        partial = reset_mask is not None and not bool(reset_mask.all())
+        if not partial:
+            self._start_episode()
         state = {
             "sensor_position": self._uniform((0.0, l), r, 2),
             "data_size": self._draw_data_size(),
@@ -173,8 +205,7 @@ class ITDTEnv(EnvBase):
             "uav_position": self._uniform((0.0, l), n, 2),
             "frequency": self._uniform(cfg.uav_frequency, n),
         }
-        reset_mask = None if tensordict is None else tensordict.get("_reset", None)
-        if reset_mask is not None and not bool(reset_mask.all()):
+        if partial:
             keep = ~reset_mask.reshape(b)
             for name, key in STATE_KEYS.items():
                 old = tensordict.get(key)
@@ -213,10 +244,10 @@ class ITDTEnv(EnvBase):
         sensor_action = tensordict.get(("sensor", "action"))
         uav_action = tensordict.get(("uav", "action")).clamp(-1.0, 1.0)
         uav_index = offloading_decision(sensor_action)
-        if tensordict.get(("uav", "observation"), None) is None:
-            # A policy that did not build the UAV observation (e.g. random actions): fill it
-            # in with the same builder, so the stored transition stays consistent.
-            self.uav_observation(tensordict, uav_index=uav_index)
+        # Always (re)build the UAV observation of this slot with the shared builder: a
+        # policy may not have built it (random actions), and step_mdp carries the previous
+        # slot's one over, so only a rebuild keeps every transition consistent.
+        self.uav_observation(tensordict, uav_index=uav_index)
 
         outcome = evaluate_slot(
             sensor_action, uav_action, config=cfg, uav_index=uav_index, **state

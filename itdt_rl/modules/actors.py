@@ -1,0 +1,111 @@
+"""Per-group deterministic actors: one MLP per group (shared) or per agent."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.modules import MultiAgentMLP
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+
+
+class StraightThroughGumbelHead(nn.Module):
+    """Turns offloading scores into a one-hot choice, with straight-through gradients.
+
+    Forward: ``2 * one_hot(argmax(scores + g)) - 1`` in {-1, 1} (g: Gumbel noise, only
+    while ``self.training`` and ``sample`` are on); backward: the gradient of
+    ``2 * softmax((scores + g) / temperature) - 1``. The environment's argmax of the
+    output is the sampled choice, so the critic sees exactly the decision taken.
+
+    Args:
+        temperature: the softmax temperature of the backward pass.
+
+    Examples:
+        >>> head = StraightThroughGumbelHead().eval()
+        >>> head(torch.tensor([[0.1, 0.7, -0.2]]))
+        tensor([[-1.,  1., -1.]])
+    """
+
+    def __init__(self, temperature: float = 1.0) -> None:
+        super().__init__()
+        if not temperature > 0:
+            raise ValueError(f"temperature must be positive, got {temperature!r}")
+        self.temperature = temperature
+
+    def forward(self, scores: torch.Tensor) -> torch.Tensor:
+        if self.training:
+            uniform = torch.rand_like(scores).clamp_(1e-10, 1.0 - 1e-10)
+            scores = scores - torch.log(-torch.log(uniform))
+        soft = torch.softmax(scores / self.temperature, dim=-1)
+        hard = torch.nn.functional.one_hot(scores.argmax(-1), scores.shape[-1]).to(soft.dtype)
+        return 2.0 * (hard - soft.detach() + soft) - 1.0
+
+
+def make_group_actor(
+    group: str,
+    *,
+    n_agents: int,
+    observation_dim: int,
+    action_dim: int,
+    share_params: bool = True,
+    num_cells: Sequence[int] = (256, 256),
+    activation: str = "relu",
+    head: str = "tanh",
+    gumbel_temperature: float = 1.0,
+) -> TensorDictModule:
+    """A deterministic actor for every agent of ``group``, reading ``(group, "observation")``.
+
+    Args:
+        group: the group name (``"sensor"`` or ``"uav"``), the root of its keys.
+
+    Keyword Args:
+        n_agents: agents in the group.
+        observation_dim: one agent's observation length.
+        action_dim: one agent's action length.
+        share_params: one network for the whole group (default) or one per agent
+            (TorchRL's :class:`~torchrl.modules.MultiAgentMLP` either way).
+        num_cells: hidden layer sizes.
+        activation: hidden activation, one of ``relu``, ``tanh``, ``elu``.
+        head: ``"tanh"`` (actions in [-1, 1]) or ``"gumbel"`` (a straight-through
+            Gumbel-softmax one-hot, for the sensors' offloading choice).
+        gumbel_temperature: temperature of the ``"gumbel"`` head.
+
+    Returns:
+        A module writing ``(group, "action")``, ``[*B, n_agents, action_dim]``.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> actor = make_group_actor("sensor", n_agents=3, observation_dim=4, action_dim=2)
+        >>> td = TensorDict({("sensor", "observation"): torch.rand(8, 3, 4)}, [8])
+        >>> actor(td)["sensor", "action"].shape
+        torch.Size([8, 3, 2])
+    """
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    if head not in ("tanh", "gumbel"):
+        raise ValueError(f"head must be 'tanh' or 'gumbel', got {head!r}")
+    for name, value in (("n_agents", n_agents), ("observation_dim", observation_dim),
+                        ("action_dim", action_dim)):
+        if not isinstance(value, int) or value <= 0:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    mlp = MultiAgentMLP(
+        n_agent_inputs=observation_dim,
+        n_agent_outputs=action_dim,
+        n_agents=n_agents,
+        centralized=False,
+        share_params=share_params,
+        depth=len(num_cells),
+        num_cells=list(num_cells),
+        activation_class=ACTIVATIONS[activation],
+    )
+    out = nn.Tanh() if head == "tanh" else StraightThroughGumbelHead(gumbel_temperature)
+    return TensorDictModule(
+        nn.Sequential(mlp, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
+    )
+
+
+def group_parameters(actor: TensorDictModule | TensorDictSequential) -> list[nn.Parameter]:
+    """The trainable parameters of a group actor, e.g. for its own optimizer."""
+    return [p for p in actor.parameters() if p.requires_grad]

@@ -1,0 +1,255 @@
+"""Multi-group deterministic actor-critic losses: TD3 (twin critics) and DDPG (one critic).
+
+Neither TorchRL nor BenchMARL has a loss whose joint action runs through a pipeline of
+groups (here: sensor actors -> UAV observation -> UAV actors) and whose actor term can be
+asked for one unit (a group, or one agent) at a time. :class:`MultiGroupActorCriticLoss`
+does both; the updaters in :mod:`itdt_rl.updaters` schedule its two terms.
+
+References:
+    Fujimoto et al., "Addressing Function Approximation Error in Actor-Critic Methods"
+    (TD3), ICML 2018. Lillicrap et al., "Continuous control with deep reinforcement
+    learning" (DDPG), ICLR 2016. Lowe et al., "Multi-Agent Actor-Critic for Mixed
+    Cooperative-Competitive Environments" (MADDPG), NeurIPS 2017.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Mapping
+
+import torch
+from tensordict import TensorDict, TensorDictBase, TensorDictParams
+from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
+from torchrl.objectives import LossModule
+from torchrl.objectives.utils import _vmap_func
+
+from itdt_rl.modules.critics import CRITIC_IN_KEYS
+from itdt_rl.modules.policy import JointPolicy
+
+
+class MultiGroupActorCriticLoss(LossModule):
+    """Centralized critics and a joint policy of several groups (TD3 or DDPG style).
+
+    Critic term (:meth:`value_loss`): the next joint action comes from the target actors
+    through the joint pipeline, each group's target action smoothed with
+    ``clip(N(0, policy_noise), -noise_clip, noise_clip)`` then clipped to [-1, 1] (no
+    smoothing when ``policy_noise == 0``);
+    ``y = reward_scale * r + gamma * (1 - terminated) * min_i Q'_i(o', a')``, so a
+    time-limit truncation bootstraps; the loss is the sum over critics of the mean
+    squared error against ``y``.
+
+    Actor term (:meth:`actor_loss`): ``-mean Q_1(o, a)`` with a joint action in which
+    only the ``live`` agents carry gradient; the others come from the current policy or,
+    where ``from_buffer`` says so, from the replay batch. The UAV observation is always
+    rebuilt from the sensor actions of the joint action. The critics' parameters are
+    detached here, so the actor term never moves a critic.
+
+    Args:
+        actor_network: the joint policy.
+        qvalue_network: one critic, or a list of ``num_qvalue_nets`` independently
+            initialized critics (their parameters are stacked and run with ``vmap``).
+
+    Keyword Args:
+        num_qvalue_nets: 2 for TD3's twin critics, 1 for DDPG.
+        policy_noise: std of the target policy smoothing noise (0 disables it).
+        noise_clip: the smoothing noise is clipped to +-noise_clip.
+        gamma: discount factor.
+        reward_scale: constant factor on the reward (the utility is in the hundreds).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
+        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> env = ITDTEnv(cfg, batch_size=[8], seed=0)
+        >>> model = ModelConfig(actor_cells=[16], critic_cells=[16])
+        >>> loss = MultiGroupTD3Loss(build_joint_policy(cfg, model), build_critics(cfg, model, 2))
+        >>> batch = env.rollout(3).reshape(-1)
+        >>> value, info = loss.value_loss(batch)
+        >>> value.shape, info["pred_value"].shape
+        (torch.Size([]), torch.Size([2, 24]))
+        >>> actor, _ = loss.actor_loss(batch, live={"sensor": torch.ones(3, dtype=torch.bool),
+        ...                                         "uav": torch.zeros(2, dtype=torch.bool)})
+        >>> actor.requires_grad
+        True
+    """
+
+    @dataclass
+    class _AcceptedKeys:
+        """Keys the loss reads and writes, changed through :meth:`set_keys`.
+
+        Attributes:
+            reward: the shared reward, read under ``"next"``.
+            done: the done flag, read under ``"next"``.
+            terminated: the termination flag, read under ``"next"`` (truncation is not
+                termination: the target bootstraps through it).
+            state_action_value: where the critics write Q(o, a).
+        """
+
+        reward: NestedKey = "reward"
+        done: NestedKey = "done"
+        terminated: NestedKey = "terminated"
+        state_action_value: NestedKey = "state_action_value"
+
+    default_keys = _AcceptedKeys
+    tensor_keys: _AcceptedKeys
+    out_keys = ["loss_actor", "loss_qvalue", "pred_value", "target_value"]
+
+    actor_network: JointPolicy
+    qvalue_network: TensorDictModule
+    actor_network_params: TensorDictParams
+    qvalue_network_params: TensorDictParams
+    target_actor_network_params: TensorDictParams
+    target_qvalue_network_params: TensorDictParams
+
+    def __init__(
+        self,
+        actor_network: JointPolicy,
+        qvalue_network: TensorDictModule | list[TensorDictModule],
+        *,
+        num_qvalue_nets: int = 2,
+        policy_noise: float = 0.2,
+        noise_clip: float = 0.5,
+        gamma: float = 0.99,
+        reward_scale: float = 1.0,
+    ) -> None:
+        super().__init__()
+        if not isinstance(num_qvalue_nets, int) or num_qvalue_nets < 1:
+            raise ValueError(f"num_qvalue_nets must be a positive integer, got {num_qvalue_nets!r}")
+        critics = list(qvalue_network) if isinstance(qvalue_network, (list, tuple)) else None
+        if critics is not None and len(critics) != num_qvalue_nets:
+            raise ValueError(
+                f"got {len(critics)} critics for num_qvalue_nets={num_qvalue_nets}"
+            )
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {gamma!r}")
+        if policy_noise < 0 or noise_clip < 0:
+            raise ValueError(
+                f"policy_noise and noise_clip must be non-negative, got {policy_noise!r}, "
+                f"{noise_clip!r}"
+            )
+        if not reward_scale > 0:
+            raise ValueError(f"reward_scale must be positive, got {reward_scale!r}")
+        self.convert_to_functional(actor_network, "actor_network", create_target_params=True)
+        if critics is not None and len(critics) == 1:
+            # TensorDict.from_modules cannot stack a single module into a leaf parameter;
+            # expanding one module resamples it in its own init range, as TorchRL does.
+            critics = critics[0]
+        self.convert_to_functional(
+            critics if critics is not None else qvalue_network,
+            "qvalue_network",
+            num_qvalue_nets,
+            create_target_params=True,
+        )
+        self.num_qvalue_nets = num_qvalue_nets
+        self.policy_noise = float(policy_noise)
+        self.noise_clip = float(noise_clip)
+        self.gamma = float(gamma)
+        self.reward_scale = float(reward_scale)
+        self._vmap_qvalue = _vmap_func(self.qvalue_network, randomness="different")
+
+    # ------------------------------------------------------------------ helpers
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        pass  # the TD(0) target is computed in value_loss
+
+    @property
+    def policy(self) -> JointPolicy:
+        """The joint policy whose parameters this loss trains."""
+        return self.actor_network
+
+    def _smooth(self, group: str, action: torch.Tensor) -> torch.Tensor:
+        noise = (torch.randn_like(action) * self.policy_noise).clamp(
+            -self.noise_clip, self.noise_clip
+        )
+        return (action + noise).clamp(-1.0, 1.0)
+
+    def _qvalues(self, tensordict: TensorDictBase, params: TensorDictBase) -> torch.Tensor:
+        """Q_i(o, a) of every critic, ``[num_qvalue_nets, *batch]``."""
+        td = tensordict.select(*CRITIC_IN_KEYS).expand(
+            self.num_qvalue_nets, *tensordict.batch_size
+        )
+        return self._vmap_qvalue(td, params).get(self.tensor_keys.state_action_value).squeeze(-1)
+
+    # ------------------------------------------------------------------ terms
+    def value_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
+        """The critics' TD loss on a replay batch (see the class docstring)."""
+        with torch.no_grad():
+            next_td = tensordict.get("next").select(*self.actor_network.in_keys).clone(False)
+            smooth = self._smooth if self.policy_noise > 0 else None
+            with self.target_actor_network_params.to_module(self.actor_network):
+                self.actor_network(next_td, perturb=smooth)
+            next_value = self._qvalues(next_td, self.target_qvalue_network_params).min(0).values
+            reward = tensordict.get(("next", self.tensor_keys.reward)).squeeze(-1)
+            terminated = tensordict.get(("next", self.tensor_keys.terminated)).squeeze(-1)
+            target = self.reward_scale * reward + self.gamma * (~terminated) * next_value
+        pred = self._qvalues(tensordict, self.qvalue_network_params)
+        loss = (pred - target).square().mean(-1).sum(0)
+        return loss, {"pred_value": pred.detach(), "target_value": target}
+
+    def actor_loss(
+        self,
+        tensordict: TensorDictBase,
+        *,
+        live: Mapping[str, torch.Tensor] | None = None,
+        from_buffer: Mapping[str, torch.Tensor] | None = None,
+    ) -> tuple[torch.Tensor, dict]:
+        """``-mean Q_1`` with only the ``live`` agents' actions carrying gradient.
+
+        Args:
+            tensordict: a replay batch.
+
+        Keyword Args:
+            live: per group, a bool mask over its agents; ``None``: every agent.
+            from_buffer: per group, a bool mask of the non-live agents whose actions are
+                taken from ``tensordict`` (the replay batch) instead of the current policy.
+        """
+        actor_td = tensordict.select(*self.actor_network.in_keys).clone(False)
+        with self.actor_network_params.to_module(self.actor_network):
+            self.actor_network(actor_td, live=live, from_buffer=from_buffer, buffer=tensordict)
+        value = self._qvalues(actor_td, self.qvalue_network_params.detach())[0]
+        return -value.mean(), {"state_action_value_actor": value.detach()}
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Both terms with every agent live (a simultaneous update against the policy)."""
+        loss_qvalue, value_info = self.value_loss(tensordict)
+        loss_actor, _ = self.actor_loss(tensordict)
+        return TensorDict(
+            {
+                "loss_actor": loss_actor,
+                "loss_qvalue": loss_qvalue,
+                "pred_value": value_info["pred_value"].mean(),
+                "target_value": value_info["target_value"].mean(),
+            },
+            batch_size=[],
+        )
+
+
+class MultiGroupTD3Loss(MultiGroupActorCriticLoss):
+    """TD3 over the joint policy: twin critics, target policy smoothing (0.2, clip 0.5).
+
+    See :class:`MultiGroupActorCriticLoss` for the arguments and an example.
+    """
+
+    def __init__(self, actor_network, qvalue_network, **kwargs) -> None:
+        kwargs.setdefault("num_qvalue_nets", 2)
+        kwargs.setdefault("policy_noise", 0.2)
+        kwargs.setdefault("noise_clip", 0.5)
+        super().__init__(actor_network, qvalue_network, **kwargs)
+
+
+class MultiGroupDDPGLoss(MultiGroupActorCriticLoss):
+    """DDPG over the joint policy: one critic, no target policy smoothing.
+
+    See :class:`MultiGroupActorCriticLoss` for the arguments and an example.
+    """
+
+    def __init__(self, actor_network, qvalue_network, **kwargs) -> None:
+        kwargs.setdefault("num_qvalue_nets", 1)
+        kwargs.setdefault("policy_noise", 0.0)
+        kwargs.setdefault("noise_clip", 0.0)
+        super().__init__(actor_network, qvalue_network, **kwargs)
+
+
+LOSSES: dict[str, type[MultiGroupActorCriticLoss]] = {
+    "td3": MultiGroupTD3Loss,
+    "ddpg": MultiGroupDDPGLoss,
+}

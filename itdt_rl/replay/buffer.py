@@ -1,0 +1,135 @@
+"""A compact TorchRL replay buffer for ITDT transitions.
+
+A transition's observations are functions of the environment state (and, for the UAVs,
+of the sensors' actions), so the buffer stores the state, the actions and the reward
+(~850 floats a transition at N=5, R=40, against ~4,300 with observations) and rebuilds
+the observations of every sampled batch with the environment's own builders. A full
+1e6-transition buffer then fits in about 3.4 GB.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.data.replay_buffers.samplers import RandomSampler
+from torchrl.envs.transforms import Transform
+
+from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.envs.observation import STATE_KEYS, sensor_observation, uav_observation
+from itdt_rl.utils.config import from_mapping
+
+#: What a compact transition holds.
+STORED_KEYS = [
+    *STATE_KEYS.values(),
+    ("sensor", "action"),
+    ("uav", "action"),
+    *[("next", *key) for key in STATE_KEYS.values()],
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+    ("next", "truncated"),
+]
+
+
+@dataclass
+class ReplayConfig:
+    """Replay settings (``conf/replay/default.yaml``): the paper's 1e6 and 256.
+
+    Examples:
+        >>> ReplayConfig(capacity=0)
+        Traceback (most recent call last):
+        ...
+        ValueError: replay.capacity must be a positive integer, got 0
+    """
+
+    capacity: int = 1_000_000
+    batch_size: int = 256
+
+    def __post_init__(self) -> None:
+        for name in ("capacity", "batch_size"):
+            value = getattr(self, name)
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+                setattr(self, name, value)
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ValueError(f"replay.{name} must be a positive integer, got {value!r}")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> ReplayConfig:
+        """Builds the config from a (Hydra) mapping; unknown keys are an error."""
+        return from_mapping(cls, mapping, "replay")
+
+
+class RebuildObservations(Transform):
+    """Drops observations on write and rebuilds them on sample, from state and actions.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> data = env.rollout(2).reshape(-1)
+        >>> t = RebuildObservations(env.config)
+        >>> stored = t.inv(data.clone())
+        >>> ("sensor", "observation") in stored.keys(True)
+        False
+        >>> rebuilt = t(stored)
+        >>> torch.equal(rebuilt["uav", "observation"], data["uav", "observation"])
+        True
+    """
+
+    def __init__(self, config: ITDTConfig) -> None:
+        super().__init__()
+        self.config = config
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict.select(*STORED_KEYS, strict=False)
+
+    def _observe(self, td: TensorDictBase, with_uav: bool) -> None:
+        state = {name: td.get(key) for name, key in STATE_KEYS.items()}
+        td.set(("sensor", "observation"), sensor_observation(config=self.config, **state))
+        if with_uav:
+            obs = uav_observation(td.get(("sensor", "action")), config=self.config, **state)
+            td.set(("uav", "observation"), obs)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._observe(tensordict, with_uav=True)
+        self._observe(tensordict.get("next"), with_uav=False)
+        return tensordict
+
+
+def make_replay_buffer(config: ReplayConfig, env_config: ITDTConfig) -> ReplayBuffer:
+    """TorchRL's replay buffer over a :class:`~torchrl.data.LazyTensorStorage`, uniform
+    sampling, storing compact transitions.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> rb = make_replay_buffer(ReplayConfig(capacity=100, batch_size=5), env.config)
+        >>> _ = rb.extend(env.rollout(3).reshape(-1))
+        >>> len(rb), rb.sample()["uav", "observation"].shape
+        (12, torch.Size([5, 2, 24]))
+    """
+    return ReplayBuffer(
+        storage=LazyTensorStorage(config.capacity),
+        sampler=RandomSampler(),
+        batch_size=config.batch_size,
+        transform=RebuildObservations(env_config),
+    )
+
+
+def replay_state_dict(buffer: ReplayBuffer) -> dict:
+    """The filled part of the buffer and its write cursor (not the whole capacity)."""
+    n = len(buffer)
+    data = buffer.storage.get(torch.arange(n)).clone() if n else None
+    return {"data": data, "cursor": buffer._writer._cursor, "len": n}
+
+
+def load_replay_state_dict(buffer: ReplayBuffer, state: dict) -> None:
+    """Restores what :func:`replay_state_dict` saved into an empty buffer."""
+    if len(buffer):
+        raise ValueError(f"load_replay_state_dict needs an empty buffer, got {len(buffer)} items")
+    if state["len"]:
+        buffer.extend(state["data"])
+    buffer._writer._cursor = int(state["cursor"])

@@ -1,0 +1,127 @@
+"""The shared off-policy update step: critic every step, actors every ``policy_delay``."""
+from __future__ import annotations
+
+import abc
+from typing import Literal, Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.objectives import SoftUpdate
+
+from itdt_rl.modules.policy import GROUPS
+from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
+from itdt_rl.updaters.units import Unit, make_units
+
+
+class ActorCriticUpdater(abc.ABC):
+    """One update step, read top to bottom: critic loss and step; every ``policy_delay``
+    steps an actor round (what the subclass defines) and a soft target update.
+
+    Args:
+        loss: the multi-group loss.
+
+    Keyword Args:
+        actor_lr: learning rate of every actor's Adam optimizer (one per group).
+        critic_lr: learning rate of the critics' Adam optimizer.
+        policy_delay: an actor round every ``policy_delay`` critic updates.
+        tau: the soft target update rate (TorchRL's :class:`~torchrl.objectives.SoftUpdate`).
+        unit: ``"group"`` or ``"agent"``: what one actor update covers.
+        order: the order of groups in a round.
+        shuffle: shuffle the units at every round (HARL's default) instead of ``order``.
+        teammates: where the non-live agents' actions come from: ``"policy"`` (current
+            parameters) or ``"buffer"`` (the replay batch).
+        max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
+    """
+
+    def __init__(
+        self,
+        loss: MultiGroupActorCriticLoss,
+        *,
+        actor_lr: float = 1e-4,
+        critic_lr: float = 1e-3,
+        policy_delay: int = 2,
+        tau: float = 0.005,
+        unit: Literal["group", "agent"] = "group",
+        order: Sequence[str] = ("sensor", "uav"),
+        shuffle: bool = False,
+        teammates: Literal["policy", "buffer"] = "policy",
+        max_grad_norm: float | None = None,
+    ) -> None:
+        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr)):
+            if not value > 0:
+                raise ValueError(f"{name} must be positive, got {value!r}")
+        if not isinstance(policy_delay, int) or policy_delay < 1:
+            raise ValueError(f"policy_delay must be a positive integer, got {policy_delay!r}")
+        if not 0 < tau <= 1:
+            raise ValueError(f"tau must be in (0, 1], got {tau!r}")
+        if teammates not in ("policy", "buffer"):
+            raise ValueError(f"teammates must be 'policy' or 'buffer', got {teammates!r}")
+        self.loss = loss
+        policy = loss.policy
+        self.n_agents = {
+            "sensor": policy.uav_observation.config.num_sensors,
+            "uav": policy.uav_observation.config.num_uavs,
+        }
+        self.units: list[Unit] = make_units(self.n_agents, kind=unit, order=order)
+        self.shuffle = bool(shuffle)
+        self.teammates = teammates
+        self.policy_delay = policy_delay
+        self.max_grad_norm = max_grad_norm
+        self.critic_optimizer = torch.optim.Adam(
+            list(loss.qvalue_network_params.values(True, True)), lr=critic_lr
+        )
+        self.actor_optimizers = {
+            g: torch.optim.Adam(list(policy.actor(g).parameters()), lr=actor_lr) for g in GROUPS
+        }
+        self.target_updater = SoftUpdate(loss, tau=tau)
+        self.num_updates = 0
+
+    def _step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.max_grad_norm is not None:
+            params = [p for g in optimizer.param_groups for p in g["params"]]
+            torch.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
+        optimizer.step()
+
+    def round_units(self) -> list[Unit]:
+        """The units of the next actor round, in order (shuffled with torch's RNG)."""
+        if not self.shuffle:
+            return list(self.units)
+        return [self.units[i] for i in torch.randperm(len(self.units)).tolist()]
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """One update step on a replay batch; returns scalar metrics."""
+        value_loss, info = self.loss.value_loss(batch)
+        self._step(self.critic_optimizer, value_loss)
+        self.num_updates += 1
+        pred = info["pred_value"]
+        metrics = {
+            "loss_critic": value_loss.item(),
+            "q_mean": pred.mean().item(),
+            "q_min": pred.min().item(),
+            "q_max": pred.max().item(),
+            "target_mean": info["target_value"].mean().item(),
+        }
+        if self.num_updates % self.policy_delay == 0:
+            metrics["loss_actor"] = self.update_actors(batch)
+            self.target_updater.step()
+        return metrics
+
+    @abc.abstractmethod
+    def update_actors(self, batch: TensorDictBase) -> float:
+        """One actor round; returns the mean actor loss over its units."""
+
+    def state_dict(self) -> dict:
+        """Optimizer states and the update counter (targets live in the loss)."""
+        return {
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "actor_optimizers": {g: o.state_dict() for g, o in self.actor_optimizers.items()},
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        for g, o in self.actor_optimizers.items():
+            o.load_state_dict(state["actor_optimizers"][g])
+        self.num_updates = int(state["num_updates"])

@@ -1,0 +1,73 @@
+"""The sequential (heterogeneous-agent) actor update of SU-HATD3 and HADDPG."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+
+from itdt_rl.updaters.base import ActorCriticUpdater
+from itdt_rl.updaters.units import Unit, union_mask
+
+
+class SequentialUpdater(ActorCriticUpdater):
+    """Updates the actors one unit at a time, each against its predecessors' new actions.
+
+    For each unit in order: the joint action has this unit's actions live, the units
+    already updated in this round re-computed with their new parameters, and the units not
+    yet updated from their current parameters (``teammates="policy"``, the default) or
+    from the replay batch (``teammates="buffer"``, HARL's off-policy choice); only this
+    unit's optimizer steps. With the default order the UAV actors are trained against the
+    sensor policy that was just improved (Zhang et al., SU-HATD3; Zhong et al., HARL,
+    JMLR 2024).
+
+    A per-agent unit of a group with one network per agent steps only that agent's slice
+    of the stacked parameters (and of Adam's moments); the shared Adam step counter still
+    advances for the group.
+
+    See :class:`~itdt_rl.updaters.base.ActorCriticUpdater` for the arguments.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
+        >>> from itdt_rl.objectives import MultiGroupTD3Loss
+        >>> cfg, model = ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([16], [16])
+        >>> loss = MultiGroupTD3Loss(build_joint_policy(cfg, model), build_critics(cfg, model, 2))
+        >>> updater = SequentialUpdater(loss, policy_delay=1)
+        >>> batch = ITDTEnv(cfg, batch_size=[8], seed=0).rollout(2).reshape(-1)
+        >>> sorted(updater.update(batch))
+        ['loss_actor', 'loss_critic', 'q_max', 'q_mean', 'q_min', 'target_mean']
+    """
+
+    def update_actors(self, batch: TensorDictBase) -> float:
+        done: list[Unit] = []
+        losses = []
+        for unit in self.round_units():
+            live = unit.mask(self.n_agents)
+            from_buffer = None
+            if self.teammates == "buffer":
+                updated = union_mask(done, self.n_agents)
+                from_buffer = {g: ~(updated[g] | live[g]) for g in live}
+            loss, _ = self.loss.actor_loss(batch, live=live, from_buffer=from_buffer)
+            optimizer = self.actor_optimizers[unit.group]
+            if unit.agent is not None and not self.loss.policy.actor(unit.group).module[0].share_params:
+                self._step_agent(optimizer, loss, unit)
+            else:
+                self._step(optimizer, loss)
+            done.append(unit)
+            losses.append(loss.item())
+        return sum(losses) / len(losses)
+
+    def _step_agent(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor, unit: Unit) -> None:
+        """Steps only ``unit.agent``'s slice of a group's stacked per-agent parameters."""
+        params = [p for g in optimizer.param_groups for p in g["params"]]
+        keep = torch.ones(self.n_agents[unit.group], dtype=torch.bool)
+        keep[unit.agent] = False
+        saved = []
+        for p in params:
+            state = optimizer.state.get(p, {})
+            moments = {k: v[keep].clone() for k, v in state.items() if k != "step" and v.dim() > 0}
+            saved.append((p, p.data[keep].clone(), moments))
+        self._step(optimizer, loss)
+        for p, data, moments in saved:
+            p.data[keep] = data
+            for k, v in moments.items():
+                optimizer.state[p][k][keep] = v
