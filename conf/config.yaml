@@ -1,0 +1,21 @@
+# The run config of `python -m itdt_rl.train`: one group per part of the library.
+defaults:
+  - env: itdt            # itdt_rl/envs        (ITDTConfig)
+  - algo: su_hatd3       # itdt_rl/algorithms  (objective + updater + exploration)
+  - model: default       # itdt_rl/modules     (actor and critic networks)
+  - replay: default      # itdt_rl/replay
+  - train: default       # itdt_rl/training
+  - _self_
+
+seed: 0
+# resume=<run dir>: continue that run from its last checkpoint, in that directory.
+resume: null
+
+hydra:
+  run:
+    dir: ${itdt_or:${resume},outputs/${algo.name}/${now:%Y-%m-%d}/${now:%H-%M-%S}}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${algo.name}_seed${seed}
+  job:
+    chdir: false

@@ -1,0 +1,11 @@
+# The training loop (TrainConfig). One iteration = one episode in each of num_envs envs.
+num_envs: 64
+total_frames: 1000000
+episodes_per_iteration: 1
+updates_per_iteration: 64
+eval_every: 10
+eval_episodes: 16
+eval_seed: 12345
+checkpoint_every: 10
+threads: 2
+progress: true

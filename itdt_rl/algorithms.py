@@ -1,0 +1,185 @@
+"""Algorithms as compositions: an objective, an updater and an exploration schedule.
+
+SU-HATD3, HADDPG, MATD3 and MADDPG differ only in the two parts that the paper compares
+(critic count with smoothing, and sequential or simultaneous actor updates); each is a
+yaml in ``conf/algo/`` choosing an ``objective`` and an ``updater``. A new algorithm is a
+new yaml over the same parts.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
+from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
+from itdt_rl.objectives import LOSSES, MultiGroupActorCriticLoss
+from itdt_rl.updaters import UPDATERS, ActorCriticUpdater
+from itdt_rl.utils.config import from_mapping, to_container
+
+
+@dataclass
+class ObjectiveConfig:
+    """The loss (``conf/algo/objective/{td3,ddpg}.yaml``).
+
+    Args:
+        kind: ``"td3"`` or ``"ddpg"``.
+        num_critics: critics (TD3: 2, DDPG: 1).
+        policy_noise: target smoothing noise std (TD3: 0.2; DDPG: 0).
+        noise_clip: target smoothing noise clip (TD3: 0.5).
+        gamma: discount factor (the paper's 0.99).
+        reward_scale: constant factor on the reward.
+    """
+
+    kind: str = "td3"
+    num_critics: int = 2
+    policy_noise: float = 0.2
+    noise_clip: float = 0.5
+    gamma: float = 0.99
+    reward_scale: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.kind not in LOSSES:
+            raise ValueError(f"algo.objective.kind must be one of {sorted(LOSSES)}, got {self.kind!r}")
+
+
+@dataclass
+class UpdaterConfig:
+    """The update schedule (``conf/algo/updater/{sequential,simultaneous}.yaml``).
+
+    Args:
+        kind: ``"sequential"`` or ``"simultaneous"``.
+        unit: ``"group"`` or ``"agent"``.
+        order: group order of a round.
+        shuffle: shuffle the units at every round.
+        teammates: ``"policy"`` or ``"buffer"``.
+        policy_delay: actor round every this many critic updates.
+        tau: soft target update rate (the paper's 0.005).
+        actor_lr: actors' Adam learning rate.
+        critic_lr: critics' Adam learning rate.
+        max_grad_norm: gradient norm clip (``None``: none).
+    """
+
+    kind: str = "sequential"
+    unit: str = "group"
+    order: list[str] = field(default_factory=lambda: ["sensor", "uav"])
+    shuffle: bool = False
+    teammates: str = "policy"
+    policy_delay: int = 2
+    tau: float = 0.005
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    max_grad_norm: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in UPDATERS:
+            raise ValueError(
+                f"algo.updater.kind must be one of {sorted(UPDATERS)}, got {self.kind!r}"
+            )
+        if self.unit not in ("group", "agent"):
+            raise ValueError(f"algo.updater.unit must be 'group' or 'agent', got {self.unit!r}")
+        self.order = list(self.order)
+
+
+@dataclass
+class ExplorationConfig:
+    """Gaussian exploration with a linearly decaying scale, after uniform warm-up.
+
+    Args:
+        sigma_init: initial noise std.
+        sigma_end: final noise std.
+        annealing_frames: frames over which the std decays (after warm-up).
+        warmup_frames: frames of uniform random actions before learning starts.
+    """
+
+    sigma_init: float = 0.3
+    sigma_end: float = 0.05
+    annealing_frames: int = 500_000
+    warmup_frames: int = 20_000
+
+
+@dataclass
+class AlgoConfig:
+    """An algorithm: a name, an objective, an updater and an exploration schedule.
+
+    Examples:
+        >>> algo = AlgoConfig.from_mapping({"name": "x", "updater": {"kind": "simultaneous"}})
+        >>> algo.objective.kind, algo.updater.kind
+        ('td3', 'simultaneous')
+        >>> AlgoConfig.from_mapping({"name": "x", "objective": {"kind": "ppo"}})
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.objective.kind must be one of ['ddpg', 'td3'], got 'ppo'
+    """
+
+    name: str = "su_hatd3"
+    objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
+    updater: UpdaterConfig = field(default_factory=UpdaterConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> AlgoConfig:
+        """Builds the config from a (Hydra) mapping; unknown keys are an error."""
+        values = dict(to_container(mapping) or {})
+        parts = {
+            "objective": ObjectiveConfig,
+            "updater": UpdaterConfig,
+            "exploration": ExplorationConfig,
+        }
+        for key, part in parts.items():
+            values[key] = from_mapping(part, values.get(key), f"algo.{key}")
+        return from_mapping(cls, values, "algo")
+
+
+@dataclass
+class Algorithm:
+    """The built parts of an algorithm, ready to train."""
+
+    policy: JointPolicy
+    exploration: ExplorationPolicy
+    loss: MultiGroupActorCriticLoss
+    updater: ActorCriticUpdater
+
+
+def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Algorithm:
+    """Builds policy, exploration, loss and updater from their configs.
+
+    Examples:
+        >>> algo = build_algorithm(ITDTConfig(num_uavs=2, num_sensors=3),
+        ...                        ModelConfig([16], [16]), AlgoConfig())
+        >>> type(algo.loss).__name__, type(algo.updater).__name__
+        ('MultiGroupTD3Loss', 'SequentialUpdater')
+    """
+    policy = build_joint_policy(env, model)
+    o = algo.objective
+    loss = LOSSES[o.kind](
+        policy,
+        build_critics(env, model, o.num_critics),
+        num_qvalue_nets=o.num_critics,
+        policy_noise=o.policy_noise,
+        noise_clip=o.noise_clip,
+        gamma=o.gamma,
+        reward_scale=o.reward_scale,
+    )
+    u = algo.updater
+    updater = UPDATERS[u.kind](
+        loss,
+        actor_lr=u.actor_lr,
+        critic_lr=u.critic_lr,
+        policy_delay=u.policy_delay,
+        tau=u.tau,
+        unit=u.unit,
+        order=u.order,
+        shuffle=u.shuffle,
+        teammates=u.teammates,
+        max_grad_norm=u.max_grad_norm,
+    )
+    e = algo.exploration
+    exploration = ExplorationPolicy(
+        policy,
+        sigma_init=e.sigma_init,
+        sigma_end=e.sigma_end,
+        annealing_frames=e.annealing_frames,
+        warmup_frames=e.warmup_frames,
+    )
+    return Algorithm(policy, exploration, loss, updater)

@@ -1,0 +1,1 @@
+"""Training: config, the trainer loop, checkpoints and CSV logs."""

@@ -1,0 +1,102 @@
+"""The training settings and the whole validated run configuration."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from itdt_rl.algorithms import AlgoConfig
+from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.modules.builders import ModelConfig
+from itdt_rl.replay.buffer import ReplayConfig
+from itdt_rl.utils.config import from_mapping, to_container
+
+
+@dataclass
+class TrainConfig:
+    """How long and how a run trains (``conf/train/default.yaml``).
+
+    One iteration collects ``episodes_per_iteration`` whole episodes in each of the
+    ``num_envs`` parallel environments, then (after warm-up) makes
+    ``updates_per_iteration`` gradient updates.
+
+    Args:
+        num_envs: B, parallel environments of the collector.
+        total_frames: frames to collect in all (rounded up to whole iterations).
+        episodes_per_iteration: episodes per environment per iteration.
+        updates_per_iteration: gradient updates per iteration.
+        eval_every: a deterministic evaluation every this many iterations (and at the end).
+        eval_episodes: evaluation episodes (run in parallel, seeded by ``eval_seed``).
+        eval_seed: seed of the evaluation episodes.
+        checkpoint_every: a checkpoint every this many iterations (and at the end).
+        threads: torch intra-op threads.
+        progress: show a tqdm progress bar.
+
+    Examples:
+        >>> TrainConfig(num_envs=0)
+        Traceback (most recent call last):
+        ...
+        ValueError: train.num_envs must be a positive integer, got 0
+    """
+
+    num_envs: int = 64
+    total_frames: int = 1_000_000
+    episodes_per_iteration: int = 1
+    updates_per_iteration: int = 64
+    eval_every: int = 10
+    eval_episodes: int = 16
+    eval_seed: int = 12345
+    checkpoint_every: int = 10
+    threads: int = 2
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("num_envs", "total_frames", "episodes_per_iteration", "eval_every",
+                     "eval_episodes", "checkpoint_every", "threads"):
+            value = getattr(self, name)
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+                setattr(self, name, value)
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ValueError(f"train.{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:
+            raise ValueError(
+                "train.updates_per_iteration must be a non-negative integer, got "
+                f"{self.updates_per_iteration!r}"
+            )
+
+
+@dataclass
+class RunConfig:
+    """Everything a run needs, validated before any work starts.
+
+    Examples:
+        >>> run = RunConfig.from_mapping({"env": {"num_uavs": 2}, "algo": {"name": "x"}})
+        >>> run.env.num_uavs, run.replay.batch_size
+        (2, 256)
+        >>> RunConfig.from_mapping({"env": {"num_uavs": -1}})
+        Traceback (most recent call last):
+        ...
+        ValueError: num_uavs must be a positive integer, got -1
+    """
+
+    env: ITDTConfig
+    algo: AlgoConfig
+    model: ModelConfig
+    replay: ReplayConfig
+    train: TrainConfig
+    seed: int = 0
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> RunConfig:
+        cfg = dict(to_container(mapping) or {})
+        seed = cfg.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        return cls(
+            env=ITDTConfig.from_mapping(cfg.get("env") or {}),
+            algo=AlgoConfig.from_mapping(cfg.get("algo") or {}),
+            model=ModelConfig.from_mapping(cfg.get("model") or {}),
+            replay=ReplayConfig.from_mapping(cfg.get("replay") or {}),
+            train=from_mapping(TrainConfig, cfg.get("train"), "train"),
+            seed=seed,
+        )

@@ -1,0 +1,209 @@
+"""The training loop: collect whole episodes, update, evaluate, log, checkpoint."""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import random
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+from torchrl.collectors import Collector
+
+from itdt_rl.algorithms import build_algorithm
+from itdt_rl.envs import ITDTEnv
+from itdt_rl.metrics import evaluate_policy, rollout_metrics
+from itdt_rl.replay import load_replay_state_dict, make_replay_buffer, replay_state_dict
+from itdt_rl.training import checkpoint as ckpt
+from itdt_rl.training.config import RunConfig
+from itdt_rl.training.logs import make_logger, truncate_scalars
+
+logger = logging.getLogger(__name__)
+
+
+def run_config_dict(run: RunConfig) -> dict:
+    """A run config as plain data (for checkpoints, config.yaml and summaries)."""
+    return {
+        "env": run.env.to_dict(),
+        "algo": asdict(run.algo),
+        "model": asdict(run.model),
+        "replay": asdict(run.replay),
+        "train": asdict(run.train),
+        "seed": run.seed,
+    }
+
+
+class Trainer:
+    """Trains one algorithm on the ITDT environment, logging into ``run_dir``.
+
+    Each iteration collects ``train.episodes_per_iteration`` whole episodes in each of
+    the ``train.num_envs`` environments with a TorchRL
+    :class:`~torchrl.collectors.Collector`, adds them to the replay buffer, and
+    (once the warm-up frames are collected) makes ``train.updates_per_iteration``
+    updates. It logs a CSV row per metric, evaluates the deterministic policy on seeded
+    episodes, and checkpoints models, optimizers, replay buffer, RNG states and counters.
+
+    Args:
+        run: the validated run config.
+        run_dir: the run directory (Hydra's output directory).
+
+    Keyword Args:
+        resume: continue from ``run_dir``'s last checkpoint.
+
+    Examples:
+        >>> import tempfile
+        >>> run = RunConfig.from_mapping({
+        ...     "env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 5},
+        ...     "model": {"actor_cells": [16], "critic_cells": [16]},
+        ...     "algo": {"exploration": {"warmup_frames": 10}},
+        ...     "replay": {"batch_size": 8},
+        ...     "train": {"num_envs": 4, "total_frames": 40, "updates_per_iteration": 2,
+        ...               "eval_every": 1, "eval_episodes": 2, "progress": False}})
+        >>> summary = Trainer(run, tempfile.mkdtemp()).train()
+        >>> summary["iterations"], summary["frames"]
+        (2, 40)
+    """
+
+    def __init__(self, run: RunConfig, run_dir: Path | str, *, resume: bool = False) -> None:
+        self.run, self.run_dir = run, Path(run_dir)
+        t = run.train
+        torch.set_num_threads(t.threads)
+        torch.manual_seed(run.seed)
+        np.random.seed(run.seed)
+        random.seed(run.seed)
+        self.frames_per_iteration = t.num_envs * run.env.episode_length * t.episodes_per_iteration
+        self.total_iterations = math.ceil(t.total_frames / self.frames_per_iteration)
+        self.env = ITDTEnv(run.env, batch_size=[t.num_envs], seed=run.seed)
+        self.algo = build_algorithm(run.env, run.model, run.algo)
+        self.replay = make_replay_buffer(run.replay, run.env)
+        self.iteration, self.frames, self.elapsed = 0, 0, 0.0
+        self.best_eval: float | None = None
+        self.last_eval: dict[str, float] = {}
+        if resume:
+            self._resume()
+        self.logger = make_logger(self.run_dir)
+
+    # ------------------------------------------------------------------ checkpoints
+    def _resume(self) -> None:
+        state = ckpt.load_checkpoint(ckpt.checkpoint_path(self.run_dir))
+        saved = state["config"]
+        if saved != run_config_dict(self.run):
+            raise ValueError(
+                f"the config of {str(self.run_dir)!r} differs from the checkpoint's; resume "
+                "a run with the config it was started with"
+            )
+        self.algo.loss.load_state_dict(state["loss"])
+        self.algo.updater.load_state_dict(state["updater"])
+        self.algo.exploration.frames.fill_(state["exploration_frames"])
+        load_replay_state_dict(self.replay, state["replay"])
+        self.env.set_rng_state(state["env_rng"])
+        self.iteration, self.frames = state["iteration"], state["frames"]
+        self.elapsed, self.best_eval = state["elapsed"], state["best_eval"]
+        self.last_eval = state["last_eval"]
+        truncate_scalars(self.run_dir, self.iteration)
+        ckpt.set_rng_state(state["rng"])
+        logger.info("resumed %s at iteration %d", self.run_dir, self.iteration)
+
+    def save_checkpoint(self) -> Path:
+        """Writes ``checkpoints/last.pt`` atomically and returns its path."""
+        env_rng = self.env.get_rng_state()
+        # The collector has already reset for the next iteration's episodes; a resumed
+        # collector resets once on start, so it must redo that same episode.
+        env_rng["episodes"] -= 1
+        state = {
+            "config": run_config_dict(self.run),
+            "iteration": self.iteration,
+            "frames": self.frames,
+            "elapsed": self.elapsed,
+            "best_eval": self.best_eval,
+            "last_eval": self.last_eval,
+            "policy": self.algo.policy.state_dict(),
+            "loss": self.algo.loss.state_dict(),
+            "updater": self.algo.updater.state_dict(),
+            "exploration_frames": int(self.algo.exploration.frames),
+            "replay": replay_state_dict(self.replay),
+            "env_rng": env_rng,
+            "rng": ckpt.rng_state(),
+        }
+        path = ckpt.checkpoint_path(self.run_dir)
+        ckpt.save_atomic(state, path)
+        return path
+
+    # ------------------------------------------------------------------ loop
+    def _update(self) -> dict[str, float]:
+        t = self.run.train
+        if self.frames < self.run.algo.exploration.warmup_frames or t.updates_per_iteration == 0:
+            return {}
+        sums: dict[str, list[float]] = {}
+        for _ in range(t.updates_per_iteration):
+            for key, value in self.algo.updater.update(self.replay.sample()).items():
+                sums.setdefault(key, []).append(value)
+        return {key: sum(v) / len(v) for key, v in sums.items()}
+
+    def _evaluate(self) -> dict[str, float]:
+        t = self.run.train
+        metrics, _ = evaluate_policy(
+            self.algo.policy, self.run.env, episodes=t.eval_episodes, seed=t.eval_seed
+        )
+        if self.best_eval is None or metrics["return"] > self.best_eval:
+            self.best_eval = metrics["return"]
+        return {f"eval_{k}": v for k, v in metrics.items()}
+
+    def train(self) -> dict:
+        """Runs the remaining iterations and returns the summary (also ``summary.json``)."""
+        t = self.run.train
+        collector = Collector(
+            self.env,
+            self.algo.exploration,
+            frames_per_batch=self.frames_per_iteration,
+            total_frames=-1,
+            auto_register_policy_transforms=False,
+        )
+        bar = tqdm(
+            total=self.total_iterations, initial=self.iteration, disable=not t.progress,
+            desc=self.run.algo.name,
+        )
+        batches = iter(collector)
+        try:
+            while self.iteration < self.total_iterations:
+                start = time.perf_counter()
+                data = next(batches)
+                self.replay.extend(data.reshape(-1))
+                self.algo.exploration.step(data.numel())
+                self.frames += data.numel()
+                self.iteration += 1
+                metrics = {"frames": float(self.frames), **rollout_metrics(data)}
+                metrics["sigma"] = self.algo.exploration.sigma
+                metrics.update(self._update())
+                last = self.iteration == self.total_iterations
+                if self.iteration % t.eval_every == 0 or last:
+                    self.last_eval = self._evaluate()
+                    metrics.update(self.last_eval)
+                seconds = time.perf_counter() - start
+                self.elapsed += seconds
+                metrics["frames_per_s"] = data.numel() / seconds
+                for name, value in metrics.items():
+                    self.logger.log_scalar(name, value, step=self.iteration)
+                if self.iteration % t.checkpoint_every == 0 or last:
+                    self.save_checkpoint()
+                bar.update(1)
+                bar.set_postfix(ret=f"{metrics['return']:.0f}", fps=f"{metrics['frames_per_s']:.0f}")
+        finally:
+            bar.close()
+            collector.shutdown()
+        summary = {
+            "algo": self.run.algo.name,
+            "seed": self.run.seed,
+            "iterations": self.iteration,
+            "frames": self.frames,
+            "updates": self.algo.updater.num_updates,
+            "wall_seconds": self.elapsed,
+            "best_eval_return": self.best_eval,
+            **self.last_eval,
+        }
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        return summary
