@@ -1,5 +1,6 @@
 # Actor and critic networks (ModelConfig).
-actor_cells: [256, 256]
+actor_cells: [256, 256]         # UAV actors
+sensor_actor_cells: [64, 64]    # sensor actors: R x batch rows, so kept small
 critic_cells: [256, 256]
 activation: relu
 share_params: true        # one actor per group; false: one per agent

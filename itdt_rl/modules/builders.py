@@ -19,8 +19,11 @@ class ModelConfig:
     """Network shapes of the actors and critics (``conf/model/default.yaml``).
 
     Args:
-        actor_cells: hidden layer sizes of every actor.
+        actor_cells: hidden layer sizes of the UAV actors.
         critic_cells: hidden layer sizes of every critic.
+        sensor_actor_cells: hidden layer sizes of the sensor actors. A sensor actor runs
+            once per sensor (R x batch rows), so it is kept small: at R=40 a 256-wide
+            sensor actor costs more than the critics.
         activation: hidden activation (``relu``, ``tanh``, ``elu``).
         share_params: one actor per group (True) or one per agent (False).
         offloading_head: ``"tanh"`` scores, or ``"gumbel"`` (straight-through
@@ -38,13 +41,14 @@ class ModelConfig:
 
     actor_cells: list[int] = field(default_factory=lambda: [256, 256])
     critic_cells: list[int] = field(default_factory=lambda: [256, 256])
+    sensor_actor_cells: list[int] = field(default_factory=lambda: [64, 64])
     activation: str = "relu"
     share_params: bool = True
     offloading_head: str = "tanh"
     gumbel_temperature: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("actor_cells", "critic_cells"):
+        for name in ("actor_cells", "critic_cells", "sensor_actor_cells"):
             cells = list(getattr(self, name))
             if not cells or any(not isinstance(c, int) or c <= 0 for c in cells):
                 raise ValueError(f"model.{name} must be positive integers, got {cells!r}")
@@ -77,14 +81,13 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
         'Tanh'
     """
     model = model or ModelConfig()
-    common = dict(
-        share_params=model.share_params, num_cells=model.actor_cells, activation=model.activation
-    )
+    common = dict(share_params=model.share_params, activation=model.activation)
     sensor = make_group_actor(
         "sensor",
         n_agents=env_config.num_sensors,
         observation_dim=env_config.sensor_obs_dim,
         action_dim=env_config.sensor_action_dim,
+        num_cells=model.sensor_actor_cells,
         head=model.offloading_head,
         gumbel_temperature=model.gumbel_temperature,
         **common,
@@ -94,6 +97,7 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
         n_agents=env_config.num_uavs,
         observation_dim=env_config.uav_obs_dim,
         action_dim=env_config.uav_action_dim,
+        num_cells=model.actor_cells,
         **common,
     )
     return JointPolicy(sensor, uav, UAVObservation(env_config))
