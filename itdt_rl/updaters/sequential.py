@@ -16,7 +16,7 @@ class SequentialUpdater(ActorCriticUpdater):
     yet updated from their current parameters (``teammates="policy"``, the default) or
     from the replay batch (``teammates="buffer"``, HARL's off-policy choice); only this
     unit's optimizer steps. With the default order the UAV actors are trained against the
-    sensor policy that was just improved (Zhang et al., SU-HATD3; Zhong et al., HARL,
+    sensor policy that was just improved (Li et al., SU-HATD3; Zhong et al., HARL,
     JMLR 2024).
 
     A per-agent unit of a group with one network per agent steps only that agent's slice
