@@ -205,7 +205,11 @@ class MultiGroupActorCriticLoss(LossModule):
         actor_td = tensordict.select(*self.actor_network.in_keys).clone(False)
         with self.actor_network_params.to_module(self.actor_network):
             self.actor_network(actor_td, live=live, from_buffer=from_buffer, buffer=tensordict)
-        value = self._qvalues(actor_td, self.qvalue_network_params.detach())[0]
+        # Only Q_1 enters the actor term: run the first critic alone, with its parameters
+        # detached so that this term never moves a critic.
+        with self.qvalue_network_params[0].detach().to_module(self.qvalue_network):
+            value = self.qvalue_network(actor_td.select(*CRITIC_IN_KEYS))
+        value = value.get(self.tensor_keys.state_action_value).squeeze(-1)
         return -value.mean(), {"state_action_value_actor": value.detach()}
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
