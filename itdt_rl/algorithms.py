@@ -7,6 +7,7 @@ new yaml over the same parts.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -16,6 +17,23 @@ from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
 from itdt_rl.objectives import LOSSES, MultiGroupActorCriticLoss
 from itdt_rl.updaters import UPDATERS, ActorCriticUpdater
 from itdt_rl.utils.config import from_mapping, to_container
+
+
+def _check(config, section: str, *, positive_int=(), positive=(), non_negative=(), unit=()):
+    """Raises a ValueError naming ``section.key`` and the value of the first bad field."""
+    for name in positive_int:
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise ValueError(f"{section}.{name} must be a positive integer, got {value!r}")
+    for names, ok, what in ((positive, lambda v: v > 0, "positive"),
+                            (non_negative, lambda v: v >= 0, "non-negative"),
+                            (unit, lambda v: 0 <= v <= 1, "in [0, 1]")):
+        for name in names:
+            value = getattr(config, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and ok(value)
+            ):
+                raise ValueError(f"{section}.{name} must be {what}, got {value!r}")
 
 
 @dataclass
@@ -29,6 +47,10 @@ class ObjectiveConfig:
         noise_clip: target smoothing noise clip (TD3: 0.5).
         gamma: discount factor (the paper's 0.99).
         reward_scale: constant factor on the reward.
+
+    Examples:
+        >>> ObjectiveConfig(kind="ddpg", num_critics=1, policy_noise=0.0).num_critics
+        1
     """
 
     kind: str = "td3"
@@ -41,6 +63,8 @@ class ObjectiveConfig:
     def __post_init__(self) -> None:
         if self.kind not in LOSSES:
             raise ValueError(f"algo.objective.kind must be one of {sorted(LOSSES)}, got {self.kind!r}")
+        _check(self, "algo.objective", positive_int=("num_critics",), positive=("reward_scale",),
+               non_negative=("policy_noise", "noise_clip"), unit=("gamma",))
 
 
 @dataclass
@@ -58,6 +82,14 @@ class UpdaterConfig:
         actor_lr: actors' Adam learning rate.
         critic_lr: critics' Adam learning rate.
         max_grad_norm: gradient norm clip (``None``: none).
+
+    Examples:
+        >>> UpdaterConfig(kind="simultaneous", teammates="buffer").policy_delay
+        2
+        >>> UpdaterConfig(unit="team")
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.updater.unit must be 'group' or 'agent', got 'team'
     """
 
     kind: str = "sequential"
@@ -78,7 +110,19 @@ class UpdaterConfig:
             )
         if self.unit not in ("group", "agent"):
             raise ValueError(f"algo.updater.unit must be 'group' or 'agent', got {self.unit!r}")
+        if self.teammates not in ("policy", "buffer"):
+            raise ValueError(
+                f"algo.updater.teammates must be 'policy' or 'buffer', got {self.teammates!r}"
+            )
         self.order = list(self.order)
+        if sorted(self.order) != ["sensor", "uav"]:
+            raise ValueError(f"algo.updater.order must name sensor and uav once, got {self.order!r}")
+        _check(self, "algo.updater", positive_int=("policy_delay",),
+               positive=("actor_lr", "critic_lr"), unit=("tau",))
+        if self.tau == 0:
+            raise ValueError(f"algo.updater.tau must be in (0, 1], got {self.tau!r}")
+        if self.max_grad_norm is not None:
+            _check(self, "algo.updater", positive=("max_grad_norm",))
 
 
 @dataclass
@@ -90,12 +134,25 @@ class ExplorationConfig:
         sigma_end: final noise std.
         annealing_frames: frames over which the std decays (after warm-up).
         warmup_frames: frames of uniform random actions before learning starts.
+
+    Examples:
+        >>> ExplorationConfig(warmup_frames=0).sigma_init
+        0.3
     """
 
     sigma_init: float = 0.3
     sigma_end: float = 0.05
     annealing_frames: int = 500_000
     warmup_frames: int = 20_000
+
+    def __post_init__(self) -> None:
+        _check(self, "algo.exploration", positive_int=("annealing_frames",),
+               non_negative=("sigma_init", "sigma_end", "warmup_frames"))
+        if self.sigma_end > self.sigma_init:
+            raise ValueError(
+                f"algo.exploration.sigma_end must not exceed sigma_init, got {self.sigma_end!r} "
+                f"> {self.sigma_init!r}"
+            )
 
 
 @dataclass
@@ -133,7 +190,14 @@ class AlgoConfig:
 
 @dataclass
 class Algorithm:
-    """The built parts of an algorithm, ready to train."""
+    """The built parts of an algorithm, ready to train.
+
+    Examples:
+        >>> algo = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2),
+        ...                        ModelConfig([8], [8]), AlgoConfig())
+        >>> algo.exploration.policy is algo.policy is algo.loss.policy
+        True
+    """
 
     policy: JointPolicy
     exploration: ExplorationPolicy

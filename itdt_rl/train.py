@@ -35,6 +35,21 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
 
     Every config value is checked before any work starts. A resumed run takes the config
     saved in its directory; the rows and checkpoints it already wrote are kept.
+
+    Examples:
+        >>> import tempfile
+        >>> summary = train({
+        ...     "env": {"num_uavs": 1, "num_sensors": 2, "episode_length": 3},
+        ...     "model": {"actor_cells": [8], "sensor_actor_cells": [8], "critic_cells": [8]},
+        ...     "replay": {"capacity": 100, "batch_size": 4},
+        ...     "train": {"num_envs": 2, "total_frames": 6, "updates_per_iteration": 0,
+        ...               "eval_episodes": 1, "progress": False}}, run_dir=tempfile.mkdtemp())
+        >>> summary["frames"]
+        6
+        >>> train({"algo": {"updater": {"actor_lr": -1.0}}}, run_dir=tempfile.mkdtemp())
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.updater.actor_lr must be positive, got -1.0
     """
     container = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
     resume = container.pop("resume", None)

@@ -30,8 +30,8 @@ def rate_at_distance(distance, *, bandwidth: float = 50e3, transmit_power: float
     """Spec step 5: ``R = B log2(1 + P h0 d^-2 / sigma0^2)`` (bits/s) at 3-D distance d (m).
 
     Examples:
-        >>> float(rate_at_distance(100.0))  # SNR = 0.1 * 1e-5 / 100**2 / 1e-13 = 1000
-        498360.7...
+        >>> round(float(rate_at_distance(100.0)))  # 50e3 log2(1 + 0.1 * 1e-5 / 100**2 / 1e-13)
+        498361
     """
     d = np.asarray(distance, dtype=np.float64)
     gain = 10.0 ** (channel_gain_db / 10.0) * d**-2.0
@@ -370,9 +370,11 @@ class _Program:
         self.size += count
         return np.arange(self.size - count, self.size).reshape(shape)
 
-    def add(self, terms, lb, ub) -> None:
-        """Rows ``lb <= sum_j coef[k, j] var[idx[k, j]] <= ub`` for k over the first axis."""
-        count = np.asarray(terms[0][0]).shape[0]
+    def add(self, terms, lb, ub, reduce: bool = False) -> None:
+        """Rows ``lb <= sum_j coef[k, j] var[idx[k, j]] <= ub``: one per element of the first
+        term's ``idx``, or with ``reduce`` one per element but summed over its last axis."""
+        shape = np.shape(terms[0][0])
+        count = int(np.prod(shape[:-1] if reduce else shape))
         for idx, coef in terms:
             idx = np.asarray(idx).reshape(count, -1)
             self.entries[0].append(np.broadcast_to(np.arange(count)[:, None] + self.rows, idx.shape).ravel())
@@ -413,7 +415,7 @@ def _build(inst: SlotInstance) -> tuple[_Program, np.ndarray, np.ndarray]:
     if not norm:  # F_r = slope_r (S_r - S_min): linear on the box S_min x <= S <= S_max x
         x_cost = x_cost + phi1 * slope * inst.s_min
     x = prog.var(shape, 0.0, 1.0, x_cost, integer=True)
-    prog.add([(x.T, 1.0)], 1.0, 1.0)  # C1 with equality
+    prog.add([(x.T, 1.0)], 1.0, 1.0, reduce=True)  # C1 with equality
     s_cost = phi2 / f if per_task else 0.0
     s_max = np.broadcast_to(inst.s_max, shape)
     if norm:
@@ -423,7 +425,7 @@ def _build(inst: SlotInstance) -> tuple[_Program, np.ndarray, np.ndarray]:
         if on is not x:  # on = 1: S >= S_min may give fidelity; on = 0: F = 0
             prog.add([(on, 1.0), (x, -1.0)], -inf, 0.0)
         prog.add([(steps, 1.0), (x, -budget)], -inf, 0.0)
-        prog.add([(fid, 1.0), (x, -np.broadcast_to(inst.f_max, shape))], -inf, 0.0)
+        prog.add([(fid, 1.0), (on, -np.broadcast_to(inst.f_max, shape))], -inf, 0.0)
         prog.add([(fid, 1.0), (steps, -np.broadcast_to(slope, shape)),
                   (on, np.broadcast_to(slope * inst.s_min, shape))], -inf, 0.0)
         fid_terms = [(fid.T, 1.0)]
@@ -433,17 +435,17 @@ def _build(inst: SlotInstance) -> tuple[_Program, np.ndarray, np.ndarray]:
         if inst.s_min > 0.0:
             prog.add([(steps, 1.0), (x, -inst.s_min)], 0.0, inf)
         if inst.s_max.sum() > budget:  # C3, unless no UAV can exceed it
-            prog.add([(steps, 1.0)], -inf, budget)
+            prog.add([(steps, 1.0)], -inf, budget, reduce=True)
         fid_terms = [(steps.T, np.broadcast_to(slope[:, None], (n_sen, n_uav))),
                      (x.T, np.broadcast_to(-(slope * inst.s_min)[:, None], (n_sen, n_uav)))]
     if inst.f_min > 0.0:  # p_r >= F_min - F_r
-        prog.add([(prog.var(n_sen, 0.0, inf, 1.0), 1.0)] + fid_terms, inst.f_min, inf)
+        prog.add([(prog.var((n_sen, 1), 0.0, inf, 1.0), 1.0)] + fid_terms, inst.f_min, inf, reduce=True)
     if per_task:
         if norm:  # y_n = 1 iff UAV n has a task; it then spends exactly S_n
             active = prog.var(n_uav, 0.0, 1.0, integer=True)
             prog.add([(x, 1.0), (np.broadcast_to(active[:, None], shape), -1.0)], -inf, 0.0)
-            prog.add([(active, 1.0), (x, -1.0)], -inf, 0.0)
-            prog.add([(steps, 1.0), (active, -budget)], 0.0, 0.0)
+            prog.add([(active[:, None], 1.0), (x, -1.0)], -inf, 0.0, reduce=True)
+            prog.add([(steps, 1.0), (active[:, None], -budget)], 0.0, 0.0, reduce=True)
         late = prog.var(shape, 0.0, inf, 1.0)  # e_{n,r} >= t x + S / f - D^max x
         prog.add([(late, 1.0), (x, dmax - t), (steps, np.broadcast_to(-1.0 / f, shape))], 0.0, inf)
         return prog, x, steps
@@ -452,8 +454,8 @@ def _build(inst: SlotInstance) -> tuple[_Program, np.ndarray, np.ndarray]:
     low, high = _level_bounds(inst)
     level = np.broadcast_to(count[1:], shape)
     u = prog.var((n_uav, n_sen + 1), 0.0, 1.0, integer=True)
-    prog.add([(u, 1.0)], 1.0, 1.0)
-    prog.add([(u, np.broadcast_to(count, u.shape)), (x, -1.0)], 0.0, 0.0)
+    prog.add([(u, 1.0)], 1.0, 1.0, reduce=True)
+    prog.add([(u, np.broadcast_to(count, u.shape)), (x, -1.0)], 0.0, 0.0, reduce=True)
     span = prog.var(shape, 0.0, high, phi2 * level)
     prog.add([(span, 1.0), (u[:, 1:], -high)], -inf, 0.0)
     prog.add([(span, 1.0), (u[:, 1:], -low)], 0.0, inf)
@@ -462,10 +464,10 @@ def _build(inst: SlotInstance) -> tuple[_Program, np.ndarray, np.ndarray]:
     link = [(span, 1.0), (x, -t)]
     if norm:
         link.append((u[:, 1:], -budget / np.broadcast_to(f, shape)))
-        prog.add([(steps, 1.0), (u[:, 1:], -budget)], 0.0, 0.0)
+        prog.add([(steps, 1.0), (u[:, 1:], -budget)], 0.0, 0.0, reduce=True)
     else:
         link.append((steps, np.broadcast_to(-1.0 / f, shape)))
-    prog.add(link, 0.0, 0.0)
+    prog.add(link, 0.0, 0.0, reduce=True)
     return prog, x, steps
 
 

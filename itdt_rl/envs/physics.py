@@ -121,7 +121,12 @@ def fidelity(steps: Tensor, s_max: Tensor, f_max: Tensor, config: ITDTConfig) ->
 
 
 class SlotOutcome(NamedTuple):
-    """Per-slot diagnostics in SI units (the spec's public keys)."""
+    """Per-slot diagnostics in SI units (the spec's public keys).
+
+    Examples:
+        >>> SlotOutcome._fields[:3]
+        ('uav_index', 'steps', 'fidelity')
+    """
 
     uav_index: Tensor  # [*B, R] n(r)
     steps: Tensor  # [*B, R] S~_r

@@ -4,7 +4,7 @@ from __future__ import annotations
 from typing import Sequence
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import MultiAgentMLP
 
@@ -105,7 +105,3 @@ def make_group_actor(
         nn.Sequential(mlp, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
     )
 
-
-def group_parameters(actor: TensorDictModule | TensorDictSequential) -> list[nn.Parameter]:
-    """The trainable parameters of a group actor, e.g. for its own optimizer."""
-    return [p for p in actor.parameters() if p.requires_grad]

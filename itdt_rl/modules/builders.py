@@ -104,7 +104,12 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
 
 
 def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics: int) -> list[nn.Module]:
-    """``num_critics`` centralized critics for ``env_config``."""
+    """``num_critics`` centralized critics for ``env_config``.
+
+    Examples:
+        >>> len(build_critics(ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([8], [8]), 2))
+        2
+    """
     model = model or ModelConfig()
     return make_twin_critics(
         env_config, num_critics, num_cells=model.critic_cells, activation=model.activation

@@ -55,7 +55,12 @@ class CentralCritic(nn.Module):
 
 
 def critic_input_dim(config: ITDTConfig) -> int:
-    """The joined length of every sensor's and UAV's observation and action."""
+    """The joined length of every sensor's and UAV's observation and action.
+
+    Examples:
+        >>> critic_input_dim(ITDTConfig())  # 40*25 + 5*283 + 40*5 + 5*42
+        2825
+    """
     r, n = config.num_sensors, config.num_uavs
     return (
         r * config.sensor_obs_dim

@@ -230,7 +230,15 @@ class MultiGroupActorCriticLoss(LossModule):
 class MultiGroupTD3Loss(MultiGroupActorCriticLoss):
     """TD3 over the joint policy: twin critics, target policy smoothing (0.2, clip 0.5).
 
-    See :class:`MultiGroupActorCriticLoss` for the arguments and an example.
+    See :class:`MultiGroupActorCriticLoss` for the arguments.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
+        >>> cfg, model = ITDTConfig(num_uavs=1, num_sensors=2), ModelConfig([8], [8])
+        >>> loss = MultiGroupTD3Loss(build_joint_policy(cfg, model), build_critics(cfg, model, 2))
+        >>> loss.num_qvalue_nets, loss.policy_noise, loss.noise_clip
+        (2, 0.2, 0.5)
     """
 
     def __init__(self, actor_network, qvalue_network, **kwargs) -> None:
@@ -243,7 +251,15 @@ class MultiGroupTD3Loss(MultiGroupActorCriticLoss):
 class MultiGroupDDPGLoss(MultiGroupActorCriticLoss):
     """DDPG over the joint policy: one critic, no target policy smoothing.
 
-    See :class:`MultiGroupActorCriticLoss` for the arguments and an example.
+    See :class:`MultiGroupActorCriticLoss` for the arguments.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
+        >>> cfg, model = ITDTConfig(num_uavs=1, num_sensors=2), ModelConfig([8], [8])
+        >>> loss = MultiGroupDDPGLoss(build_joint_policy(cfg, model), build_critics(cfg, model, 1))
+        >>> loss.num_qvalue_nets, loss.policy_noise
+        (1, 0.0)
     """
 
     def __init__(self, actor_network, qvalue_network, **kwargs) -> None:

@@ -120,14 +120,35 @@ def make_replay_buffer(config: ReplayConfig, env_config: ITDTConfig) -> ReplayBu
 
 
 def replay_state_dict(buffer: ReplayBuffer) -> dict:
-    """The filled part of the buffer and its write cursor (not the whole capacity)."""
+    """The filled part of the buffer and its write cursor (not the whole capacity).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=1, num_sensors=2), batch_size=[3], seed=0)
+        >>> rb = make_replay_buffer(ReplayConfig(capacity=10, batch_size=2), env.config)
+        >>> _ = rb.extend(env.rollout(4).reshape(-1))  # 12 > 10: the cursor wrapped
+        >>> state = replay_state_dict(rb)
+        >>> state["len"], state["cursor"]
+        (10, 2)
+        >>> fresh = make_replay_buffer(ReplayConfig(capacity=10, batch_size=2), env.config)
+        >>> load_replay_state_dict(fresh, state)
+        >>> len(fresh), fresh._writer._cursor
+        (10, 2)
+    """
     n = len(buffer)
     data = buffer.storage.get(torch.arange(n)).clone() if n else None
     return {"data": data, "cursor": buffer._writer._cursor, "len": n}
 
 
 def load_replay_state_dict(buffer: ReplayBuffer, state: dict) -> None:
-    """Restores what :func:`replay_state_dict` saved into an empty buffer."""
+    """Restores what :func:`replay_state_dict` saved into an empty buffer.
+
+    Examples:
+        See :func:`replay_state_dict`.
+
+        >>> load_replay_state_dict  # doctest: +ELLIPSIS
+        <function load_replay_state_dict at ...>
+    """
     if len(buffer):
         raise ValueError(f"load_replay_state_dict needs an empty buffer, got {len(buffer)} items")
     if state["len"]:

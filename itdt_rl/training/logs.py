@@ -15,17 +15,36 @@ LOG_NAME = "csv"
 
 
 def scalar_dir(run_dir: Path | str) -> Path:
-    """Where a run's scalar CSVs live."""
+    """Where a run's scalar CSVs live.
+
+    Examples:
+        >>> scalar_dir("outputs/run").as_posix()
+        'outputs/run/csv/scalars'
+    """
     return Path(run_dir) / LOG_NAME / "scalars"
 
 
 def make_logger(run_dir: Path | str) -> CSVLogger:
-    """TorchRL's CSV logger writing into ``run_dir``."""
+    """TorchRL's CSV logger writing into ``run_dir`` (see :func:`read_scalars`).
+
+    Examples:
+        >>> import tempfile
+        >>> make_logger(tempfile.mkdtemp()).exp_name
+        'csv'
+    """
     return CSVLogger(exp_name=LOG_NAME, log_dir=str(run_dir))
 
 
 def truncate_scalars(run_dir: Path | str, last_step: int) -> None:
-    """Drops every row whose step exceeds ``last_step`` from a run's scalar CSVs."""
+    """Drops every row whose step exceeds ``last_step`` from a run's scalar CSVs.
+
+    Examples:
+        >>> import tempfile
+        >>> d = tempfile.mkdtemp(); logger = make_logger(d)
+        >>> for step in (1, 2, 3): logger.log_scalar("return", float(step), step=step)
+        >>> truncate_scalars(d, 2); read_scalars(d)["return"]
+        ([1, 2], [1.0, 2.0])
+    """
     for path in scalar_dir(run_dir).glob("**/*.csv"):
         rows = [r for r in path.read_text().splitlines() if r and int(r.split(",")[0]) <= last_step]
         path.write_text("".join(f"{r}\n" for r in rows))

@@ -26,7 +26,12 @@ logger = logging.getLogger(__name__)
 
 
 def run_config_dict(run: RunConfig) -> dict:
-    """A run config as plain data (for checkpoints, config.yaml and summaries)."""
+    """A run config as plain data (for checkpoints, config.yaml and summaries).
+
+    Examples:
+        >>> run_config_dict(RunConfig.from_mapping({}))["algo"]["updater"]["kind"]
+        'sequential'
+    """
     return {
         "env": run.env.to_dict(),
         "algo": asdict(run.algo),

@@ -31,6 +31,14 @@ class ActorCriticUpdater(abc.ABC):
         teammates: where the non-live agents' actions come from: ``"policy"`` (current
             parameters) or ``"buffer"`` (the replay batch).
         max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
+
+    Examples:
+        Subclasses define :meth:`update_actors`; see
+        :class:`~itdt_rl.updaters.SequentialUpdater` and
+        :class:`~itdt_rl.updaters.SimultaneousUpdater`.
+
+        >>> sorted(ActorCriticUpdater.__abstractmethods__)
+        ['update_actors']
     """
 
     def __init__(

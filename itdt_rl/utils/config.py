@@ -8,7 +8,13 @@ T = TypeVar("T")
 
 
 def to_container(mapping: Any) -> Any:
-    """A plain Python container from an OmegaConf node (or the value itself)."""
+    """A plain Python container from an OmegaConf node (or the value itself).
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> to_container(OmegaConf.create({"a": [1, 2]}))
+        {'a': [1, 2]}
+    """
     try:
         from omegaconf import DictConfig, ListConfig, OmegaConf
 
