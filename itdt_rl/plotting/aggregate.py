@@ -16,10 +16,11 @@ from __future__ import annotations
 import json
 import logging
 import math
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from statistics import mean, stdev
-from typing import Any, Hashable, Iterable, Sequence
+from typing import Any
 
 import yaml
 from scipy import stats
@@ -43,6 +44,11 @@ class Run:
         experiment: the ``+experiment=NAME`` it was launched with, if any.
         scalars: training runs: name -> (steps, values) from the CSV logs.
         summary: reference runs: their ``summary.json``.
+
+    Examples:
+        >>> run = Run(Path("multirun/x/0_matd3_seed0"), {"algo.name": "matd3", "seed": 0})
+        >>> run.kind, run.label_value
+        ('train', 'matd3')
     """
 
     path: Path
@@ -78,7 +84,15 @@ def flatten(mapping: dict, prefix: str = "") -> dict[str, Hashable]:
 
 
 def experiment_of(run_dir: Path) -> str | None:
-    """The ``experiment=NAME`` override a Hydra job was launched with (``.hydra/overrides.yaml``)."""
+    """The ``experiment=NAME`` a Hydra job was launched with (``.hydra/overrides.yaml``).
+
+    Examples:
+        >>> import tempfile
+        >>> d = Path(tempfile.mkdtemp()); (d / ".hydra").mkdir()
+        >>> _ = (d / ".hydra" / "overrides.yaml").write_text("[seed=1, +experiment=fig6a]")
+        >>> experiment_of(d), experiment_of(tempfile.mkdtemp())
+        ('fig6a', None)
+    """
     path = Path(run_dir) / ".hydra" / "overrides.yaml"
     if not path.is_file():
         return None
@@ -90,7 +104,18 @@ def experiment_of(run_dir: Path) -> str | None:
 
 
 def load_run(run_dir: Path | str) -> Run | None:
-    """The :class:`Run` in ``run_dir``, or ``None`` when it is neither kind of run."""
+    """The :class:`Run` in ``run_dir``, or ``None`` when it is neither kind of run.
+
+    Examples:
+        >>> import tempfile
+        >>> d = Path(tempfile.mkdtemp())
+        >>> _ = (d / "summary.json").write_text('{"policy": "greedy", "env": {"num_uavs": 5}}')
+        >>> run = load_run(d)
+        >>> run.kind, run.config
+        ('reference', {'policy': 'greedy', 'env.num_uavs': 5})
+        >>> load_run(tempfile.mkdtemp()) is None
+        True
+    """
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
     if (run_dir / "config.yaml").is_file() and scalar_dir(run_dir).is_dir():
@@ -99,7 +124,11 @@ def load_run(run_dir: Path | str) -> Run | None:
     if summary_path.is_file():
         summary = json.loads(summary_path.read_text())
         if isinstance(summary, dict) and "policy" in summary:
-            config = flatten({k: summary[k] for k in ("policy", "episodes", "seed", "env") if k in summary})
+            keys = ("policy", "episodes", "seed", "env")
+            config = flatten({k: summary[k] for k in keys if k in summary})
+            if summary.get("checkpoint"):  # a trained policy: named by its run directory
+                ckpt = Path(summary["checkpoint"])
+                config["policy"] = (ckpt.parent.parent if ckpt.name == "last.pt" else ckpt).name
             return Run(run_dir, config, "reference", experiment_of(run_dir), summary=summary)
     return None
 
@@ -117,7 +146,8 @@ def find_runs(*dirs: Path | str) -> list[Run]:
         root = Path(root)
         if not root.exists():
             raise FileNotFoundError(f"no such directory: {str(root)!r}")
-        candidates = [root, *sorted(p.parent for p in root.rglob("*") if p.name in ("config.yaml", "summary.json"))]
+        found = [*root.rglob("config.yaml"), *root.rglob("summary.json")]
+        candidates = [root, *sorted({p.parent for p in found})]
         for path in candidates:
             resolved = path.resolve()
             if resolved in seen or path.name == ".hydra":
@@ -133,12 +163,21 @@ def varying_keys(configs: Sequence[dict], ignore: Iterable[str] = REPLICATE_KEYS
     """The keys whose value is not the same in every config (a missing key counts as a value).
 
     Examples:
-        >>> varying_keys([{"algo.name": "a", "seed": 0, "lr": 1}, {"algo.name": "b", "seed": 1, "lr": 1}])
+        >>> varying_keys([{"algo.name": "a", "seed": 0, "lr": 1},
+        ...               {"algo.name": "b", "seed": 1, "lr": 1}])
         ['algo.name']
     """
     ignore = set(ignore)
-    keys = sorted({k for c in configs for k in c} - ignore)
+    keys = sorted({k for c in configs for k in c} - ignore, key=_key_order)
     return [k for k in keys if len({repr(c.get(k)) for c in configs}) > 1]
+
+
+#: Keys named first in labels, in this order; the others follow alphabetically.
+FIRST_KEYS = ("algo.name", "policy", "env.num_uavs", "env.num_sensors", "env.uav_frequency")
+
+
+def _key_order(key: str) -> tuple[int, str]:
+    return (FIRST_KEYS.index(key) if key in FIRST_KEYS else len(FIRST_KEYS), key)
 
 
 def _determined_by(configs: Sequence[dict], key: str, by: str) -> bool:
@@ -204,13 +243,21 @@ def scalar_value(value: Any) -> Any:
         >>> scalar_value((250.0, 250.0)), scalar_value((100, 400)), scalar_value(5)
         (250.0, 250.0, 5)
     """
-    if isinstance(value, tuple) and len(value) == 2 and all(isinstance(v, (int, float)) for v in value):
+    numbers = isinstance(value, tuple) and all(isinstance(v, (int, float)) for v in value)
+    if numbers and len(value) == 2:
         return value[0] if value[0] == value[1] else (value[0] + value[1]) / 2
     return value
 
 
 def format_value(value: Any) -> str:
-    """Short text of a config value: ``0.005``, ``250``, ``su_hatd3``."""
+    """Short text of a config value; a range drawn at random keeps both ends.
+
+    Examples:
+        >>> format_value(0.005), format_value((250.0, 250.0)), format_value((100.0, 400.0))
+        ('0.005', '250', '100-400')
+    """
+    if isinstance(value, tuple) and len(value) == 2 and value[0] != value[1]:
+        return "-".join(format_value(v) for v in value)
     value = scalar_value(value)
     if isinstance(value, float):
         return f"{value:g}"
@@ -254,13 +301,21 @@ def mean_ci(values: Sequence[float], confidence: float = 0.95) -> tuple[float, f
 
 
 def final_value(run: Run, metric: str) -> float:
-    """A training run's last logged value of ``metric`` (e.g. ``eval_utility``)."""
+    """A training run's last logged value of ``metric`` (e.g. ``eval_utility``).
+
+    Examples:
+        >>> final_value(Run(Path("r"), {}, scalars={"eval_utility": ([2, 4], [1.0, 3.0])}),
+        ...             "eval_utility")
+        3.0
+    """
     if metric not in run.scalars or not run.scalars[metric][1]:
         raise KeyError(f"{str(run.path)!r} logged no {metric!r} (has {sorted(run.scalars)})")
     return run.scalars[metric][1][-1]
 
 
-def curve(runs: Sequence[Run], metric: str, x: str = "frames") -> list[tuple[float, float, float, int]]:
+def curve(
+    runs: Sequence[Run], metric: str, x: str = "frames"
+) -> list[tuple[float, float, float, int]]:
     """``metric`` against ``x`` aggregated over runs: rows ``(x, mean, ci95, n)``.
 
     Rows are matched by logging step (iteration); a step logged by only some runs is
@@ -288,21 +343,23 @@ def curve(runs: Sequence[Run], metric: str, x: str = "frames") -> list[tuple[flo
 def reference_value(run: Run, metric: str) -> tuple[float, float, int]:
     """A reference run's ``(mean, ci95, episodes)`` of ``metric`` from its summary.
 
-    Reads ``<metric>_mean`` / ``<metric>_ci95`` (or a nested ``{metric: {"mean", "ci95"}}``).
+    Reads ``<metric>_mean`` / ``<metric>_ci95`` (or a nested ``{metric: {"mean", "ci95"}}``);
+    a value the policy does not define (``null``, e.g. the upper bound's fidelity) is NaN.
 
     Examples:
-        >>> run = Run(Path("r"), {"policy": "greedy"}, "reference",
-        ...           summary={"episodes": 16, "utility_mean": 5.0, "utility_ci95": 0.5})
-        >>> reference_value(run, "utility")
-        (5.0, 0.5, 16)
+        >>> run = Run(Path("r"), {"policy": "greedy"}, "reference", summary={
+        ...     "episodes": 16, "utility_mean": 5.0, "utility_ci95": 0.5, "delay_mean": None})
+        >>> reference_value(run, "utility"), reference_value(run, "delay")
+        ((5.0, 0.5, 16), (nan, nan, 16))
     """
     s = run.summary
     nested = s.get(metric) if isinstance(s.get(metric), dict) else None
-    m = nested.get("mean") if nested else s.get(f"{metric}_mean")
-    if m is None:
+    if nested is None and f"{metric}_mean" not in s:
         raise KeyError(f"{str(run.path)!r}: summary.json has no {metric}_mean")
-    ci = nested.get("ci95") if nested else s.get(f"{metric}_ci95", math.nan)
-    return float(m), float(math.nan if ci is None else ci), int(s.get("episodes", 1))
+    m = nested.get("mean") if nested else s.get(f"{metric}_mean")
+    ci = nested.get("ci95") if nested else s.get(f"{metric}_ci95")
+    m, ci = (math.nan if v is None else float(v) for v in (m, ci))
+    return m, ci, int(s.get("episodes", 1))
 
 
 def aggregate_final(runs: Sequence[Run], metric: str) -> tuple[float, float, int]:
@@ -319,4 +376,8 @@ def aggregate_final(runs: Sequence[Run], metric: str) -> tuple[float, float, int
         if len(runs) == 1:
             return reference_value(runs[0], metric)
         return mean_ci([reference_value(r, metric)[0] for r in runs])
+    ends = sorted({r.scalars.get("frames", ([], [0.0]))[1][-1] for r in runs})
+    if len(ends) > 1:
+        logger.warning("runs of one group stopped at different frames %s (unfinished?): %s",
+                       ends, ", ".join(str(r.path) for r in runs))
     return mean_ci([final_value(r, f"eval_{metric}") for r in runs])
