@@ -114,6 +114,8 @@ class UpdaterConfig:
             raise ValueError(
                 f"algo.updater.teammates must be 'policy' or 'buffer', got {self.teammates!r}"
             )
+        if not isinstance(self.shuffle, bool):  # "no" would be truthy: shuffled rounds
+            raise ValueError(f"algo.updater.shuffle must be a boolean, got {self.shuffle!r}")
         self.order = list(self.order)
         if sorted(self.order) != ["sensor", "uav"]:
             raise ValueError(f"algo.updater.order must name sensor and uav once, got {self.order!r}")

@@ -65,6 +65,8 @@ class ModelConfig:
             raise ValueError(
                 f"model.gumbel_temperature must be positive, got {self.gumbel_temperature!r}"
             )
+        if not isinstance(self.share_params, bool):  # "no" would be truthy: shared nets
+            raise ValueError(f"model.share_params must be a boolean, got {self.share_params!r}")
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> ModelConfig:

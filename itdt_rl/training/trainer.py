@@ -161,13 +161,18 @@ class Trainer:
     def train(self) -> dict:
         """Runs the remaining iterations and returns the summary (also ``summary.json``)."""
         t = self.run.train
-        collector = Collector(
-            self.env,
-            self.algo.exploration,
-            frames_per_batch=self.frames_per_iteration,
-            total_frames=-1,
-            auto_register_policy_transforms=False,
-        )
+        # The collector calls the policy once on construction to find its output keys; with
+        # exploration noise that draws from torch's RNG. Fork the RNG around it, so that a
+        # resumed run (which builds its collector after restoring the RNG) draws exactly
+        # what the uninterrupted run draws.
+        with torch.random.fork_rng(devices=[]):
+            collector = Collector(
+                self.env,
+                self.algo.exploration,
+                frames_per_batch=self.frames_per_iteration,
+                total_frames=-1,
+                auto_register_policy_transforms=False,
+            )
         bar = tqdm(
             total=self.total_iterations, initial=self.iteration, disable=not t.progress,
             desc=self.run.algo.name,

@@ -64,6 +64,9 @@ class ActorCriticUpdater(abc.ABC):
             raise ValueError(f"tau must be in (0, 1], got {tau!r}")
         if teammates not in ("policy", "buffer"):
             raise ValueError(f"teammates must be 'policy' or 'buffer', got {teammates!r}")
+        # clip_grad_norm_ with a negative norm flips the gradients' sign (ascent): refuse it
+        if max_grad_norm is not None and not max_grad_norm > 0:
+            raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
         self.loss = loss
         policy = loss.policy
         self.n_agents = {

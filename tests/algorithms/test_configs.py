@@ -1,0 +1,217 @@
+"""Hydra configs: the four algorithms compose and train, yaml and dataclasses agree, bad
+values fail before any work with an error that names the key and the value."""
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import asdict
+from pathlib import Path
+
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+from hydra.errors import MissingConfigException
+from omegaconf import OmegaConf
+
+from itdt_rl.algorithms import (
+    AlgoConfig,
+    ExplorationConfig,
+    ObjectiveConfig,
+    UpdaterConfig,
+    build_algorithm,
+)
+from itdt_rl.envs import ITDTConfig
+from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
+from itdt_rl.objectives import MultiGroupDDPGLoss, MultiGroupTD3Loss
+from itdt_rl.replay import ReplayConfig
+from itdt_rl.train import train
+from itdt_rl.training.config import RunConfig, TrainConfig
+from itdt_rl.training.logs import read_scalars
+from itdt_rl.updaters import SequentialUpdater, SimultaneousUpdater
+
+from .conftest import TINY_OVERRIDES
+
+CONF = Path(__file__).resolve().parents[2] / "conf"
+
+#: The spec's table (shared/spec/algorithms.md): critics, actor update, teammates, delay.
+TABLE = {
+    "su_hatd3": ("td3", 2, "sequential", "policy", 2),
+    "haddpg": ("ddpg", 1, "sequential", "policy", 1),
+    "matd3": ("td3", 2, "simultaneous", "buffer", 2),
+    "maddpg": ("ddpg", 1, "simultaneous", "buffer", 1),
+}
+
+
+def composed(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def load_yaml(relative: str) -> dict:
+    """A component yaml as Hydra reads it (OmegaConf's loader: ``1.0e6`` is a float)."""
+    return OmegaConf.to_container(OmegaConf.load(CONF / relative), resolve=True)
+
+
+# ----------------------------------------------------------------------------- composition
+@pytest.mark.parametrize("name", sorted(TABLE))
+def test_algorithm_config_composes_as_the_spec_says(name):
+    kind, critics, updater, teammates, delay = TABLE[name]
+    algo = AlgoConfig.from_mapping(composed(f"algo={name}").algo)
+    assert algo.name == name
+    assert (algo.objective.kind, algo.objective.num_critics) == (kind, critics)
+    assert (algo.updater.kind, algo.updater.teammates, algo.updater.policy_delay) == (
+        updater, teammates, delay)
+    assert algo.updater.order == ["sensor", "uav"]  # the paper: sensors first
+    assert algo.updater.tau == 0.005 and algo.objective.gamma == 0.99  # the paper's values
+    # TD3 smoothing N(0, 0.2) clipped at 0.5; DDPG none
+    smoothing = (0.2, 0.5) if kind == "td3" else (0.0, 0.0)
+    assert (algo.objective.policy_noise, algo.objective.noise_clip) == smoothing
+    built = build_algorithm(ITDTConfig(num_uavs=2, num_sensors=3),
+                            ModelConfig(actor_cells=[4], sensor_actor_cells=[4], critic_cells=[4]),
+                            algo)
+    assert type(built.loss) is {"td3": MultiGroupTD3Loss, "ddpg": MultiGroupDDPGLoss}[kind]
+    assert built.loss.num_qvalue_nets == critics and built.loss.policy_noise == smoothing[0]
+    assert type(built.updater) is {"sequential": SequentialUpdater,
+                                   "simultaneous": SimultaneousUpdater}[updater]
+    assert built.updater.teammates == teammates and built.updater.policy_delay == delay
+
+
+@pytest.mark.parametrize("name", sorted(TABLE))
+def test_algorithm_trains_two_iterations(name, tmp_path):
+    cfg = composed(f"algo={name}", *TINY_OVERRIDES)
+    summary = train(cfg, run_dir=tmp_path)
+    # 2 envs x 5 slots = 10 frames an iteration; warm-up (10 frames) ends after the first
+    assert summary["algo"] == name
+    assert (summary["iterations"], summary["frames"], summary["updates"]) == (2, 20, 4)
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    assert (tmp_path / "checkpoints" / "last.pt").is_file()
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert saved["algo"]["name"] == name
+    scalars = read_scalars(tmp_path)
+    for metric in ("return", "eval_return", "loss_critic", "loss_actor", "sigma"):
+        assert scalars[metric][0] == [1, 2], metric
+
+
+def test_unknown_algorithm_name_is_a_clear_error():
+    with pytest.raises(MissingConfigException) as error:
+        composed("algo=ppo")
+    message = str(error.value)
+    assert "Could not find 'algo/ppo'" in message
+    for name in TABLE:  # the error lists the algorithms there are
+        assert name in message
+
+
+# ----------------------------------------------------------------------------- drift
+def _objective(kind):
+    # the spec: TD3 twin critics with N(0, 0.2) clipped at 0.5; DDPG one critic, no smoothing
+    if kind == "td3":
+        return ObjectiveConfig()
+    return ObjectiveConfig(kind="ddpg", num_critics=1, policy_noise=0.0, noise_clip=0.0)
+
+
+@pytest.mark.parametrize(
+    "relative,dataclass_value",
+    [
+        ("algo/objective/td3.yaml", _objective("td3")),
+        ("algo/objective/ddpg.yaml", _objective("ddpg")),
+        ("algo/updater/sequential.yaml", UpdaterConfig()),
+        ("algo/updater/simultaneous.yaml", UpdaterConfig(kind="simultaneous", teammates="buffer")),
+        ("algo/exploration/gaussian.yaml", ExplorationConfig()),
+        ("model/default.yaml", ModelConfig()),
+        ("replay/default.yaml", ReplayConfig()),
+        ("train/default.yaml", TrainConfig()),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_component_yaml_equals_its_dataclass(relative, dataclass_value):
+    assert load_yaml(relative) == asdict(dataclass_value)
+
+
+def test_env_yaml_equals_the_env_config_defaults():
+    assert load_yaml("env/itdt.yaml") == ITDTConfig().to_dict()
+
+
+def test_spec_defaults_in_the_yaml():
+    """The paper's numbers (shared/spec/algorithms.md "Defaults")."""
+    assert load_yaml("replay/default.yaml") == {"capacity": 1_000_000, "batch_size": 256}
+    td3 = load_yaml("algo/objective/td3.yaml")
+    assert (td3["num_critics"], td3["policy_noise"], td3["noise_clip"], td3["gamma"]) == (
+        2, 0.2, 0.5, 0.99)
+    for updater in ("sequential", "simultaneous"):
+        assert load_yaml(f"algo/updater/{updater}.yaml")["tau"] == 0.005
+    ddpg = load_yaml("algo/objective/ddpg.yaml")
+    assert (ddpg["num_critics"], ddpg["policy_noise"]) == (1, 0.0)
+    # the losses' own defaults agree with their yaml
+    cfg = ITDTConfig(num_uavs=1, num_sensors=2)
+    model = ModelConfig(actor_cells=[4], sensor_actor_cells=[4], critic_cells=[4])
+    for cls, values, n in ((MultiGroupTD3Loss, td3, 2), (MultiGroupDDPGLoss, ddpg, 1)):
+        loss = cls(build_joint_policy(cfg, model), build_critics(cfg, model, n))
+        assert (loss.num_qvalue_nets, loss.policy_noise, loss.noise_clip, loss.gamma) == (
+            values["num_critics"], values["policy_noise"], values["noise_clip"], values["gamma"])
+
+
+ALGO_FILES = sorted(p.stem for p in (CONF / "algo").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("name", ALGO_FILES)
+def test_composed_algorithm_equals_its_validated_dataclass(name):
+    """Every key the yaml composes is a dataclass field with that value, and vice versa."""
+    container = OmegaConf.to_container(composed(f"algo={name}").algo, resolve=True)
+    assert asdict(AlgoConfig.from_mapping(container)) == container
+
+
+def test_composed_run_config_equals_its_validated_dataclasses():
+    container = OmegaConf.to_container(composed(), resolve=True)
+    run = RunConfig.from_mapping(container)
+    assert run.env.to_dict() == container["env"]
+    assert asdict(run.algo) == container["algo"]
+    assert asdict(run.model) == container["model"]
+    assert asdict(run.replay) == container["replay"]
+    assert asdict(run.train) == container["train"]
+    assert run.seed == container["seed"] == 0
+
+
+# ----------------------------------------------------------------------------- bad values
+BAD = [
+    # (override, key named in the error, the bad value as the error shows it)
+    ("algo.updater.actor_lr=-1e-3", "algo.updater.actor_lr", "got -0.001"),
+    ("algo.updater.critic_lr=0", "algo.updater.critic_lr", "got 0"),
+    ("algo.updater.kind=parallel", "algo.updater.kind", "got 'parallel'"),
+    ("algo.updater.unit=squad", "algo.updater.unit", "got 'squad'"),
+    ("algo.updater.teammates=team", "algo.updater.teammates", "got 'team'"),
+    ("algo.updater.policy_delay=0", "algo.updater.policy_delay", "got 0"),
+    ("algo.updater.tau=0", "algo.updater.tau", "got 0"),
+    ("algo.updater.tau=1.5", "algo.updater.tau", "got 1.5"),
+    ("algo.updater.order=[uav]", "algo.updater.order", "got ['uav']"),
+    ("algo.updater.max_grad_norm=-1.0", "algo.updater.max_grad_norm", "got -1.0"),
+    ("algo.updater.shuffle=yes", "algo.updater.shuffle", "got 'yes'"),
+    ("algo.objective.kind=sac", "algo.objective.kind", "got 'sac'"),
+    ("algo.objective.gamma=1.5", "algo.objective.gamma", "got 1.5"),
+    ("algo.objective.reward_scale=-1.0", "algo.objective.reward_scale", "got -1.0"),
+    ("algo.objective.num_critics=0", "algo.objective.num_critics", "got 0"),
+    ("algo.objective.policy_noise=-0.1", "algo.objective.policy_noise", "got -0.1"),
+    ("algo.exploration.sigma_init=-1.0", "algo.exploration.sigma_init", "got -1.0"),
+    ("algo.exploration.warmup_frames=-5", "algo.exploration.warmup_frames", "got -5"),
+    ("algo.exploration.annealing_frames=0", "algo.exploration.annealing_frames", "got 0"),
+    ("+algo.updater.lr=0.1", "algo.updater config key", "key 'lr'"),
+    ("replay.batch_size=0", "replay.batch_size", "got 0"),
+    ("replay.capacity=-1", "replay.capacity", "got -1"),
+    ("train.num_envs=0", "train.num_envs", "got 0"),
+    ("train.updates_per_iteration=-1", "train.updates_per_iteration", "got -1"),
+    ("model.activation=gelu", "model.activation", "got 'gelu'"),
+    ("model.critic_cells=[0]", "model.critic_cells", "got [0]"),
+    ("model.share_params=no", "model.share_params", "got 'no'"),
+    ("env.num_uavs=0", "num_uavs", "got 0"),
+    ("seed=-1", "seed", "got -1"),
+]
+
+
+@pytest.mark.parametrize("override,key,shown", BAD, ids=[b[0] for b in BAD])
+def test_bad_value_fails_before_any_work_naming_key_and_value(override, key, shown, tmp_path):
+    cfg = composed(*TINY_OVERRIDES, override)
+    run_dir = tmp_path / "run"
+    with pytest.raises(ValueError) as error:
+        train(cfg, run_dir=run_dir)
+    message = str(error.value)
+    assert key in message and re.search(re.escape(shown) + r"(?![\w.])", message), message
+    assert not run_dir.exists()  # nothing written: no config, no checkpoint, no CSV
