@@ -1,21 +1,15 @@
-"""The exact per-slot optimum of the ITDT model as a mixed-integer program (HiGHS).
-
-One slot of one environment (spec steps 3-7) is the program
-``max_{n(.), S} sum_r (phi1 F_r - phi2 D_r - rho_r)`` over the offloading n(r) and the
-inference steps S_r. :func:`solve_slot` solves it exactly with HiGHS
-(:func:`scipy.optimize.milp`); :func:`enumerate_slot` checks it on tiny slots by
-enumerating every assignment with the analytic best steps of :func:`best_steps`. The
-formulation and its proofs are in ``docs/optimum.md``. Pure numpy/scipy: no torch.
-"""
+"""The exact per-slot optimum of the ITDT model (spec steps 3-7) as a MILP solved by HiGHS:
+:func:`solve_slot` (formulation and proofs: ``docs/optimum.md``); :func:`enumerate_slot`
+checks it on tiny slots by brute force with the analytic steps of :func:`best_steps`."""
 from __future__ import annotations
 
 import itertools
 import logging
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, milp
+from scipy.optimize import Bounds, LinearConstraint, linprog, milp
 from scipy.sparse import csr_array
 
 logger = logging.getLogger(__name__)
@@ -26,17 +20,14 @@ MAX_ASSIGNMENTS = 200_000
 
 
 def rate_at_distance(distance, *, bandwidth: float = 50e3, transmit_power: float = 0.1,
-                     channel_gain_db: float = -50.0, noise_power_dbm: float = -100.0) -> np.ndarray:
+                     channel_gain_db: float = -50.0, noise_power_dbm: float = -100.0):
     """Spec step 5: ``R = B log2(1 + P h0 d^-2 / sigma0^2)`` (bits/s) at 3-D distance d (m).
 
-    Examples:
-        >>> round(float(rate_at_distance(100.0)))  # 50e3 log2(1 + 0.1 * 1e-5 / 100**2 / 1e-13)
-        498361
+    >>> round(float(rate_at_distance(100.0)))  # 50e3 log2(1 + 0.1 * 1e-5 / 100**2 / 1e-13)
+    498361
     """
-    d = np.asarray(distance, dtype=np.float64)
-    gain = 10.0 ** (channel_gain_db / 10.0) * d**-2.0
-    noise = 10.0 ** ((noise_power_dbm - 30.0) / 10.0)
-    return bandwidth * np.log2(1.0 + transmit_power * gain / noise)
+    gain = 10.0 ** (channel_gain_db / 10.0) * np.asarray(distance, dtype=np.float64) ** -2.0
+    return bandwidth * np.log2(1.0 + transmit_power * gain / 10.0 ** (noise_power_dbm / 10 - 3))
 
 
 @dataclass(frozen=True)
@@ -44,22 +35,16 @@ class SlotInstance:
     """One slot of one environment: everything the per-slot program needs (SI units).
 
     Args:
-        rate: ``[N, R]`` rate R_{n,r} of sensor r to UAV n (bits/s), precomputed.
-        data_bits: ``[R]`` s_r of the slot (bits).
-        frequency: ``[N]`` f_n (steps/s).
-        s_max: ``[R]`` S_r^max.
-        f_max: ``[R]`` F_r^max.
-        s_min: S^min; f_min: F^min; step_budget: S_n (C3); phi_fidelity: phi1;
-            phi_delay: phi2; deadline: D^max (s).
-        allocation: ``"clipped"`` (S_min <= S_r <= S_max_r, sum <= S_n) or
-            ``"normalized"`` (eq. 20: a UAV with tasks spends exactly S_n, S_r >= 0).
-        delay: ``"makespan"`` (D_r = D_n(r), eq. 12) or ``"per_task"``.
+        rate: ``[N, R]`` R_{n,r} (bits/s); data_bits: ``[R]`` s_r (bits); frequency: ``[N]``
+            f_n (steps/s); s_max: ``[R]`` S_r^max (> s_min); f_max: ``[R]`` F_r^max.
+        s_min, f_min, step_budget, phi_fidelity, phi_delay, deadline: S^min, F^min, S_n, phi1,
+            phi2, D^max (s). allocation: ``"clipped"`` (S_min <= S_r <= S_max_r, sum <= S_n)
+            or ``"normalized"`` (eq. 20: a UAV with tasks spends exactly S_n; needs S_min = 0).
+            delay: ``"makespan"`` (D_r = D_n(r), eq. 12) or ``"per_task"``.
 
-    Examples:
-        >>> inst = SlotInstance(rate=[[1e5, 2e5]], data_bits=[1e5, 0.0], frequency=[100.0],
-        ...                     s_max=[500.0, 500.0], f_max=[100.0, 100.0])
-        >>> inst.num_uavs, inst.num_sensors, inst.transmit_time.tolist()
-        (1, 2, [[1.0, 0.0]])
+    >>> inst = SlotInstance([[1e5, 2e5]], [1e5, 0.0], [100.0], [500.0, 500.0], [100.0, 50.0])
+    >>> inst.num_uavs, inst.num_sensors, inst.transmit_time.tolist(), inst.slope.tolist()
+    (1, 2, [[1.0, 0.0]], [0.2, 0.1])
     """
 
     rate: np.ndarray
@@ -78,80 +63,48 @@ class SlotInstance:
 
     def __post_init__(self) -> None:
         for name in ("rate", "data_bits", "frequency", "s_max", "f_max"):
-            arr = np.array(getattr(self, name), dtype=np.float64)
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} must be finite, got {arr}")
-        if self.rate.ndim != 2 or self.rate.size == 0:
-            raise ValueError(f"rate must be a non-empty [N, R] array, got shape {self.rate.shape}")
-        n, r = self.rate.shape
-        for name, size in (("data_bits", r), ("frequency", n), ("s_max", r), ("f_max", r)):
-            if getattr(self, name).shape != (size,):
-                raise ValueError(f"{name} must have shape ({size},), got {getattr(self, name).shape}")
-        checks = (("rate", self.rate, 0.0, False), ("frequency", self.frequency, 0.0, False),
-                  ("data_bits", self.data_bits, 0.0, True), ("f_max", self.f_max, 0.0, True),
-                  ("s_max", self.s_max, self.s_min, False))
-        for name, arr, low, closed in checks:
-            if np.any(arr < low) or (not closed and np.any(arr == low)):
-                raise ValueError(f"{name} must be {'>=' if closed else '>'} {low}, got {arr}")
-        for name in ("s_min", "f_min", "step_budget", "phi_fidelity", "phi_delay", "deadline"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0) or (name == "step_budget" and value == 0):
-                raise ValueError(f"{name} must be finite and {'>' if name == 'step_budget' else '>='} 0, "
-                                 f"got {value}")
-        if self.allocation not in ALLOCATIONS:
-            raise ValueError(f"allocation must be one of {ALLOCATIONS}, got {self.allocation!r}")
-        if self.delay not in DELAYS:
-            raise ValueError(f"delay must be one of {DELAYS}, got {self.delay!r}")
+            object.__setattr__(self, name, np.array(getattr(self, name), dtype=np.float64))
+            getattr(self, name).setflags(write=False)
+        n, r = self.rate.shape if self.rate.ndim == 2 else (0, 0)
+        for name, size, low, strict in (
+                ("s_min", (), 0, 0), ("f_min", (), 0, 0), ("step_budget", (), 0, 1),
+                ("phi_fidelity", (), 0, 0), ("phi_delay", (), 0, 0), ("deadline", (), 0, 0),
+                ("rate", (n, r), 0, 1), ("frequency", (n,), 0, 1), ("data_bits", (r,), 0, 0),
+                ("f_max", (r,), 0, 0), ("s_max", (r,), self.s_min, 1)):
+            arr = np.asarray(getattr(self, name), dtype=np.float64)
+            if arr.shape != size or arr.size == 0:
+                raise ValueError(f"{name} must have a non-empty shape {size}, got {arr.shape}")
+            if not np.all(np.isfinite(arr)) or np.any(arr <= low if strict else arr < low):
+                raise ValueError(f"{name} must be finite, {'>' if strict else '>='} {low}: {arr}")
+        for name, allowed in (("allocation", ALLOCATIONS), ("delay", DELAYS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.allocation == "normalized" and self.s_min > 0:  # F would not be concave in S
+            raise ValueError(f"allocation 'normalized' needs s_min == 0, got {self.s_min}")
 
-    @property
-    def num_uavs(self) -> int:
-        """N."""
-        return self.rate.shape[0]
-
-    @property
-    def num_sensors(self) -> int:
-        """R."""
-        return self.rate.shape[1]
-
-    @property
-    def transmit_time(self) -> np.ndarray:
-        """``[N, R]`` D^trans of sensor r if offloaded to UAV n: s_r / R_{n,r} (s)."""
-        return self.data_bits[None, :] / self.rate
-
-    @property
-    def slope(self) -> np.ndarray:
-        """``[R]`` fidelity per step F_max_r / (S_max_r - S_min)."""
-        return self.f_max / (self.s_max - self.s_min)
+    num_uavs = property(lambda self: self.rate.shape[0], doc="N.")
+    num_sensors = property(lambda self: self.rate.shape[1], doc="R.")
+    transmit_time = property(lambda self: self.data_bits / self.rate,
+                             doc="``[N, R]`` D^trans s_r / R_{n,r} of sensor r on UAV n (s).")
+    slope = property(lambda self: self.f_max / (self.s_max - self.s_min),
+                     doc="``[R]`` fidelity per step, F_max_r / (S_max_r - S_min).")
+    _weights = property(lambda self: (self.phi_fidelity, self.phi_delay, self.deadline))
 
     def with_rate(self, rate) -> SlotInstance:
-        """The same slot with other rates (scalar or ``[N, R]``), e.g. the upper bound.
-
-        Examples:
-            >>> inst = SlotInstance(rate=[[1e5]], data_bits=[1e5], frequency=[100.0],
-            ...                     s_max=[500.0], f_max=[100.0])
-            >>> inst.with_rate(2e5).transmit_time.tolist()
-            [[0.5]]
+        """The same slot with other rates (scalar or ``[N, R]``), e.g. the upper bound's:
+        >>> SlotInstance([[1e5]], [1e5], [1.0], [1.0], [1.0]).with_rate(2e5).transmit_time
+        array([[0.5]])
         """
         return replace(self, rate=np.broadcast_to(np.asarray(rate, np.float64), self.rate.shape))
 
 
 @dataclass(frozen=True)
 class SlotSolution:
-    """A solved slot: the decision, its objective and how it was found.
+    """A solved slot: ``uav_index`` [R] n(r) (-1: none), ``steps`` [R] S~_r, ``objective``
+    (U - sum rho; -inf: none), ``status`` (optimal/time_limit/infeasible), time (s), ``bound``.
 
-    Attributes:
-        uav_index: ``[R]`` n(r) (``-1`` where no solution was found).
-        steps: ``[R]`` S~_r.
-        objective: the program's objective (utility minus penalties) of the decision.
-        status: ``"optimal"``, ``"time_limit"``, ``"infeasible"`` or HiGHS's message.
-        solve_time: wall time (s).
-        bound: the best proven upper bound on the objective (nan where unknown).
-
-    Examples:
-        >>> SlotSolution(np.array([0]), np.array([1.0]), 2.0, "optimal", 0.1).bound
-        nan
+    >>> SlotSolution(np.array([0]), np.array([1.0]), 2.0, "optimal", 0.1).bound
+    nan
     """
 
     uav_index: np.ndarray
@@ -159,353 +112,288 @@ class SlotSolution:
     objective: float
     status: str
     solve_time: float
-    bound: float = field(default=float("nan"))
-
-
-def _parts(inst: SlotInstance, uav_index, steps):
-    """Fidelity F_r, delay D_r and the objective terms of a decision (vectors [R])."""
-    idx = np.asarray(uav_index)
-    s = np.asarray(steps, dtype=np.float64)
-    if idx.shape != (inst.num_sensors,) or s.shape != idx.shape:
-        raise ValueError(f"uav_index and steps must have shape ({inst.num_sensors},), "
-                         f"got {idx.shape} and {s.shape}")
-    if not np.issubdtype(idx.dtype, np.integer) or np.any((idx < 0) | (idx >= inst.num_uavs)):
-        raise ValueError(f"uav_index must be integers in [0, {inst.num_uavs}), got {idx}")
-    return _terms(inst, idx, np.arange(idx.size), s)
+    bound: float = float("nan")
 
 
 def _terms(inst: SlotInstance, idx: np.ndarray, cols: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Objective terms of sensors ``cols`` on UAVs ``idx`` with steps s (others absent)."""
-    fid = inst.f_max[cols] * np.clip((s - inst.s_min) / (inst.s_max[cols] - inst.s_min), 0.0, 1.0)
+    """Objective terms of sensors ``cols`` on UAVs ``idx`` with steps s (no other tasks)."""
+    fid = inst.f_max[cols] * np.clip((s - inst.s_min) / (inst.s_max[cols] - inst.s_min), 0, 1)
     task = inst.data_bits[cols] / inst.rate[idx, cols] + s / inst.frequency[idx]
-    if inst.delay == "makespan":
-        task = np.bincount(idx, weights=task, minlength=inst.num_uavs)[idx]
+    task = np.bincount(idx, task, inst.num_uavs)[idx] if inst.delay == "makespan" else task
     penalty = np.maximum(task - inst.deadline, 0.0) + np.maximum(inst.f_min - fid, 0.0)
     return inst.phi_fidelity * fid - inst.phi_delay * task - penalty
 
 
 def evaluate_assignment(instance: SlotInstance, uav_index, steps) -> float:
-    """The spec's objective of one slot, ``U - sum_r rho_r``, for offloading n(r) and steps S~_r.
+    """The spec's objective of one slot, ``U - sum_r rho_r``, for n(r) and steps S~_r.
 
     Args:
-        instance: the slot.
-        uav_index: ``[R]`` ints, n(r) (every task is offloaded: C1 with equality).
-        steps: ``[R]`` S~_r (taken as given; see :func:`is_feasible` for C3).
+        instance: the slot. uav_index: ``[R]`` ints, n(r) (C1 with equality).
+        steps: ``[R]`` S~_r, taken as given (C3 is not checked).
 
-    Examples:
-        >>> inst = SlotInstance(rate=[[1e5, 1e5]], data_bits=[1e5, 1e5], frequency=[100.0],
-        ...                     s_max=[500.0, 500.0], f_max=[100.0, 100.0])
-        >>> evaluate_assignment(inst, [0, 0], [100.0, 0.0])  # F=20+0, D_n=1+1+1=3 for both
-        -10.0
-    """
-    return float(_parts(instance, uav_index, steps).sum())
-
-
-def is_feasible(instance: SlotInstance, uav_index, steps, *, tol: float = 1e-6) -> bool:
-    """Whether steps lie in the program's domain: C3 and the allocation option's box.
-
-    Examples:
-        >>> inst = SlotInstance(rate=[[1e5]], data_bits=[0.0], frequency=[100.0],
-        ...                     s_max=[500.0], f_max=[100.0], step_budget=300.0)
-        >>> is_feasible(inst, [0], [300.0]), is_feasible(inst, [0], [400.0])
-        (True, False)
+    >>> inst = SlotInstance([[1e5, 1e5]], [1e5, 1e5], [100.0], [500.0] * 2, [100.0] * 2)
+    >>> evaluate_assignment(inst, [0, 0], [100.0, 0.0])  # F = 20 + 0; D = 1+1+1 for both
+    -10.0
     """
     idx, s = np.asarray(uav_index), np.asarray(steps, dtype=np.float64)
-    used = np.bincount(idx, weights=s, minlength=instance.num_uavs)
-    slack = tol * max(1.0, instance.step_budget)
-    if instance.allocation == "normalized":
-        active = np.bincount(idx, minlength=instance.num_uavs) > 0
-        return bool(np.all(s >= -tol) and np.all(np.abs(used[active] - instance.step_budget) <= slack))
-    box = np.all(s >= instance.s_min - tol) and np.all(s <= instance.s_max + tol)
-    return bool(box and np.all(used <= instance.step_budget + slack))
+    if idx.shape != (instance.num_sensors,) or s.shape != idx.shape or not np.issubdtype(
+            idx.dtype, np.integer) or np.any((idx < 0) | (idx >= instance.num_uavs)):
+        raise ValueError(f"uav_index must be {instance.num_sensors} ints in [0, "
+                         f"{instance.num_uavs}) and steps as many floats, got {idx} and {s}")
+    return float(_terms(instance, idx, np.arange(idx.size), s).sum())
 
 
 def _fill(segments, start: np.ndarray, budget: float, must_use: bool):
-    """Greedy continuous knapsack: segments (task, length, slope) by slope, best first."""
+    """Greedy continuous knapsack over (task, length, slope) pieces, best slope first."""
     steps, left = start.copy(), budget
     for task, length, slope in sorted(segments, key=lambda seg: -seg[2]):  # stable sort
         if left <= 0.0 or (slope <= 0.0 and not must_use):
             break
-        take = min(length, left)
-        steps[task] += take
-        left -= take
-    return None if must_use and left > 1e-9 * max(1.0, budget) else steps
-
-
-def _uav_steps(inst: SlotInstance, n: int, tasks: np.ndarray, active: np.ndarray):
-    """Best steps of UAV n's tasks, all ``active`` (S >= S_min) or not (S in [0, S_min])."""
-    k, f, phi1, phi2 = tasks.size, inst.frequency[n], inst.phi_fidelity, inst.phi_delay
-    t = inst.transmit_time[n, tasks]
-    norm, per_task = inst.allocation == "normalized", inst.delay == "per_task"
-    start = np.where(active, inst.s_min, 0.0)
-    budget = inst.step_budget - start.sum()
-    if budget < 0.0:
-        return None
-    segments = []
-    for j, r in enumerate(tasks):
-        lo = start[j]
-        hi = (np.inf if active[j] else inst.s_min) if norm else inst.s_max[r]
-        s_fid = inst.s_min + inst.f_min / inst.slope[r] if inst.slope[r] > 0 else np.inf
-        points = np.unique(np.clip([lo, s_fid, inst.s_max[r], f * (inst.deadline - t[j]), hi], lo, hi))
-        for a, b in zip(points[:-1], points[1:]):
-            mid = a + 1.0 if b == np.inf else 0.5 * (a + b)
-            gain = inst.slope[r] * (phi1 + (mid < s_fid)) if active[j] and mid < inst.s_max[r] else 0.0
-            if per_task:
-                gain -= (phi2 + (mid > f * (inst.deadline - t[j]))) / f
-            segments.append((j, b - a, gain))
-    if per_task or norm:
-        return _fill(segments, start, budget, must_use=norm)
-    # makespan, clipped: V(sigma) = G(sigma) - k h(T0 + sigma / f) is concave in the total
-    # sigma of extra steps; its maximum lies at a breakpoint of G or of h.
-    order = sorted(segments, key=lambda seg: -seg[2])
-    ends = np.concatenate([[0.0], np.cumsum([seg[1] for seg in order])])
-    gains = np.concatenate([[0.0], np.cumsum([seg[1] * seg[2] for seg in order])])
-    cap = min(budget, ends[-1])
-    t0 = t.sum() + start.sum() / f
-    cand = np.unique(np.clip(np.concatenate([ends, [cap, f * (inst.deadline - t0)]]), 0.0, cap))
-    delay = t0 + cand / f
-    value = np.interp(cand, ends, gains) - k * (phi2 * delay + np.maximum(delay - inst.deadline, 0.0))
-    return _fill(segments, start, float(cand[np.argmax(value)]), must_use=True)
+        steps[task], left = steps[task] + min(length, left), left - min(length, left)
+    return None if budget < 0 or must_use and left > 1e-9 * max(1.0, budget) else steps
 
 
 def _uav_best(inst: SlotInstance, n: int, tasks: np.ndarray):
-    """(value, steps) of UAV n's best steps for its task set, or None if infeasible."""
-    if inst.allocation == "normalized" and inst.s_min > 0.0:
-        patterns = itertools.product((True, False), repeat=tasks.size)  # active subsets
-    else:
-        patterns = [(True,) * tasks.size]
-    best = None
-    for pattern in patterns:
-        steps = _uav_steps(inst, n, tasks, np.array(pattern, dtype=bool))
-        if steps is None:
-            continue
-        value = float(_terms(inst, np.full(tasks.size, n), tasks, steps).sum())
-        if best is None or value > best[0]:
-            best = (value, steps)
-    return best
+    """(value, steps) of UAV n's optimal steps for its task set, None if C3 fails (docs)."""
+    k, f, phi1, phi2, dmax = tasks.size, inst.frequency[n], *inst._weights
+    t, norm = inst.transmit_time[n, tasks], inst.allocation == "normalized"
+    start = np.full(k, 0.0 if norm else inst.s_min)
+    budget, segments = inst.step_budget - start.sum(), []  # < 0: C3 fails, _fill says None
+    for j, r in enumerate(tasks):  # each task's value is concave piecewise linear in S
+        lo, hi, s_late = start[j], np.inf if norm else inst.s_max[r], f * (dmax - t[j])
+        s_fid = inst.s_min + inst.f_min / inst.slope[r] if inst.slope[r] > 0 else np.inf
+        points = np.unique(np.clip([lo, s_fid, inst.s_max[r], s_late, hi], lo, hi))
+        for a, b in itertools.pairwise(points):
+            mid = a + 1.0 if b == np.inf else 0.5 * (a + b)
+            gain = inst.slope[r] * (phi1 + (mid < s_fid)) if mid < inst.s_max[r] else 0.0
+            segments.append((j, b - a, gain - (phi2 + (mid > s_late)) / f
+                             if inst.delay == "per_task" else gain))
+    if inst.delay == "per_task" or norm:
+        steps = _fill(segments, start, budget, must_use=norm)
+    else:  # makespan, clipped: V(sigma) = G(sigma) - k h(T0 + sigma / f) peaks at a kink
+        order = sorted(segments, key=lambda seg: -seg[2])
+        ends = np.r_[0.0, np.cumsum([seg[1] for seg in order])]
+        gains = np.r_[0.0, np.cumsum([seg[1] * seg[2] for seg in order])]
+        cap, t0 = min(budget, ends[-1]), t.sum() + start.sum() / f
+        cand = np.unique(np.clip(np.r_[ends, cap, f * (dmax - t0)], 0.0, cap))
+        delay = t0 + cand / f
+        value = np.interp(cand, ends, gains) - k * (phi2 * delay + np.maximum(delay - dmax, 0))
+        steps = _fill(segments, start, float(cand[np.argmax(value)]), must_use=True)
+    return steps if steps is None else (_terms(inst, np.full(k, n), tasks, steps).sum(), steps)
 
 
 def best_steps(instance: SlotInstance, uav_index) -> np.ndarray | None:
-    """The analytic optimal steps for a fixed offloading n(r) (None if C3 cannot hold).
+    """The analytic optimal steps for a fixed n(r) (None if C3 cannot hold; see the docs).
 
-    Per UAV the objective is concave piecewise linear in the steps (after fixing which
-    tasks reach S_min under "normalized" with S_min > 0), so the optimum is a greedy fill
-    of linear pieces by marginal value, stopped at a breakpoint (``docs/optimum.md``).
-
-    Examples:
-        >>> inst = SlotInstance(rate=[[1e5, 1e5]], data_bits=[0.0, 0.0], frequency=[100.0],
-        ...                     s_max=[500.0, 500.0], f_max=[100.0, 200.0])
-        >>> best_steps(inst, [0, 0]).tolist()  # marginal cost 2*5/100 = 0.1 < 0.2, 0.4
-        [500.0, 500.0]
+    >>> inst = SlotInstance([[1e5, 1e5]], [0.0, 0.0], [100.0], [500.0] * 2, [100.0, 200.0])
+    >>> best_steps(inst, [0, 0]).tolist()  # marginal cost 2 * 5 / 100 = 0.1 < 0.2, 0.4
+    [500.0, 500.0]
     """
-    idx = np.asarray(uav_index)
-    steps = np.zeros(instance.num_sensors)
-    for n in range(instance.num_uavs):
-        tasks = np.flatnonzero(idx == n)
-        if tasks.size:
-            best = _uav_best(instance, n, tasks)
-            if best is None:
-                return None
-            steps[tasks] = best[1]
+    idx, steps = np.asarray(uav_index), np.zeros(instance.num_sensors)
+    for n in np.unique(idx):
+        best = _uav_best(instance, n, np.flatnonzero(idx == n))
+        if best is None:
+            return None
+        steps[idx == n] = best[1]
     return steps
 
 
 def enumerate_slot(instance: SlotInstance) -> SlotSolution:
-    """The optimum by brute force: every one of the N^R assignments, with :func:`best_steps`.
+    """The optimum by brute force over all N^R assignments (ValueError above
+    ``MAX_ASSIGNMENTS``), each (UAV, task set) with its analytic steps; independent of the MILP.
 
-    Independent of the MILP: a UAV's best steps depend only on its own task set, so each
-    (UAV, set) pair is solved once (analytically) and every assignment sums its UAVs.
-
-    Raises:
-        ValueError: if N^R exceeds ``MAX_ASSIGNMENTS`` (200000).
-
-    Examples:
-        >>> inst = SlotInstance(rate=[[1e5, 1e5], [1e5, 1e5]], data_bits=[0.0, 0.0],
-        ...                     frequency=[100.0, 100.0], s_max=[500.0, 500.0],
-        ...                     f_max=[100.0, 100.0])
-        >>> sol = enumerate_slot(inst)  # one task per UAV: 2 * (100 - 5 * 5)
-        >>> sol.uav_index.tolist(), sol.objective
-        ([0, 1], 150.0)
+    >>> inst = SlotInstance([[1e5] * 2] * 2, [0.0] * 2, [100.0] * 2, [500.0] * 2, [100.0] * 2)
+    >>> sol = enumerate_slot(inst)  # one task per UAV: 2 * (100 - 5 * 500 / 100)
+    >>> sol.uav_index.tolist(), sol.objective
+    ([0, 1], 150.0)
     """
-    n_uav, n_sen = instance.num_uavs, instance.num_sensors
+    n_uav, n_sen, start = instance.num_uavs, instance.num_sensors, time.perf_counter()
     if n_uav**n_sen > MAX_ASSIGNMENTS:
-        raise ValueError(f"N^R = {n_uav}^{n_sen} assignments exceed {MAX_ASSIGNMENTS}; too big")
-    start = time.perf_counter()
-    cache: dict[tuple[int, tuple[int, ...]], tuple[float, np.ndarray] | None] = {}
-    best_value, best_idx = -np.inf, None
-    for assignment in itertools.product(range(n_uav), repeat=n_sen):
-        idx, value = np.array(assignment), 0.0
-        for n in set(assignment):
+        raise ValueError(f"N^R = {n_uav}^{n_sen} assignments exceed {MAX_ASSIGNMENTS}")
+    cache, best = {}, (-np.inf, np.full(n_sen, -1))
+    for idx in map(np.array, itertools.product(range(n_uav), repeat=n_sen)):
+        value = 0.0
+        for n in np.unique(idx):
             key = (n, tuple(np.flatnonzero(idx == n)))
-            if key not in cache:
-                cache[key] = _uav_best(instance, n, np.array(key[1]))
-            if cache[key] is None:
-                value = -np.inf
-                break
-            value += cache[key][0]
-        if value > best_value:
-            best_value, best_idx = value, idx
-    elapsed = time.perf_counter() - start
-    if best_idx is None:
-        return SlotSolution(np.full(n_sen, -1), np.full(n_sen, np.nan), -np.inf, "infeasible", elapsed)
-    steps = np.zeros(n_sen)
-    for n in set(best_idx.tolist()):
-        tasks = np.flatnonzero(best_idx == n)
-        steps[tasks] = cache[(n, tuple(tasks))][1]
-    return SlotSolution(best_idx, steps, float(best_value), "optimal", elapsed, float(best_value))
+            cache[key] = cache[key] if key in cache else _uav_best(instance, n, np.array(key[1]))
+            value += -np.inf if cache[key] is None else cache[key][0]
+        best = (value, idx) if value > best[0] else best
+    ok = best[0] > -np.inf
+    return SlotSolution(best[1], best_steps(instance, best[1]) if ok else np.full(n_sen, np.nan),
+                        float(best[0]), "optimal" if ok else "infeasible",
+                        time.perf_counter() - start, float(best[0]))
 
 
 class _Program:
     """A MILP ``min c.x`` assembled from blocks of variables and rows (sparse, vectorised)."""
 
     def __init__(self) -> None:
-        self.size, self.rows = 0, 0
-        self.cols: list[list] = [[], [], [], []]  # lb, ub, cost, integrality
-        self.entries: list[list] = [[], [], [], [], []]  # row, col, value, row lb, row ub
+        self.size, self.rows, self.cols, self.entries = 0, 0, [[], [], [], []], [[], [], [], [], []]
 
     def var(self, shape, lb, ub, cost=0.0, integer=False) -> np.ndarray:
-        count = int(np.prod(shape))
         for store, value in zip(self.cols, (lb, ub, cost, float(integer))):
             store.append(np.broadcast_to(np.asarray(value, np.float64), shape).ravel())
-        self.size += count
-        return np.arange(self.size - count, self.size).reshape(shape)
+        self.size += int(np.prod(shape))
+        return np.arange(self.size - int(np.prod(shape)), self.size).reshape(shape)
 
     def add(self, terms, lb, ub, reduce: bool = False) -> None:
-        """Rows ``lb <= sum_j coef[k, j] var[idx[k, j]] <= ub``: one per element of the first
-        term's ``idx``, or with ``reduce`` one per element but summed over its last axis."""
-        shape = np.shape(terms[0][0])
-        count = int(np.prod(shape[:-1] if reduce else shape))
+        """Rows ``lb <= sum coef var[idx] <= ub`` per element of idx (``reduce``: last axis)."""
+        count = int(np.prod(np.shape(terms[0][0])[:-1] if reduce else np.shape(terms[0][0])))
         for idx, coef in terms:
-            idx = np.asarray(idx).reshape(count, -1)
-            self.entries[0].append(np.broadcast_to(np.arange(count)[:, None] + self.rows, idx.shape).ravel())
-            self.entries[1].append(idx.ravel())
-            self.entries[2].append(np.broadcast_to(np.asarray(coef, np.float64).reshape(
-                (count, -1) if np.ndim(coef) else (1, 1)), idx.shape).ravel())
-        self.entries[3].append(np.broadcast_to(np.asarray(lb, np.float64), (count,)))
-        self.entries[4].append(np.broadcast_to(np.asarray(ub, np.float64), (count,)))
+            coef = np.broadcast_to(np.asarray(coef, np.float64), np.shape(idx)).reshape(count, -1)
+            self.entries[0].append(np.repeat(np.arange(count) + self.rows, coef.shape[1]))
+            self.entries[1].append(np.asarray(idx).ravel())
+            self.entries[2].append(coef.ravel())
+        for store, value in zip(self.entries[3:], (lb, ub)):
+            store.append(np.broadcast_to(np.asarray(value, np.float64), (count,)))
         self.rows += count
 
     def solve(self, options: dict):
         lb, ub, cost, integ = (np.concatenate(c) for c in self.cols)
         row, col, val, rlb, rub = (np.concatenate(e) for e in self.entries)
-        matrix = csr_array((val, (row, col)), shape=(self.rows, self.size))
-        return milp(cost, integrality=integ, bounds=Bounds(lb, ub),
-                    constraints=LinearConstraint(matrix, rlb, rub), options=options)
+        return milp(cost, integrality=integ, bounds=Bounds(lb, ub), options=options,
+                    constraints=LinearConstraint(csr_array((val, (row, col)), shape=(
+                        self.rows, self.size)), rlb, rub))
 
 
-def _level_bounds(inst: SlotInstance) -> tuple[np.ndarray, np.ndarray]:
-    """``[N, R]`` tight bounds L_{n,m} <= D_n <= U_{n,m} on the makespan of m = 1..R tasks."""
-    t, f, budget = inst.transmit_time, inst.frequency[:, None], inst.step_budget
-    t_hi = np.cumsum(-np.sort(-t, axis=1), axis=1)
-    if inst.allocation == "normalized":
-        return np.cumsum(np.sort(t, axis=1), axis=1) + budget / f, t_hi + budget / f
-    low = np.cumsum(np.sort(t + inst.s_min / f, axis=1), axis=1)
-    high = np.cumsum(-np.sort(-(t + inst.s_max[None, :] / f), axis=1), axis=1)
-    return low, np.minimum(high, t_hi + budget / f)
-
-
-def _build(inst: SlotInstance) -> tuple[_Program, np.ndarray, np.ndarray]:
-    """The MILP of ``docs/optimum.md`` (minimising minus the objective); returns (x, S)."""
-    n_uav, n_sen, inf = inst.num_uavs, inst.num_sensors, np.inf
+def _build(inst: SlotInstance, keep: np.ndarray) -> tuple[_Program, np.ndarray, np.ndarray]:
+    """The MILP of ``docs/optimum.md`` (min -objective, counts k_n = m only where keep)."""
+    n_uav, n_sen, inf, shape = inst.num_uavs, inst.num_sensors, np.inf, inst.rate.shape
     t, f, slope, budget = inst.transmit_time, inst.frequency[:, None], inst.slope, inst.step_budget
-    phi1, phi2, dmax = inst.phi_fidelity, inst.phi_delay, inst.deadline
-    norm, per_task = inst.allocation == "normalized", inst.delay == "per_task"
-    shape, prog = (n_uav, n_sen), _Program()
-    x_cost = phi2 * t if per_task else 0.0
-    if not norm:  # F_r = slope_r (S_r - S_min): linear on the box S_min x <= S <= S_max x
-        x_cost = x_cost + phi1 * slope * inst.s_min
-    x = prog.var(shape, 0.0, 1.0, x_cost, integer=True)
-    prog.add([(x.T, 1.0)], 1.0, 1.0, reduce=True)  # C1 with equality
-    s_cost = phi2 / f if per_task else 0.0
-    s_max = np.broadcast_to(inst.s_max, shape)
-    if norm:
-        steps = prog.var(shape, 0.0, budget, s_cost)
-        fid = prog.var(shape, 0.0, np.broadcast_to(inst.f_max, shape), -phi1)
-        on = x if inst.s_min == 0.0 else prog.var(shape, 0.0, 1.0, integer=True)
-        if on is not x:  # on = 1: S >= S_min may give fidelity; on = 0: F = 0
-            prog.add([(on, 1.0), (x, -1.0)], -inf, 0.0)
-        prog.add([(steps, 1.0), (x, -budget)], -inf, 0.0)
-        prog.add([(fid, 1.0), (on, -np.broadcast_to(inst.f_max, shape))], -inf, 0.0)
-        prog.add([(fid, 1.0), (steps, -np.broadcast_to(slope, shape)),
-                  (on, np.broadcast_to(slope * inst.s_min, shape))], -inf, 0.0)
-        fid_terms = [(fid.T, 1.0)]
+    (phi1, phi2, dmax), s_min, prog = inst._weights, inst.s_min, _Program()
+    norm, span = inst.allocation == "normalized", inst.delay == "makespan"
+    x = prog.var(shape, 0, 1, (0 if span else phi2 * t) + (0 if norm else phi1 * slope * s_min), 1)
+    prog.add([(x.T, 1.0)], 1, 1, reduce=True)  # C1: each task offloaded to exactly one UAV
+    if span:  # one-hot count u[n, m]; copy x3[n, l, r] = x[n, r] u[n, lev[n, l]] per level
+        width = max(1, keep[:, 1:].sum(1).max())  # levels per UAV, padded with dummies 0
+        lev = np.array([np.r_[np.flatnonzero(k) + 1, [0] * (width - k.sum())] for k in keep[:, 1:]],
+                       dtype=int)
+        u = prog.var(keep.shape, 0, keep, np.arange(n_sen + 1) * phi2 * budget / f * norm, 1)
+        prog.add([(u, 1.0)], 1, 1, reduce=True)
+        ul, real = u[np.arange(n_uav)[:, None], lev][..., None], (lev > 0)[..., None]
+        x3 = prog.var(lev.shape + (n_sen,), 0, real, lev[..., None] * phi2 * t[:, None, :])
+        prog.add([(x3.transpose(0, 2, 1), 1.0), (x[..., None], -1.0)], 0, 0, reduce=True)
+        prog.add([(x3, 1.0), (ul, -lev[..., None])], 0, 0, reduce=True)  # m copies at level m
+        prog.add([(x3, 1.0), (np.broadcast_to(ul, x3.shape), -1.0)], -inf, 0)  # x3 <= u
+        late = prog.var(lev.shape, 0, inf, lev)  # e >= D_{n,m} - D^max u
+        delay = [(late[..., None], 1), (x3, -t[:, None]), (ul, dmax - budget / f[..., None] * norm)]
     else:
-        steps = prog.var(shape, 0.0, s_max, s_cost - phi1 * slope)
-        prog.add([(steps, 1.0), (x, -s_max)], -inf, 0.0)
-        if inst.s_min > 0.0:
-            prog.add([(steps, 1.0), (x, -inst.s_min)], 0.0, inf)
-        if inst.s_max.sum() > budget:  # C3, unless no UAV can exceed it
-            prog.add([(steps, 1.0)], -inf, budget, reduce=True)
-        fid_terms = [(steps.T, np.broadcast_to(slope[:, None], (n_sen, n_uav))),
-                     (x.T, np.broadcast_to(-(slope * inst.s_min)[:, None], (n_sen, n_uav)))]
-    if inst.f_min > 0.0:  # p_r >= F_min - F_r
-        prog.add([(prog.var((n_sen, 1), 0.0, inf, 1.0), 1.0)] + fid_terms, inst.f_min, inf, reduce=True)
-    if per_task:
-        if norm:  # y_n = 1 iff UAV n has a task; it then spends exactly S_n
-            active = prog.var(n_uav, 0.0, 1.0, integer=True)
-            prog.add([(x, 1.0), (np.broadcast_to(active[:, None], shape), -1.0)], -inf, 0.0)
-            prog.add([(active[:, None], 1.0), (x, -1.0)], -inf, 0.0, reduce=True)
-            prog.add([(steps, 1.0), (active[:, None], -budget)], 0.0, 0.0, reduce=True)
-        late = prog.var(shape, 0.0, inf, 1.0)  # e_{n,r} >= t x + S / f - D^max x
-        prog.add([(late, 1.0), (x, dmax - t), (steps, np.broadcast_to(-1.0 / f, shape))], 0.0, inf)
-        return prog, x, steps
-    # makespan: one-hot count u_{n,m}; D_{n,m} = D_n if k_n = m else 0 (disaggregation)
-    count = np.arange(n_sen + 1, dtype=np.float64)
-    low, high = _level_bounds(inst)
-    level = np.broadcast_to(count[1:], shape)
-    u = prog.var((n_uav, n_sen + 1), 0.0, 1.0, integer=True)
-    prog.add([(u, 1.0)], 1.0, 1.0, reduce=True)
-    prog.add([(u, np.broadcast_to(count, u.shape)), (x, -1.0)], 0.0, 0.0, reduce=True)
-    span = prog.var(shape, 0.0, high, phi2 * level)
-    prog.add([(span, 1.0), (u[:, 1:], -high)], -inf, 0.0)
-    prog.add([(span, 1.0), (u[:, 1:], -low)], 0.0, inf)
-    late = prog.var(shape, 0.0, np.maximum(high - dmax, 0.0), level)
-    prog.add([(late, 1.0), (span, -1.0), (u[:, 1:], dmax)], 0.0, inf)
-    link = [(span, 1.0), (x, -t)]
-    if norm:
-        link.append((u[:, 1:], -budget / np.broadcast_to(f, shape)))
-        prog.add([(steps, 1.0), (u[:, 1:], -budget)], 0.0, 0.0, reduce=True)
-    else:
-        link.append((steps, np.broadcast_to(-1.0 / f, shape)))
-    prog.add(link, 0.0, 0.0, reduce=True)
+        x3, lev, real = x[:, None, :], np.ones((n_uav, 1)), True
+        late = prog.var(shape, 0, inf, 1.0)  # e >= t x + S / f - D^max x
+        delay = [(late, 1.0), (x, dmax - t)]
+    if norm:  # eq. 20: a UAV with tasks spends exactly S_n; F <= F_max x, F <= slope S
+        steps, fid = prog.var(shape, 0, budget, phi2 / f * (not span)), prog.var(
+            shape, 0, inst.f_max, -phi1)
+        prog.add([(steps, 1.0), (x, -budget)], -inf, 0)
+        prog.add([(fid, 1.0), (steps, -slope)], -inf, 0)
+        if span:  # sum_r S = S_n (1 - u[n, 0])
+            prog.add([(steps, 1.0), (u[:, :1], budget)], budget, budget, reduce=True)
+        else:  # sum_r S = S_n y_n with x <= y_n: y_n = 1 iff UAV n has a task (else S = 0)
+            active = prog.var((n_uav, 1), 0, 1)
+            prog.add([(x, 1.0), (np.broadcast_to(active, shape), -1.0)], -inf, 0)
+            prog.add([(steps, 1.0), (active, -budget)], 0, 0, reduce=True)
+            delay.append((steps, -1.0 / f))
+        fid_terms, steps = [(fid.T, 1.0)], steps[:, None, :]
+    else:  # S_min x3 <= S <= S_max x3 per copy; F = slope (S - S_min) is linear
+        steps = prog.var(x3.shape, 0, real * inst.s_max, lev[..., None] * phi2 / f[..., None]
+                         - phi1 * slope)
+        prog.add([(steps, 1.0), (x3, -inst.s_max)], -inf, 0)
+        prog.add([(steps, 1.0), (x3, -s_min)], 0, inf)
+        prog.add([(steps.reshape(n_uav, -1), 1.0)], -inf, budget, reduce=True)  # C3
+        delay.append((steps if span else steps[:, 0], -1.0 / (f[..., None] if span else f)))
+        fid_terms = [(steps.transpose(2, 0, 1).reshape(n_sen, -1), slope[:, None]),
+                     (x.T, -(slope * s_min)[:, None])]
+    prog.add(delay, 0, inf, reduce=span)
+    if inst.f_min > 0:  # p_r >= F_min - F_r
+        prog.add([(prog.var((n_sen, 1), 0, inf, 1.0), 1.0)] + fid_terms, inst.f_min, inf, True)
     return prog, x, steps
 
 
+def _level_bounds(inst: SlotInstance, lam: np.ndarray) -> np.ndarray:
+    """``[N, R+1]`` Lagrangian upper bounds on any solution with k_n = m (makespan; docs)."""
+    n_uav, n_sen, t, f = inst.num_uavs, inst.num_sensors, inst.transmit_time, inst.frequency
+    if inst.allocation == "normalized":  # fidelity at most F_max; inference time S_n / f_n
+        gain, dur = inst.phi_fidelity * inst.f_max[:, None], t[..., None]
+        const = inst.step_budget / f
+    else:  # without the F_min penalty (still a bound) a task's best steps are S_min or S_max
+        cand = np.stack([np.full(n_sen, inst.s_min), inst.s_max], 1)
+        gain = inst.phi_fidelity * inst.slope[:, None] * (cand - inst.s_min)
+        dur, const = t[..., None] + cand / f[:, None, None], np.zeros(n_uav)
+    m, diag = np.arange(1.0, n_sen + 1), np.arange(n_sen)
+    def level(nu):  # a valid bound for any nu in [0, m]: the m best tasks at prices lam
+        w = (gain - (inst.phi_delay * m + nu)[..., None, None] * dur[:, None]).max(-1) - lam
+        best = np.cumsum(-np.sort(-w, axis=-1), axis=-1)[:, diag, diag]
+        return best + nu * inst.deadline - (inst.phi_delay * m + nu) * const[:, None]
+    value = np.min([level(np.full((n_uav, 1), c) * m) for c in np.linspace(0, 1, 9)], axis=0)
+    value, others = np.concatenate([np.zeros((n_uav, 1)), value], 1), []
+    shift = np.arange(n_sen + 1)[:, None] - np.arange(n_sen + 1)  # j - k
+    for n in range(n_uav):  # best total of the other UAVs with j tasks (max-plus convolutions)
+        acc = np.r_[0.0, np.full(n_sen, -np.inf)]
+        for q in np.delete(value, n, axis=0):
+            acc = np.where(shift >= 0, acc[shift] + q, -np.inf).max(1)
+        others.append(acc[::-1])
+    return lam.sum() + value + np.array(others)
+
+
+def _incumbent(inst: SlotInstance):
+    """(value, uav_index, steps) and level bounds by transportation LPs at guessed counts."""
+    n_uav, n_sen, f = inst.num_uavs, inst.num_sensors, inst.frequency[:, None]
+    count = np.full(n_uav, n_sen // n_uav) + (np.arange(n_uav) < n_sen % n_uav)
+    late, best, bound = np.ones(n_uav), (-np.inf, None, None), np.inf
+    rows = np.vstack([np.tile(np.eye(n_sen), n_uav), np.kron(np.eye(n_uav), np.ones(n_sen))])
+    for _ in range(4):
+        coef, steps = ((inst.phi_delay + late) * count)[:, None], 0.0
+        if inst.allocation == "clipped":  # bang-bang steps at this count
+            steps = np.where(inst.phi_fidelity * inst.slope * f > coef, inst.s_max, inst.s_min)
+        value = inst.phi_fidelity * inst.slope * (steps - inst.s_min) - coef * (
+            inst.transmit_time + steps / f)
+        res = linprog(-value.ravel(), A_eq=rows, b_eq=np.r_[np.ones(n_sen), count], bounds=(0, 1))
+        idx = res.x.reshape(n_uav, n_sen).argmax(0)
+        bound = np.minimum(bound, _level_bounds(inst, -res.eqlin.marginals[:n_sen]))
+        steps = best_steps(inst, idx)
+        if steps is not None and evaluate_assignment(inst, idx, steps) > best[0]:
+            best = (evaluate_assignment(inst, idx, steps), idx, steps)
+        if bound.argmax(1).sum() != n_sen or np.array_equal(bound.argmax(1), count):
+            break
+        count = bound.argmax(1)
+        late = np.bincount(idx, inst.transmit_time[idx, np.arange(n_sen)] + (
+            0.0 if steps is None else steps) / inst.frequency[idx], n_uav) > inst.deadline
+    return best, bound
+
+
 def solve_slot(instance: SlotInstance, *, time_limit: float | None = None,
-               mip_rel_gap: float = 1e-9) -> SlotSolution:
+               prune: bool = True) -> SlotSolution:
     """The exact optimum of one slot: the MILP of ``docs/optimum.md`` solved by HiGHS.
 
-    Args:
-        instance: the slot.
-        time_limit: HiGHS's wall-clock limit (s); on expiry the incumbent is returned with
-            status ``"time_limit"``.
-        mip_rel_gap: HiGHS's relative optimality gap (default 1e-9: exact in practice).
+    Args: instance: the slot. time_limit: HiGHS's limit (s); then the best decision found.
+        prune: (makespan) drop the counts k_n that a Lagrangian bound proves worse (exact).
 
-    Examples:
-        >>> inst = SlotInstance(rate=[[1e5, 1e5], [1e5, 1e5]], data_bits=[0.0, 0.0],
-        ...                     frequency=[100.0, 100.0], s_max=[500.0, 500.0],
-        ...                     f_max=[100.0, 100.0])
-        >>> sol = solve_slot(inst)
-        >>> sorted(sol.uav_index.tolist()), round(sol.objective, 6), sol.status
-        ([0, 1], 150.0, 'optimal')
+    >>> inst = SlotInstance([[1e5] * 2] * 2, [0.0] * 2, [100.0] * 2, [500.0] * 2, [100.0] * 2)
+    >>> sol = solve_slot(inst)  # one task per UAV: 2 * (100 - 5 * 500 / 100)
+    >>> sorted(sol.uav_index.tolist()), round(sol.objective, 6), sol.status
+    ([0, 1], 150.0, 'optimal')
     """
-    start = time.perf_counter()
-    prog, x, steps = _build(instance)
-    options = {"mip_rel_gap": mip_rel_gap, "disp": False}
-    if time_limit is not None:
-        options["time_limit"] = float(time_limit)
-    res = prog.solve(options)
-    elapsed = time.perf_counter() - start
+    start, n_sen, norm = time.perf_counter(), instance.num_sensors, instance.allocation[0] == "n"
+    keep = np.ones((instance.num_uavs, n_sen + 1), dtype=bool)
+    best, bound = (-np.inf, np.full(n_sen, -1), np.full(n_sen, np.nan)), np.full(keep.shape, np.inf)
+    if prune and instance.delay == "makespan":
+        found, bound = _incumbent(instance)
+        if found[1] is not None:  # keep the counts that may beat it, and its own
+            best, keep = found, bound >= found[0] - 1e-9 * max(1.0, abs(found[0]))
+            keep[np.arange(len(keep)), np.bincount(found[1], minlength=len(keep))] = True
+    prog, x, steps = _build(instance, keep)
+    limit = {} if time_limit is None else {
+        "time_limit": max(1e-3, time_limit + start - time.perf_counter())}
+    res = prog.solve({"mip_rel_gap": 1e-9, "disp": False, **limit})
     status = {0: "optimal", 1: "time_limit", 2: "infeasible"}.get(res.status, res.message)
-    logger.debug("slot N=%d R=%d: %s in %.1f ms", instance.num_uavs, instance.num_sensors,
-                 status, 1e3 * elapsed)
-    bound = -float(getattr(res, "mip_dual_bound", np.nan) or np.nan)
-    if res.x is None:
-        n_sen = instance.num_sensors
-        value = -np.inf if status == "infeasible" else np.nan
-        return SlotSolution(np.full(n_sen, -1), np.full(n_sen, np.nan), value, status, elapsed, bound)
-    uav_index = res.x[x].argmax(axis=0)
-    chosen = res.x[steps][uav_index, np.arange(instance.num_sensors)]
-    high = instance.s_max if instance.allocation == "clipped" else np.inf
-    chosen = np.clip(chosen, instance.s_min if instance.allocation == "clipped" else 0.0, high)
-    return SlotSolution(uav_index, chosen, -float(res.fun), status, elapsed, bound)
+    if res.x is not None and -res.fun >= best[0]:
+        idx = res.x[x].argmax(axis=0)
+        taken = res.x[steps].sum(axis=1)[idx, np.arange(n_sen)]
+        best = (-res.fun, idx, np.clip(taken, 0 if norm else instance.s_min,
+                                       np.inf if norm else instance.s_max))
+    elapsed, dual = time.perf_counter() - start, getattr(res, "mip_dual_bound", None)
+    logger.debug("slot N=%d R=%d: %s in %.1f ms, %d of %d counts kept", instance.num_uavs, n_sen,
+                 status, 1e3 * elapsed, keep.sum(), keep.size)
+    dual = -dual if dual is not None and np.isfinite(dual) else bound.max(1).min()  # or the UBs
+    return SlotSolution(best[1], best[2], float(best[0]), status, elapsed,
+                        float(np.fmax(dual, bound[~keep].max(initial=-np.inf))))
