@@ -7,6 +7,7 @@ starts, with a :class:`ValueError` naming the key and the value.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Literal, Mapping
 
@@ -113,17 +114,20 @@ class ITDTConfig:
             value = getattr(self, name)
             if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 2:
                 raise ValueError(f"{name} must be a (low, high) pair, got {value!r}")
+            if any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in value):
+                raise ValueError(f"{name} must be a pair of numbers, got {value!r}")
             object.__setattr__(self, name, (float(value[0]), float(value[1])))
         self._validate()
 
     def _validate(self) -> None:
         for name in _POSITIVE_INTS:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value <= 0:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            object.__setattr__(self, name, int(value))
         for name in _POSITIVE_FLOATS + _NON_NEGATIVE_FLOATS + _FINITE_FLOATS:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ValueError(f"{name} must be a number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value!r}")
@@ -131,6 +135,7 @@ class ITDTConfig:
                 raise ValueError(f"{name} must be positive, got {value!r}")
             if name in _NON_NEGATIVE_FLOATS and value < 0:
                 raise ValueError(f"{name} must be non-negative, got {value!r}")
+            object.__setattr__(self, name, float(value))
         for name, kind in _RANGES.items():
             low, high = getattr(self, name)
             if not (math.isfinite(low) and math.isfinite(high)):

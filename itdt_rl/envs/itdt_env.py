@@ -13,8 +13,18 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from itdt_rl.envs.config import ITDTConfig
-from itdt_rl.envs.observation import STATE_KEYS, UAVObservation, sensor_observation
-from itdt_rl.envs.physics import evaluate_slot, move_uavs, offloading_decision
+from itdt_rl.envs.observation import (
+    STATE_KEYS,
+    UAVObservation,
+    _uav_observation,
+    sensor_observation,
+)
+from itdt_rl.envs.physics import (
+    _evaluate_slot,
+    move_uavs,
+    offloading_decision,
+    own_squared_distance,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -46,10 +56,14 @@ class ITDTEnv(EnvBase):
 
     The UAV observation depends on the sensors' actions of the same slot, so it is not an
     output of ``reset`` or ``step``: it is declared in the state spec, built by
-    :class:`~itdt_rl.envs.observation.UAVObservation` in a policy pipeline, and filled in
-    again by :meth:`_step` with the same module (a policy may not have built it, e.g.
+    :class:`~itdt_rl.envs.observation.UAVObservation` in a policy pipeline, and built
+    again by :meth:`_step` with the same builder (a policy may not have built it, e.g.
     random actions), so every stored transition carries the UAV observation that matches
     its sensor actions.
+
+    Throughput: every operation is batched over the B environments and the agents, with
+    no Python loop over either; ``benchmarks/env_throughput.py`` measures it (and
+    :func:`itdt_rl.utils.performance.keep_freed_memory` is worth calling at large B).
 
     Args:
         config: the environment config (default: the spec's defaults).
@@ -78,9 +92,13 @@ class ITDTEnv(EnvBase):
         seed: int | None = None,
         device: torch.device | str = "cpu",
     ) -> None:
-        batch_size = torch.Size(batch_size)
-        if len(batch_size) != 1 or batch_size[0] <= 0:
-            raise ValueError(f"batch_size must be [B] with B > 0, got {list(batch_size)}")
+        try:
+            shape = torch.Size(batch_size)
+        except TypeError:
+            shape = None
+        if shape is None or isinstance(batch_size, str) or len(shape) != 1 or shape[0] <= 0:
+            raise ValueError(f"batch_size must be [B] with B > 0, got {batch_size!r}")
+        batch_size = shape
         super().__init__(batch_size=batch_size, device=device)
         self.config = config if config is not None else ITDTConfig()
         self.uav_observation = UAVObservation(self.config)
@@ -182,7 +200,8 @@ class ITDTEnv(EnvBase):
     def _uniform(self, bounds: tuple[float, float], *shape: int) -> torch.Tensor:
         low, high = bounds
         u = torch.rand(*self.batch_size, *shape, generator=self._generator, device=self.device)
-        return low + (high - low) * u
+        # The clamp keeps float32 rounding from stepping past `high` (observations <= 1).
+        return u.mul_(high - low).add_(low).clamp_(low, high)
 
     def _draw_data_size(self) -> torch.Tensor:
         return self._uniform(self.config.data_size_kb, self.config.num_sensors) * (
@@ -205,12 +224,9 @@ class ITDTEnv(EnvBase):
             "uav_position": self._uniform((0.0, l), n, 2),
             "frequency": self._uniform(cfg.uav_frequency, n),
         }
-        if partial:
-            keep = ~reset_mask.reshape(b)
-            for name, key in STATE_KEYS.items():
-                old = tensordict.get(key)
-                mask = keep.reshape(b, *([1] * (old.dim() - 1)))
-                state[name] = torch.where(mask, old, state[name])
+        # A partial reset returns fresh values for every env: EnvBase.reset keeps the
+        # non-reset envs' entries of its input (``_update_during_reset``), and the input
+        # that ``_reset`` sees may hold the "_reset" mask alone (``maybe_reset``).
         zeros = torch.zeros(b, r, device=self.device)
         out = self._output(state, slot=torch.zeros(b, 1, dtype=torch.int64, device=self.device))
         for name, group in DIAGNOSTICS.items():
@@ -241,16 +257,20 @@ class ITDTEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.config
         state = {name: tensordict.get(key) for name, key in STATE_KEYS.items()}
-        sensor_action = tensordict.get(("sensor", "action"))
-        uav_action = tensordict.get(("uav", "action")).clamp(-1.0, 1.0)
-        uav_index = offloading_decision(sensor_action)
+        uav_action = tensordict.get(("uav", "action"))
+        uav_index = offloading_decision(tensordict.get(("sensor", "action")))
+        squared = own_squared_distance(
+            state["uav_position"], state["sensor_position"], uav_index, cfg.altitude
+        )
         # Always (re)build the UAV observation of this slot with the shared builder: a
         # policy may not have built it (random actions), and step_mdp carries the previous
         # slot's one over, so only a rebuild keeps every transition consistent.
-        self.uav_observation(tensordict, uav_index=uav_index)
-
-        outcome = evaluate_slot(
-            sensor_action, uav_action, config=cfg, uav_index=uav_index, **state
+        tensordict.set(
+            ("uav", "observation"), _uav_observation(uav_index, squared, config=cfg, **state)
+        )
+        outcome = _evaluate_slot(
+            uav_index, squared, uav_action, state["frequency"], state["data_size"],
+            state["s_max"], state["f_max"], cfg,
         )
         next_state = dict(state)
         next_state["uav_position"] = move_uavs(uav_action, state["uav_position"], cfg)

@@ -7,9 +7,20 @@ the environment fills it in with the same function, and every policy pipeline ca
 between the sensor actors and the UAV actors.
 
 Every feature is divided by the upper end of its configured range (positions by l,
-distances by the area's largest 3-D distance), so observations lie in [0, 1].
+distances by the area's largest 3-D distance, clipped at 1), so observations lie in
+[0, 1] for every state the environment can reach.
+
+How it is built (CPU throughput at large B): the per-sensor features are first written
+as contiguous feature rows ``[K, *B, R]`` (vectorized, one pass each). The sensor
+observation lays them out agent-major with one matrix product by a 0/1 placement matrix,
+which writes every output row once (exact: each entry is one feature times 1), instead
+of one strided pass over the whole output per feature. The UAV observation starts from
+zeros and receives each sensor's features at its own UAV with one ``scatter_``, since a
+sensor appears in exactly one UAV's observation.
 """
 from __future__ import annotations
+
+import functools
 
 import torch
 from tensordict import TensorDictBase
@@ -17,7 +28,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
 
 from itdt_rl.envs.config import ITDTConfig
-from itdt_rl.envs.physics import assignment_matrix, distances, offloading_decision
+from itdt_rl.envs.physics import offloading_decision, own_squared_distance
 
 #: The environment-state keys that observations are built from.
 STATE_KEYS = {
@@ -34,28 +45,39 @@ def _scale(high: float) -> float:
     return high if high > 0 else 1.0
 
 
-def _write_sensor_features(
-    out: Tensor,
-    sensor_position: Tensor,
-    data_size: Tensor,
-    s_max: Tensor,
-    f_max: Tensor,
+def _write_sensor_rows(
+    rows: Tensor, sensor_position: Tensor, data_size: Tensor, s_max: Tensor, f_max: Tensor,
     config: ITDTConfig,
 ) -> None:
-    """Writes a sensor's own normalized features into ``out[..., 0:5]``."""
-    data_high = config.data_size_kb[1] * config.bits_per_kb
-    torch.mul(s_max, 1.0 / _scale(config.sensor_max_steps[1]), out=out[..., 0])
-    torch.mul(f_max, 1.0 / _scale(config.sensor_max_fidelity[1]), out=out[..., 1])
-    torch.mul(sensor_position, 1.0 / config.area_size, out=out[..., 2:4])
-    torch.mul(data_size, 1.0 / _scale(data_high), out=out[..., 4])
+    """Writes the normalized ``[S^max, F^max, x_r, y_r, s_r,t]`` into ``rows[0:5]``."""
+    torch.div(s_max, _scale(config.sensor_max_steps[1]), out=rows[0])
+    torch.div(f_max, _scale(config.sensor_max_fidelity[1]), out=rows[1])
+    torch.div(sensor_position[..., 0], config.area_size, out=rows[2])
+    torch.div(sensor_position[..., 1], config.area_size, out=rows[3])
+    torch.div(data_size, _scale(config.data_size_kb[1] * config.bits_per_kb), out=rows[4])
 
 
-def _uav_features(uav_position: Tensor, frequency: Tensor, config: ITDTConfig) -> Tensor:
-    """A UAV's normalized ``[x_n, y_n, f_n]``, ``[*B, N, 3]``."""
-    return torch.cat(
-        (uav_position / config.area_size, (frequency / config.uav_frequency[1]).unsqueeze(-1)),
-        dim=-1,
-    )
+def _write_uav_features(
+    out: Tensor, uav_position: Tensor, frequency: Tensor, config: ITDTConfig
+) -> None:
+    """Writes a UAV's normalized ``[x_n, y_n, f_n]`` into ``out[..., 0:3]``."""
+    torch.div(uav_position, config.area_size, out=out[..., 0:2])
+    torch.div(frequency, config.uav_frequency[1], out=out[..., 2])
+
+
+@functools.lru_cache(maxsize=32)
+def _placement(columns: tuple[int, ...], width: int, dtype, device) -> Tensor:
+    """The 0/1 matrix ``[len(columns), width]`` that puts feature row k at ``columns[k]``."""
+    matrix = torch.zeros(len(columns), width, dtype=dtype, device=device)
+    matrix[torch.arange(len(columns)), torch.tensor(columns)] = 1.0
+    return matrix
+
+
+def _lay_out(rows: Tensor, columns: tuple[int, ...], width: int) -> Tensor:
+    """``out[..., columns[k]] = rows[k]``, zeros elsewhere: ``[*B, R, width]``."""
+    placement = _placement(columns, width, rows.dtype, rows.device)
+    out = torch.mm(rows.reshape(rows.shape[0], -1).t(), placement)
+    return out.view(*rows.shape[1:], width)
 
 
 def sensor_observation(
@@ -82,13 +104,19 @@ def sensor_observation(
     *batch, r, _ = sensor_position.shape
     n = uav_position.shape[-2]
     per = 4 if config.distance_features else 3
-    out = sensor_position.new_empty(*batch, r, 5 + per * n)
-    _write_sensor_features(out, sensor_position, data_size, s_max, f_max, config)
-    per_uav = out[..., 5:].unflatten(-1, (n, per))  # [*B, R, N, per]
-    per_uav[..., :3] = _uav_features(uav_position, frequency, config).unsqueeze(-3)
-    if config.distance_features:
-        dist = distances(uav_position, sensor_position, config.altitude)  # [*B, N, R]
-        torch.mul(dist.transpose(-1, -2), 1.0 / config.max_distance, out=per_uav[..., 3])
+    rows = sensor_position.new_empty(5 + (n if config.distance_features else 0), *batch, r)
+    if config.distance_features:  # rows 5.. = d_{n,r} / d_max, [N, *B, R]
+        sx, sy = rows[2].copy_(sensor_position[..., 0]), rows[3].copy_(sensor_position[..., 1])
+        d = torch.sub(uav_position[..., 0].movedim(-1, 0).unsqueeze(-1), sx, out=rows[5:])
+        dy = torch.sub(uav_position[..., 1].movedim(-1, 0).unsqueeze(-1), sy)
+        d.square_().addcmul_(dy, dy).add_(config.altitude**2)
+        d.sqrt_().div_(config.max_distance).clamp_max_(1.0)
+    _write_sensor_rows(rows, sensor_position, data_size, s_max, f_max, config)
+    columns = (0, 1, 2, 3, 4) + tuple(5 + per * i + 3 for i in range(n if per == 4 else 0))
+    out = _lay_out(rows, columns, 5 + per * n)
+    uav = sensor_position.new_zeros(*batch, 1, n, per)  # [x_n, y_n, f_n, 0] for every r
+    _write_uav_features(uav, uav_position.unsqueeze(-3), frequency.unsqueeze(-2), config)
+    out[..., 5:].add_(uav.flatten(-2))
     return out
 
 
@@ -120,22 +148,44 @@ def uav_observation(
         tensor([[0.0000, 0.0000, 0.2500, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000],
                 [0.0000, 0.0000, 1.0000, 1.0000, 0.5000, 0.5000, 0.5000, 0.0000, 1.0000]])
     """
+    if uav_index is None:
+        uav_index = offloading_decision(sensor_action)
+    squared = None
+    if config.distance_features:
+        squared = own_squared_distance(uav_position, sensor_position, uav_index, config.altitude)
+    return _uav_observation(
+        uav_index, squared, sensor_position, data_size, s_max, f_max, uav_position,
+        frequency, config,
+    )
+
+
+def _uav_observation(
+    uav_index: Tensor,
+    squared_distance: Tensor | None,
+    sensor_position: Tensor,
+    data_size: Tensor,
+    s_max: Tensor,
+    f_max: Tensor,
+    uav_position: Tensor,
+    frequency: Tensor,
+    config: ITDTConfig,
+) -> Tensor:
+    """:func:`uav_observation` given n(r) and (with distance features) d^2_{n(r),r}."""
     *batch, r, _ = sensor_position.shape
     n = uav_position.shape[-2]
     per = 7 if config.distance_features else 6
-    if uav_index is None:
-        uav_index = offloading_decision(sensor_action)
-    alpha = assignment_matrix(uav_index, n)  # [*B, N, R]
-    own = sensor_position.new_empty(*batch, r, per)  # the features if offloaded to n
-    own[..., 0] = 1.0
-    _write_sensor_features(own[..., 1:], sensor_position, data_size, s_max, f_max, config)
-    out = sensor_position.new_empty(*batch, n, 3 + per * r)
-    out[..., :3] = _uav_features(uav_position, frequency, config)
-    per_sensor = out[..., 3:].unflatten(-1, (r, per))  # [*B, N, R, per], a view of out
-    torch.mul(own.unsqueeze(-3), alpha.unsqueeze(-1), out=per_sensor)
+    rows = sensor_position.new_empty(per, *batch, r)  # alpha, S, F, x, y, s[, d]
+    rows[0].fill_(1.0)
+    _write_sensor_rows(rows[1:], sensor_position, data_size, s_max, f_max, config)
     if config.distance_features:
-        dist = distances(uav_position, sensor_position, config.altitude)
-        per_sensor[..., 6] = dist.mul_(alpha).mul_(1.0 / config.max_distance)
+        torch.sqrt(squared_distance, out=rows[6])
+        rows[6].div_(config.max_distance).clamp_max_(1.0)
+    own = rows.movedim(0, -1).unsqueeze(-3)  # [*B, 1, R, per] (a strided view of the rows)
+    out = sensor_position.new_zeros(*batch, n, 3 + per * r)
+    _write_uav_features(out, uav_position, frequency, config)
+    per_sensor = out[..., 3:].unflatten(-1, (r, per))  # [*B, N, R, per], a view of out
+    index = uav_index.unsqueeze(-2).unsqueeze(-1).expand(*batch, 1, r, per)
+    per_sensor.scatter_(-3, index, own)  # each sensor's row lands at its own UAV only
     return out
 
 
