@@ -124,6 +124,14 @@ def episode_rows(rollout, *, bound: bool = False) -> list[dict[str, float]]:
     Each row is :func:`itdt_rl.metrics.rollout_metrics` of that episode alone. With
     ``bound`` (the upper bound's rollout), ``return`` is the episode's summed bound,
     ``utility`` its mean per slot, and the other metrics are NaN (not meaningful).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=1, num_sensors=2, episode_length=3),
+        ...               batch_size=[2], seed=0)
+        >>> rows = episode_rows(env.rollout(3))
+        >>> len(rows), sorted(rows[0]) == sorted(["episode", *METRICS])
+        (2, True)
     """
     rows = []
     for i in range(rollout.batch_size[0]):

@@ -362,6 +362,11 @@ def episode_upper_bound(rollout: TensorDictBase, config: ITDTConfig, **kwargs) -
 
     Any policy's rollout of the same seeded episodes gives the same bound (the data do not
     depend on the actions); ``rollout["upper_bound"]`` is used where present.
+
+    >>> from itdt_rl.envs import ITDTEnv
+    >>> cfg = ITDTConfig(num_uavs=1, num_sensors=2, episode_length=2)
+    >>> episode_upper_bound(ITDTEnv(cfg, batch_size=[3], seed=0).rollout(2), cfg).shape
+    torch.Size([3])
     """
     if UPPER_BOUND_KEY in rollout:
         return rollout.get(UPPER_BOUND_KEY).squeeze(-1).double().sum(-1)

@@ -209,6 +209,7 @@ class ITDTEnv(EnvBase):
         )
 
     # ------------------------------------------------------------------ reset / step
+    @torch.no_grad()
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         cfg, (b,) = self.config, self.batch_size
         r, n, l = cfg.num_sensors, cfg.num_uavs, cfg.area_size
@@ -254,6 +255,7 @@ class ITDTEnv(EnvBase):
         out.set(("sensor", "observation"), sensor_observation(config=cfg, **state))
         return out
 
+    @torch.no_grad()  # the slot is not differentiable: a policy's graph stops here
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.config
         state = {name: tensordict.get(key) for name, key in STATE_KEYS.items()}

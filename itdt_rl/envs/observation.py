@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -42,7 +43,8 @@ STATE_KEYS = {
 
 
 def _scale(high: float) -> float:
-    return high if high > 0 else 1.0
+    """The divisor of a feature: its range's high end, or 1 where that is 0 in float32."""
+    return high if float(np.float32(high)) > 0 else 1.0
 
 
 def _write_sensor_rows(

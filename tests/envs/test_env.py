@@ -134,3 +134,14 @@ def test_sensor_observation_layout_is_exact_at_any_matmul_precision():
         assert torch.equal(sensor_observation(config=env.config, **state), exact)
     finally:
         torch.set_float32_matmul_precision(previous)
+
+
+def test_observations_finite_when_a_range_high_end_underflows_float32() -> None:
+    """A high end that is positive as a Python float but 0 in float32 (found by hypothesis:
+    sensor_max_fidelity=(0, 9.6e-246)) must not divide 0 by 0 in the observations."""
+    from itdt_rl.envs import ITDTConfig, ITDTEnv
+
+    cfg = ITDTConfig(num_uavs=1, num_sensors=1, sensor_max_fidelity=(0.0, 9.6e-246))
+    td = ITDTEnv(cfg, batch_size=[2], seed=0).rollout(2)
+    assert torch.isfinite(td["sensor", "observation"]).all()
+    assert torch.isfinite(td["next", "sensor", "observation"]).all()
