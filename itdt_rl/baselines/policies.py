@@ -1,13 +1,9 @@
 """Non-learned reference controllers of the ITDT environment, as TensorDict policies.
 
-Each reference reads the environment's tensordict of a batch of B environments (the
-state keys of :data:`~itdt_rl.envs.observation.STATE_KEYS` and ``"slot"``) and writes
-``("sensor", "action")``, ``("uav", "observation")`` (with the environment's own
-:class:`~itdt_rl.envs.observation.UAVObservation`) and ``("uav", "action")``, so it runs
-wherever a learned :class:`~itdt_rl.modules.policy.JointPolicy` runs (``env.rollout``,
-:func:`itdt_rl.metrics.evaluate_policy`). ``docs/references.md`` explains each rule:
-:class:`RandomPolicy`, :class:`GreedyPolicy`, :class:`SlotOptimumPolicy` (the exact
-per-slot optimum of :func:`solve_slot`) and :func:`upper_bound` / :class:`UpperBoundPolicy`.
+Each reads the state keys of a batch of B environments and writes ``("sensor",
+"action")``, ``("uav", "observation")`` (with the environment's own builder) and
+``("uav", "action")``, so it runs wherever a learned joint policy runs: random, greedy,
+the exact per-slot optimum (:func:`solve_slot`) and the upper bound (docs/references.md).
 """
 from __future__ import annotations
 
@@ -383,11 +379,8 @@ def make_baseline(name: str, config: ITDTConfig, seed: int = 0, *,
                   time_limit: float | None = None) -> TensorDictModuleBase:
     """The reference ``name`` of :data:`BASELINES` for ``config``.
 
-    Args:
-        name: ``"random"``, ``"greedy"``, ``"optimum"`` or ``"upper_bound"``.
-        config: the environment config.
-        seed: the random policy's seed (the others are deterministic).
-        time_limit: per-slot solver limit (s) of ``"optimum"`` and ``"upper_bound"``.
+    ``seed`` seeds the random policy (the others are deterministic); ``time_limit`` is
+    the per-slot solver limit (s) of ``"optimum"`` and ``"upper_bound"``.
 
     Examples:
         >>> type(make_baseline("greedy", ITDTConfig())).__name__
@@ -400,5 +393,6 @@ def make_baseline(name: str, config: ITDTConfig, seed: int = 0, *,
     if name not in BASELINES:
         raise ValueError(f"unknown baseline {name!r}; known: {list(BASELINES)}")
     kwargs = {"seed": seed} if name == "random" else {}
-    kwargs.update({"time_limit": time_limit} if name in ("optimum", "upper_bound") else {})
+    if name in ("optimum", "upper_bound"):
+        kwargs["time_limit"] = time_limit
     return BASELINES[name](config, **kwargs)
