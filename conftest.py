@@ -7,6 +7,9 @@
 - ```text blocks are output or diagrams, explicitly not run;
 - a block preceded by ``<!-- skip: next "reason" -->`` is skipped, and says why.
 tests/test_docs_blocks.py checks that no block has any other language.
+
+The blocks of one document share a namespace, so under pytest-xdist they must run in one
+worker: the test command uses ``--dist loadfile``.
 """
 from __future__ import annotations
 
