@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The reduced-budget version of scripts/run_experiments.sh that produced docs/results/
-# on the 2-core development machine (about 75 minutes with both cores). Every figure of
-# the paper, fewer seeds and grid points, and budgets of 16k-48k frames per run instead
+# on the 2-core development machine (about 65 minutes with both cores). Every figure of
+# the paper with the paper's grids, 1-2 seeds, and budgets of 16k-48k frames per run instead
 # of the paper's ~1e6; docs/results.md says what that means for each claim.
 #   bash scripts/run_results_small.sh
 set -euo pipefail
@@ -31,12 +31,12 @@ train fig4a 48000 seed=0,1
 refs fig4a
 train fig4b 48000 seed=0
 train fig4c 32000 seed=0
-train fig6a 16000 seed=0 env.num_uavs=3,5,10
-refs fig6a env.num_uavs=3,5,10
-train fig6b 16000 seed=0 env.num_sensors=20,40,80
-refs fig6b env.num_sensors=20,40,80
-train fig6c 16000 seed=0 "env.uav_frequency=[250,250],[1000,1000],[2000,2000]"
-refs fig6c "env.uav_frequency=[250,250],[1000,1000],[2000,2000]"
+train fig6a 16000 seed=0 env.num_uavs=3,5,7,10
+refs fig6a env.num_uavs=3,5,7,10
+train fig6b 16000 seed=0 env.num_sensors=20,40,60,80
+refs fig6b env.num_sensors=20,40,60,80
+train fig6c 16000 seed=0 "env.uav_frequency=[250,250],[500,500],[1000,1000],[2000,2000]"
+refs fig6c "env.uav_frequency=[250,250],[500,500],[1000,1000],[2000,2000]"
 train fig10 16000 seed=0
 
 mkdir -p "$RESULTS"
