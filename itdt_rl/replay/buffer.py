@@ -19,7 +19,7 @@ from torchrl.envs.transforms import Transform
 
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import STATE_KEYS, sensor_observation, uav_observation
-from itdt_rl.utils.config import from_mapping
+from itdt_rl.utils.config import from_mapping, positive_ints
 
 #: What a compact transition holds.
 STORED_KEYS = [
@@ -49,13 +49,7 @@ class ReplayConfig:
     batch_size: int = 256
 
     def __post_init__(self) -> None:
-        for name in ("capacity", "batch_size"):
-            value = getattr(self, name)
-            if isinstance(value, float) and value.is_integer():
-                value = int(value)
-                setattr(self, name, value)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ValueError(f"replay.{name} must be a positive integer, got {value!r}")
+        positive_ints(self, "replay", ("capacity", "batch_size"))
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> ReplayConfig:

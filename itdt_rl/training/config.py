@@ -8,7 +8,7 @@ from itdt_rl.algorithms import AlgoConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.builders import ModelConfig
 from itdt_rl.replay.buffer import ReplayConfig
-from itdt_rl.utils.config import from_mapping, to_container
+from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 
 
 @dataclass
@@ -50,14 +50,8 @@ class TrainConfig:
     progress: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("num_envs", "total_frames", "episodes_per_iteration", "eval_every",
-                     "eval_episodes", "checkpoint_every", "threads"):
-            value = getattr(self, name)
-            if isinstance(value, float) and value.is_integer():
-                value = int(value)
-                setattr(self, name, value)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ValueError(f"train.{name} must be a positive integer, got {value!r}")
+        positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
+                                      "eval_every", "eval_episodes", "checkpoint_every", "threads"))
         if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:
             raise ValueError(
                 "train.updates_per_iteration must be a non-negative integer, got "

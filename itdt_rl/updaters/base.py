@@ -90,6 +90,10 @@ class ActorCriticUpdater(abc.ABC):
     def _step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        self._clipped_step(optimizer)
+
+    def _clipped_step(self, optimizer: torch.optim.Optimizer) -> None:
+        """Clips the optimizer's gradient norm (if configured), then steps it."""
         if self.max_grad_norm is not None:
             params = [p for g in optimizer.param_groups for p in g["params"]]
             torch.nn.utils.clip_grad_norm_(params, self.max_grad_norm)

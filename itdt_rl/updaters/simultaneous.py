@@ -44,10 +44,5 @@ class SimultaneousUpdater(ActorCriticUpdater):
             optimizer.zero_grad(set_to_none=True)
         total.backward()
         for optimizer in self.actor_optimizers.values():
-            if self.max_grad_norm is not None:
-                import torch
-
-                params = [p for g in optimizer.param_groups for p in g["params"]]
-                torch.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-            optimizer.step()
+            self._clipped_step(optimizer)
         return total.item() / len(units)

@@ -25,6 +25,28 @@ def to_container(mapping: Any) -> Any:
     return mapping
 
 
+def positive_ints(config: Any, section: str, names: tuple[str, ...]) -> None:
+    """Checks (and coerces ``1e6``-style floats to int) the positive-integer fields ``names``.
+
+    Examples:
+        >>> from types import SimpleNamespace
+        >>> cfg = SimpleNamespace(capacity=1e6)
+        >>> positive_ints(cfg, "replay", ("capacity",)); cfg.capacity
+        1000000
+        >>> positive_ints(SimpleNamespace(capacity=0), "replay", ("capacity",))
+        Traceback (most recent call last):
+        ...
+        ValueError: replay.capacity must be a positive integer, got 0
+    """
+    for name in names:
+        value = getattr(config, name)
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+            setattr(config, name, value)
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise ValueError(f"{section}.{name} must be a positive integer, got {value!r}")
+
+
 def from_mapping(cls: type[T], mapping: Mapping[str, Any] | None, section: str) -> T:
     """``cls(**mapping)``, rejecting keys that ``cls`` does not know with a clear error.
 
