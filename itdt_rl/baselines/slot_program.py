@@ -9,13 +9,14 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, linprog, milp
+from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import csr_array
 
 logger = logging.getLogger(__name__)
 
 ALLOCATIONS = ("clipped", "normalized")
 DELAYS = ("makespan", "per_task")
+METHODS = ("counts", "milp")
 MAX_ASSIGNMENTS = 200_000
 
 
@@ -309,75 +310,35 @@ def _build(inst: SlotInstance, keep: np.ndarray) -> tuple[_Program, np.ndarray, 
     return prog, x, steps
 
 
-def _level_bounds(inst: SlotInstance, lam: np.ndarray) -> np.ndarray:
-    """``[N, R+1]`` Lagrangian upper bounds on any solution with k_n = m (makespan; docs)."""
-    n_uav, n_sen, t, f = inst.num_uavs, inst.num_sensors, inst.transmit_time, inst.frequency
-    if inst.allocation == "normalized":  # fidelity at most F_max; inference time S_n / f_n
-        gain, dur = inst.phi_fidelity * inst.f_max[:, None], t[..., None]
-        const = inst.step_budget / f
-    else:  # without the F_min penalty (still a bound) a task's best steps are S_min or S_max
-        cand = np.stack([np.full(n_sen, inst.s_min), inst.s_max], 1)
-        gain = inst.phi_fidelity * inst.slope[:, None] * (cand - inst.s_min)
-        dur, const = t[..., None] + cand / f[:, None, None], np.zeros(n_uav)
-    m, diag = np.arange(1.0, n_sen + 1), np.arange(n_sen)
-    def level(nu):  # a valid bound for any nu in [0, m]: the m best tasks at prices lam
-        w = (gain - (inst.phi_delay * m + nu)[..., None, None] * dur[:, None]).max(-1) - lam
-        best = np.cumsum(-np.sort(-w, axis=-1), axis=-1)[:, diag, diag]
-        return best + nu * inst.deadline - (inst.phi_delay * m + nu) * const[:, None]
-    value = np.min([level(np.full((n_uav, 1), c) * m) for c in np.linspace(0, 1, 9)], axis=0)
-    value, others = np.concatenate([np.zeros((n_uav, 1)), value], 1), []
-    shift = np.arange(n_sen + 1)[:, None] - np.arange(n_sen + 1)  # j - k
-    for n in range(n_uav):  # best total of the other UAVs with j tasks (max-plus convolutions)
-        acc = np.r_[0.0, np.full(n_sen, -np.inf)]
-        for q in np.delete(value, n, axis=0):
-            acc = np.where(shift >= 0, acc[shift] + q, -np.inf).max(1)
-        others.append(acc[::-1])
-    return lam.sum() + value + np.array(others)
-
-
-def _incumbent(inst: SlotInstance):
-    """(value, uav_index, steps) and level bounds by transportation LPs at guessed counts."""
-    n_uav, n_sen, f = inst.num_uavs, inst.num_sensors, inst.frequency[:, None]
-    count = np.full(n_uav, n_sen // n_uav) + (np.arange(n_uav) < n_sen % n_uav)
-    late, best, bound = np.ones(n_uav), (-np.inf, None, None), np.inf
-    rows = np.vstack([np.tile(np.eye(n_sen), n_uav), np.kron(np.eye(n_uav), np.ones(n_sen))])
-    for _ in range(4):
-        coef, steps = ((inst.phi_delay + late) * count)[:, None], 0.0
-        if inst.allocation == "clipped":  # bang-bang steps at this count
-            steps = np.where(inst.phi_fidelity * inst.slope * f > coef, inst.s_max, inst.s_min)
-        value = inst.phi_fidelity * inst.slope * (steps - inst.s_min) - coef * (
-            inst.transmit_time + steps / f)
-        res = linprog(-value.ravel(), A_eq=rows, b_eq=np.r_[np.ones(n_sen), count], bounds=(0, 1))
-        idx = res.x.reshape(n_uav, n_sen).argmax(0)
-        bound = np.minimum(bound, _level_bounds(inst, -res.eqlin.marginals[:n_sen]))
-        steps = best_steps(inst, idx)
-        if steps is not None and evaluate_assignment(inst, idx, steps) > best[0]:
-            best = (evaluate_assignment(inst, idx, steps), idx, steps)
-        if bound.argmax(1).sum() != n_sen or np.array_equal(bound.argmax(1), count):
-            break
-        count = bound.argmax(1)
-        late = np.bincount(idx, inst.transmit_time[idx, np.arange(n_sen)] + (
-            0.0 if steps is None else steps) / inst.frequency[idx], n_uav) > inst.deadline
-    return best, bound
-
-
 def solve_slot(instance: SlotInstance, *, time_limit: float | None = None,
-               prune: bool = True) -> SlotSolution:
-    """The exact optimum of one slot: the MILP of ``docs/optimum.md`` solved by HiGHS.
+               method: str = "counts", prune: bool = True) -> SlotSolution:
+    """The exact optimum of one slot (formulations and proofs: ``docs/optimum.md``).
 
-    Args: instance: the slot. time_limit: HiGHS's limit (s); then the best decision found.
-        prune: (makespan) drop the counts k_n that a Lagrangian bound proves worse (exact).
+    Args: instance: the slot. time_limit: seconds; then the best decision found and a bound.
+        method: (makespan) ``"counts"``, the best-first search over task counts of
+            :func:`~itdt_rl.baselines.count_search.solve_by_counts` (fast), or ``"milp"``,
+            the single disaggregated MILP solved by HiGHS (per_task always uses the MILP).
+        prune: (milp, makespan) drop the counts k_n that a Lagrangian bound proves worse.
 
     >>> inst = SlotInstance([[1e5] * 2] * 2, [0.0] * 2, [100.0] * 2, [500.0] * 2, [100.0] * 2)
     >>> sol = solve_slot(inst)  # one task per UAV: 2 * (100 - 5 * 500 / 100)
     >>> sorted(sol.uav_index.tolist()), round(sol.objective, 6), sol.status
     ([0, 1], 150.0, 'optimal')
+    >>> solve_slot(inst, method="milp").objective == sol.objective
+    True
     """
+    # count_search builds on this module's model, so it is imported here, not at the top.
+    from itdt_rl.baselines.count_search import solve_by_counts, transportation_incumbent
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if instance.delay == "makespan" and method == "counts":
+        return solve_by_counts(instance, time_limit=time_limit)
     start, n_sen, norm = time.perf_counter(), instance.num_sensors, instance.allocation[0] == "n"
     keep = np.ones((instance.num_uavs, n_sen + 1), dtype=bool)
     best, bound = (-np.inf, np.full(n_sen, -1), np.full(n_sen, np.nan)), np.full(keep.shape, np.inf)
     if prune and instance.delay == "makespan":
-        found, bound = _incumbent(instance)
+        found, bound, _ = transportation_incumbent(instance)
         if found[1] is not None:  # keep the counts that may beat it, and its own
             best, keep = found, bound >= found[0] - 1e-9 * max(1.0, abs(found[0]))
             keep[np.arange(len(keep)), np.bincount(found[1], minlength=len(keep))] = True

@@ -81,7 +81,8 @@ def test_milp_equals_enumeration(shape, delay, allocation, variant, seed):
     check_feasible(inst, sol)
     check_feasible(inst, exact)
     assert sol.bound >= sol.objective - 1e-6 * max(1.0, abs(sol.objective))
-    assert_close(solve_slot(inst, prune=False).objective, exact.objective)
+    for kwargs in ({"method": "milp"}, {"method": "milp", "prune": False}):
+        assert_close(solve_slot(inst, **kwargs).objective, exact.objective)
 
 
 def hand_slot(n_uav: int = 1, **kwargs) -> SlotInstance:
@@ -179,9 +180,10 @@ def test_best_steps_beat_any_steps(seed, delay, allocation):
 
 @pytest.mark.parametrize("delay", ["makespan", "per_task"])
 def test_default_sized_slot_is_consistent(delay):
-    # a larger default-config slot: pruning changes nothing, the solution checks out
+    # a larger default-config slot: the count search, the pruned and the full MILP agree
     inst = random_slot(np.random.default_rng(7), 3, 12, delay=delay)
-    sol, full = solve_slot(inst), solve_slot(inst, prune=False)
+    sol, full = solve_slot(inst), solve_slot(inst, method="milp", prune=False)
+    assert_close(solve_slot(inst, method="milp").objective, full.objective)
     assert sol.status == full.status == "optimal"
     assert_close(sol.objective, full.objective)
     assert_close(evaluate_assignment(inst, sol.uav_index, sol.steps), sol.objective)
