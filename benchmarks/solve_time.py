@@ -9,6 +9,7 @@ on its load: HiGHS runs single-threaded here.
 
     python benchmarks/solve_time.py                        # 20 slots per configuration
     python benchmarks/solve_time.py --slots 5 --sizes 5x40 --delays makespan
+    python benchmarks/solve_time.py --methods counts milp  # the count search against one MILP
 """
 from __future__ import annotations
 
@@ -39,25 +40,29 @@ def main() -> None:
     parser.add_argument("--delays", nargs="+", default=["makespan", "per_task"])
     parser.add_argument("--allocation", default="clipped", choices=["clipped", "normalized"])
     parser.add_argument("--time-limit", type=float, default=None, help="per slot (s)")
+    parser.add_argument("--methods", nargs="+", default=["counts"], choices=["counts", "milp"],
+                        help="makespan solvers (per_task always uses the MILP)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    print("| N | R | delay | allocation | slots | mean ms | median ms | max ms | optimal |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| N | R | delay | allocation | method | slots | mean ms | median ms | max ms "
+          "| optimal |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for size in args.sizes:
         num_uavs, num_sensors = (int(v) for v in size.lower().split("x"))
         for delay in args.delays:
-            rng = np.random.default_rng([args.seed, num_uavs, num_sensors])
-            times, optimal = [], 0
-            for _ in range(args.slots):
-                inst = draw_slot(rng, num_uavs, num_sensors, delay=delay,
-                                 allocation=args.allocation)
-                start = time.perf_counter()
-                sol = solve_slot(inst, time_limit=args.time_limit)
-                times.append(1e3 * (time.perf_counter() - start))
-                optimal += sol.status == "optimal"
-            print(f"| {num_uavs} | {num_sensors} | {delay} | {args.allocation} | {args.slots} "
-                  f"| {np.mean(times):.0f} | {np.median(times):.0f} | {np.max(times):.0f} "
-                  f"| {optimal}/{args.slots} |", flush=True)
+            for method in args.methods if delay == "makespan" else ["milp"]:
+                rng = np.random.default_rng([args.seed, num_uavs, num_sensors])
+                times, optimal = [], 0
+                for _ in range(args.slots):
+                    inst = draw_slot(rng, num_uavs, num_sensors, delay=delay,
+                                     allocation=args.allocation)
+                    start = time.perf_counter()
+                    sol = solve_slot(inst, time_limit=args.time_limit, method=method)
+                    times.append(1e3 * (time.perf_counter() - start))
+                    optimal += sol.status == "optimal"
+                print(f"| {num_uavs} | {num_sensors} | {delay} | {args.allocation} | {method} "
+                      f"| {args.slots} | {np.mean(times):.0f} | {np.median(times):.0f} "
+                      f"| {np.max(times):.0f} | {optimal}/{args.slots} |", flush=True)
 
 
 if __name__ == "__main__":

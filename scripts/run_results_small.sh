@@ -14,7 +14,7 @@ LAUNCH=(hydra/launcher=joblib hydra.launcher.n_jobs=${JOBS:-2})
 COMMON=(train.num_envs=32 train.updates_per_iteration=16 train.eval_every=3
         train.eval_episodes=8 train.threads=1 algo.exploration.warmup_frames=3200
         replay.capacity=200000)
-REFS=(episodes=8 time_limit=0.2)
+REFS=(episodes=8)  # exact: every slot's optimum and bound solved to optimality
 
 train() {  # train NAME FRAMES [overrides...]
   local name=$1 frames=$2; shift 2

@@ -324,8 +324,8 @@ def solve_slot(instance: SlotInstance, *, time_limit: float | None = None,
     >>> sol = solve_slot(inst)  # one task per UAV: 2 * (100 - 5 * 500 / 100)
     >>> sorted(sol.uav_index.tolist()), round(sol.objective, 6), sol.status
     ([0, 1], 150.0, 'optimal')
-    >>> solve_slot(inst, method="milp").objective == sol.objective
-    True
+    >>> round(solve_slot(inst, method="milp").objective, 6)
+    150.0
     """
     # count_search builds on this module's model, so it is imported here, not at the top.
     from itdt_rl.baselines.count_search import solve_by_counts, transportation_incumbent

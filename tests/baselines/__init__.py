@@ -1,0 +1,1 @@
+"""Tests of the reference controllers and the per-slot optimum."""
