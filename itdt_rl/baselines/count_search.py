@@ -2,41 +2,39 @@
 
 With the makespan delay a UAV's cost is ``k_n h(D_n)``: the product of its number of tasks
 and its makespan. Once every count k_n is fixed, the slot is a transportation problem with
-one convex deadline term per UAV, whose LP relaxation is tight; mixing counts is what
-makes the full program hard (its root gap is 1-7 % on default slots). So
+one convex deadline term per UAV, whose LP relaxation is nearly integral; mixing counts
+is what makes the single program hard (its root gap is 1-7 % on default slots). So
 :func:`solve_by_counts` branches on the count vector first:
 
 1. Lagrangian bounds (:class:`LevelBounds`): pricing each sensor at lambda_r, every UAV n
    with m tasks is worth at most ``A_n(m)`` (the m best tasks at bang-bang steps), so a
    count vector k is worth at most ``sum(lambda) + sum_n A_n(k_n)``;
    :func:`improve_multipliers` lowers these bounds by Polyak subgradient steps.
-2. :func:`count_vectors` enumerates the count vectors best-first (a max-plus bound on the
-   UAVs not yet given a count), in decreasing order of that bound.
-3. :class:`FixedCountProgram` solves each vector's compact MILP with HiGHS, reusing one
-   model whose costs and row bounds change with the counts.
+2. :class:`CountSearch` hands out the count vectors best-first (a max-plus bound on the
+   UAVs not yet given a count), in decreasing order of the bound.
+3. :class:`~itdt_rl.baselines.fixed_counts.FixedCountProgram` solves each vector's
+   compact program with HiGHS; the duals of its LP relaxation are new multipliers, whose
+   bound table tightens the search from then on.
 
-The search stops when the next vector's bound falls below the best decision found: every
-unexplored decision is then provably no better, so the result is exact. ``docs/optimum.md``
-derives the bounds.
+The search stops when the next vector's bound is no better than the best decision found:
+every decision not examined is then provably no better, so the result is exact.
+``docs/optimum.md`` derives the bounds.
 """
 from __future__ import annotations
 
 import heapq
 import time
 
-import highspy
 import numpy as np
 from scipy.optimize import linprog
 
+from itdt_rl.baselines.fixed_counts import FixedCountProgram, slack
 from itdt_rl.baselines.slot_program import (
     SlotInstance,
     SlotSolution,
-    _Program,
     best_steps,
     evaluate_assignment,
 )
-
-
 
 _MAX_TABLES = 64  # fixed-count LP multipliers kept as extra bounds per slot
 
@@ -52,6 +50,7 @@ class LevelBounds:
 
     Args:
         instance: the slot (its delay option must be ``"makespan"``).
+        grid: how many nu = c m, c evenly in [0, 1], each (n, m) takes the best of.
 
     >>> inst = SlotInstance([[1e5, 1e5]], [0.0, 0.0], [100.0], [500.0] * 2, [100.0, 200.0])
     >>> values = LevelBounds(inst).values(np.zeros(2))
@@ -111,7 +110,8 @@ class LevelBounds:
         grad, left = np.ones(self.num_sensors), self.num_sensors
         for n in reversed(range(self.num_uavs)):  # back-track the best count vector
             k = choices[n][left]
-            grad[tasks[n, k - 1, :k]] -= 1.0 if k else 0.0
+            if k:
+                grad[tasks[n, k - 1, :k]] -= 1.0
             left -= k
         return float(lam.sum() + acc[-1]), grad, value
 
@@ -225,128 +225,6 @@ class CountSearch:
         return None
 
 
-class FixedCountProgram:
-    """The slot's MILP with every UAV's task count fixed, one HiGHS model for all counts.
-
-    Variables x[n, r] (binary), steps S[n, r], lateness e[n] (and F[n, r] for the
-    ``normalized`` allocation, p[r] if F_min > 0). With k_n fixed the objective
-    ``sum phi1 F - sum_n k_n (phi2 D_n + e_n) - sum p`` is linear, so a new count vector
-    only changes costs and row bounds (``docs/optimum.md``, "Branching on the counts").
-
-    Args:
-        instance: the slot (delay ``"makespan"``).
-
-    >>> inst = SlotInstance([[1e5] * 2] * 2, [0.0] * 2, [100.0] * 2, [500.0] * 2, [100.0] * 2)
-    >>> value, uav_index, duals = FixedCountProgram(inst).solve((1, 1))
-    >>> round(value, 6), sorted(uav_index.tolist())  # 2 * (100 - 5 * 500 / 100)
-    (150.0, [0, 1])
-    """
-
-    def __init__(self, instance: SlotInstance) -> None:
-        inst, prog, inf = instance, _Program(), np.inf
-        n_uav, n_sen, shape, f = inst.num_uavs, inst.num_sensors, inst.rate.shape, inst.frequency
-        norm, (phi1, _, dmax) = inst.allocation == "normalized", inst._weights
-        self.instance, self._norm = inst, norm
-        self._x = prog.var(shape, 0, 1, integer=True)
-        self._steps = prog.var(shape, 0, inst.step_budget if norm else inst.s_max)
-        self._late = prog.var((n_uav,), 0, inf)
-        prog.add([(self._x.T, 1.0)], 1, 1, reduce=True)  # C1
-        self._count_rows = np.arange(prog.rows, prog.rows + n_uav)
-        prog.add([(self._x, 1.0)], 0, 0, reduce=True)  # sum_r x = k_n (set per solve)
-        prog.add([(self._steps, 1.0), (self._x, -(inst.step_budget if norm else inst.s_max))],
-                 -inf, 0)
-        if norm:  # F <= slope S; sum_r S = S_n [k_n > 0] (set per solve)
-            fidelity = prog.var(shape, 0, inst.f_max, -phi1)
-            prog.add([(fidelity, 1.0), (self._steps, -inst.slope)], -inf, 0)
-            self._budget_rows = np.arange(prog.rows, prog.rows + n_uav)
-            prog.add([(self._steps, 1.0)], 0, 0, reduce=True)
-            fid_terms, inference = [(fidelity.T, 1.0)], []
-        else:  # S_min x <= S; C3; F = slope (S - S_min x)
-            if inst.s_min > 0:
-                prog.add([(self._steps, 1.0), (self._x, -inst.s_min)], 0, inf)
-            prog.add([(self._steps, 1.0)], -inf, inst.step_budget, reduce=True)
-            fid_terms = [(self._steps.T, inst.slope[:, None]),
-                         (self._x.T, -(inst.slope * inst.s_min)[:, None])]
-            inference = [(self._steps, -1.0 / f[:, None])]
-        self._deadline_rows = np.arange(prog.rows, prog.rows + n_uav)
-        prog.add([(self._late[:, None], 1.0), (self._x, -inst.transmit_time)] + inference,
-                 -dmax, inf, reduce=True)  # e_n >= D_n - D^max
-        if inst.f_min > 0:  # p_r >= F_min - F_r
-            prog.add([(prog.var((n_sen, 1), 0, inf, 1.0), 1.0)] + fid_terms, inst.f_min, inf,
-                     True)
-        lb, ub, cost, integ = (np.concatenate(c) for c in prog.cols)
-        row, col, val, rlb, rub = (np.concatenate(e) for e in prog.entries)
-        self._cost, self._row_lower, self._row_upper = cost, rlb, rub
-        model = (prog.size, prog.rows, lb, ub, cost, row, col, val, rlb, rub)
-        # The LP relaxation first (warm-started from the last vector's basis): it bounds the
-        # vector, and is often integral; the MILP only runs where it is not.
-        self._relaxation, self._program = _highs_model(*model), _highs_model(*model, integ)
-
-    def solve(self, counts, cutoff: float = -np.inf):
-        """(objective, n(r), duals) of the best decision with these counts.
-
-        ``objective`` is -inf and n(r) None where no decision with these counts beats
-        ``cutoff`` (or none is feasible). ``duals`` are the C1 row duals of the LP
-        relaxation (multipliers for :class:`LevelBounds`), None where it was cut off."""
-        inst, k = self.instance, np.asarray(counts, dtype=np.float64)
-        phi1, phi2 = inst.phi_fidelity, inst.phi_delay
-        cost = self._cost.copy()
-        t, f = inst.transmit_time, inst.frequency[:, None]
-        cost[self._x.ravel()] = (k[:, None] * phi2 * t + (0.0 if self._norm else phi1 * (
-            inst.slope * inst.s_min))).ravel()
-        if not self._norm:
-            cost[self._steps.ravel()] = (k[:, None] * phi2 / f - phi1 * inst.slope).ravel()
-        cost[self._late] = k
-        lower, upper = self._row_lower.copy(), self._row_upper.copy()
-        lower[self._count_rows] = upper[self._count_rows] = k
-        offset = 0.0
-        if self._norm:  # an active UAV spends exactly S_n: constant delay S_n / f_n
-            active = (k > 0) * inst.step_budget
-            lower[self._budget_rows] = upper[self._budget_rows] = active
-            lower[self._deadline_rows] += active / inst.frequency
-            offset = float(phi2 * (k * active / inst.frequency).sum())
-        duals = None
-        for highs in (self._relaxation, self._program):
-            highs.changeColsCost(cost.size, np.arange(cost.size, dtype=np.int32), cost)
-            highs.changeRowsBounds(lower.size, np.arange(lower.size, dtype=np.int32), lower,
-                                   upper)
-            highs.setOptionValue("objective_bound", float(-cutoff - offset + _slack(cutoff))
-                                 if np.isfinite(cutoff) else np.inf)  # only above cutoff
-            highs.run()
-            if highs.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-                return -np.inf, None, duals  # infeasible, or nothing above the cutoff
-            solution = highs.getSolution()
-            x = np.asarray(solution.col_value)[self._x]
-            if duals is None:  # max problem: lambda = -(dual of the min problem's C1 rows)
-                duals = -np.asarray(solution.row_dual)[:inst.num_sensors]
-            if np.all(np.abs(x - np.round(x)) <= 1e-7):
-                break  # the relaxation's optimum is integral, hence the MILP's
-        value = -highs.getInfo().objective_function_value - offset
-        return (value, x.argmax(0), duals) if value > cutoff else (-np.inf, None, duals)
-
-
-def _highs_model(n_col, n_row, lb, ub, cost, row, col, val, rlb, rub, integ=None):
-    """A silent HiGHS instance holding the (MI)LP given in coordinate form."""
-    order, highs_options = np.lexsort((row, col)), {"mip_rel_gap": 1e-9, "threads": 1}
-    lp = highspy.HighsLp()
-    lp.num_col_, lp.num_row_ = n_col, n_row
-    lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, lb, ub
-    lp.row_lower_, lp.row_upper_ = rlb, rub
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = np.searchsorted(col[order], np.arange(n_col + 1)).astype(np.int32)
-    lp.a_matrix_.index_ = row[order].astype(np.int32)
-    lp.a_matrix_.value_ = val[order]
-    if integ is not None:
-        lp.integrality_ = [highspy.HighsVarType(int(i)) for i in integ]
-        highs_options["presolve"] = "off"  # about 20 % faster on these small programs
-    highs = highspy.Highs()
-    highs.silent()
-    for name, value in highs_options.items():
-        highs.setOptionValue(name, value)
-    highs.passModel(lp)
-    return highs
-
-
 def transportation_incumbent(instance: SlotInstance, bounds: LevelBounds | None = None):
     """A good decision and multipliers from transportation LPs at guessed counts.
 
@@ -408,10 +286,10 @@ def solve_by_counts(instance: SlotInstance, *, time_limit: float | None = None) 
     lam = improve_multipliers(coarse, lam, best if np.isfinite(best) else 0.0)[0]
     value = fine.values(lam)
     pair = np.minimum(pair, fine.pair_bounds(lam, value))
-    value = np.where(pair < best - _slack(best), -np.inf, value)  # counts proven worse
+    value = np.where(pair < best - slack(best), -np.inf, value)  # counts proven worse
     search, program, status, bound = CountSearch(value, lam.sum()), None, "optimal", -np.inf
-    tables = 1
-    while (popped := search.pop(best + _slack(best))) is not None:
+    tables = 0  # bound tables added from fixed-count LPs
+    while (popped := search.pop(best + slack(best))) is not None:
         vector_bound, counts = popped
         if time_limit is not None and time.perf_counter() - start > time_limit:
             status, bound = "time_limit", vector_bound
@@ -424,15 +302,10 @@ def solve_by_counts(instance: SlotInstance, *, time_limit: float | None = None) 
             search.add_bound(coarse.values(duals), duals.sum())
             tables += 1
     elapsed = time.perf_counter() - start
-    if idx is None:  # no decision satisfies C3
-        n_sen = instance.num_sensors
-        return SlotSolution(np.full(n_sen, -1), np.full(n_sen, np.nan), -np.inf, "infeasible",
-                            elapsed, -np.inf)
+    if idx is None:  # no decision satisfies C3 (or none was found in time)
+        n_sen, status = instance.num_sensors, "infeasible" if status == "optimal" else status
+        return SlotSolution(np.full(n_sen, -1), np.full(n_sen, np.nan), -np.inf, status,
+                            elapsed, -np.inf if status == "infeasible" else bound)
     steps = best_steps(instance, idx)
     best = evaluate_assignment(instance, idx, steps)  # exact, the solver's up to tolerances
     return SlotSolution(idx, steps, best, status, elapsed, float(max(bound, best)))
-
-
-def _slack(value: float) -> float:
-    """The tolerance below which two objective values count as equal."""
-    return 1e-9 * max(1.0, abs(value)) if np.isfinite(value) else 0.0

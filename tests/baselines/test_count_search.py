@@ -8,17 +8,18 @@ import pytest
 
 from itdt_rl.baselines.count_search import (
     CountSearch,
-    FixedCountProgram,
     LevelBounds,
     improve_multipliers,
     solve_by_counts,
 )
+from itdt_rl.baselines.fixed_counts import FixedCountProgram
 from itdt_rl.baselines.slot_program import (
     SlotInstance,
     best_steps,
     evaluate_assignment,
     solve_slot,
 )
+
 from .test_slot_program import VARIANTS, assert_close, check_feasible, random_slot
 
 OPTIONS = [(allocation, variant) for allocation in ("clipped", "normalized")
