@@ -8,8 +8,9 @@ new yaml over the same parts.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy

@@ -1,7 +1,7 @@
 """Per-group deterministic actors: one MLP per group (shared) or per agent."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from tensordict.nn import TensorDictModule

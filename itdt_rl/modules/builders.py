@@ -1,8 +1,9 @@
 """Builds the joint policy and the critics of an ITDT environment from a network config."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from torch import nn
 

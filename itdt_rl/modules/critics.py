@@ -1,7 +1,7 @@
 """Centralized critics over the joint observation and joint action of both groups."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from tensordict.nn import TensorDictModule

@@ -6,7 +6,7 @@ the joint action holds: fresh policy outputs, perturbed ones, or replayed ones.
 """
 from __future__ import annotations
 
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 import torch
 from tensordict import TensorDictBase

@@ -13,8 +13,8 @@ References:
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal, Mapping
 
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams

@@ -8,8 +8,9 @@ the observations of every sampled batch with the environment's own builders. A f
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase

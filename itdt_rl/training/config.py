@@ -1,8 +1,9 @@
 """The training settings and the whole validated run configuration."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 from itdt_rl.algorithms import AlgoConfig
 from itdt_rl.envs.config import ITDTConfig

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 from torchrl.collectors import Collector
+from tqdm.auto import tqdm
 
 from itdt_rl.algorithms import build_algorithm
 from itdt_rl.envs import ITDTEnv

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import abc
-from typing import Literal, Sequence
+from collections.abc import Sequence
+from typing import Literal
 
 import torch
 from tensordict import TensorDictBase

@@ -1,11 +1,11 @@
 """Update units: a whole group, or a single agent of a group (HARL's way)."""
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Literal, Mapping, Sequence
+from typing import Literal
 
 import torch
-
 
 
 @dataclass(frozen=True)

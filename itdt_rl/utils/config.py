@@ -1,8 +1,9 @@
 """Building validated config dataclasses from Hydra/OmegaConf mappings."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields
-from typing import Any, Mapping, TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 
