@@ -6,7 +6,6 @@ import math
 import random
 
 import numpy as np
-
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
