@@ -77,22 +77,19 @@ class LevelBounds:
             :, None]
         self._shift = np.arange(n_sen + 1)[:, None] - np.arange(n_sen + 1)
 
-    def values(self, lam: np.ndarray, tasks: bool = False):
-        """``[N, R+1]`` A_n(m) (m = 0 is 0); with ``tasks`` also ``[N, R, R]`` the tasks of
-        each (n, m), best first."""
+    def _levels(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(w [grid, N, m, R], A_n(m) [N, R+1], the best grid index [N, m]) at lam."""
         w, diag = self._base - lam, np.arange(self.num_sensors)
-        if tasks:
-            order = np.argsort(-w, axis=-1, kind="stable")
-            top = np.cumsum(np.take_along_axis(w, order, -1), -1)
-        else:  # a plain sort is about twice as fast
-            top = np.cumsum(-np.sort(-w, axis=-1), -1)
+        top = np.cumsum(-np.sort(-w, axis=-1), -1)
         level = top[..., diag, diag] + self._offset  # [grid, N, m]: the m best of level m
         best = level.argmin(0)
         value = np.concatenate([np.zeros((self.num_uavs, 1)),
                                 np.take_along_axis(level, best[None], 0)[0]], 1)
-        if not tasks:
-            return value
-        return value, np.take_along_axis(order, best[None, ..., None], 0)[0]
+        return w, value, best
+
+    def values(self, lam: np.ndarray) -> np.ndarray:
+        """``[N, R+1]`` A_n(m) at multipliers lam (m = 0: 0)."""
+        return self._levels(lam)[1]
 
     def _convolve(self, acc: np.ndarray, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Max-plus convolution: ``out[j] = max_k acc[j - k] + value[k]`` and its argmax k."""
@@ -102,7 +99,7 @@ class LevelBounds:
 
     def dual(self, lam: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(bound on the slot, a subgradient in lambda, :meth:`values`) at multipliers lam."""
-        value, tasks = self.values(lam, tasks=True)
+        w, value, best = self._levels(lam)
         acc, choices = np.r_[0.0, np.full(self.num_sensors, -np.inf)], []
         for row in value:
             acc, choice = self._convolve(acc, row)
@@ -110,8 +107,9 @@ class LevelBounds:
         grad, left = np.ones(self.num_sensors), self.num_sensors
         for n in reversed(range(self.num_uavs)):  # back-track the best count vector
             k = choices[n][left]
-            if k:
-                grad[tasks[n, k - 1, :k]] -= 1.0
+            if k:  # its k best tasks at level k leave the sensors' sum
+                row = w[best[n, k - 1], n, k - 1]
+                grad[np.argpartition(-row, k - 1)[:k]] -= 1.0
             left -= k
         return float(lam.sum() + acc[-1]), grad, value
 
