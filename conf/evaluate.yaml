@@ -10,7 +10,7 @@ policy: greedy
 episodes: 16             # parallel episodes, the same for every policy given the seed
 seed: 12345              # the episodes' seed (train.eval_seed's default)
 plot_trajectories: true  # trajectories.png: the UAV paths of episode 0 (Fig. 10)
-time_limit: null         # per-slot HiGHS limit (s) of optimum / upper_bound; null: exact
+time_limit: null         # per-slot solver limit (s) of optimum / upper_bound; null: exact
 
 hydra:
   run:

@@ -268,8 +268,9 @@ def solve_by_counts(instance: SlotInstance, *, time_limit: float | None = None) 
 
     Args:
         instance: the slot (delay ``"makespan"``, either allocation).
-        time_limit: seconds; when reached, the best decision so far with status
-            ``"time_limit"`` and the bound of the first unexplored count vector.
+        time_limit: seconds, checked before each count vector; when reached, the best
+            decision so far with status ``"time_limit"`` and the bound of the first count
+            vector not examined.
 
     >>> inst = SlotInstance([[1e5] * 2] * 2, [0.0] * 2, [100.0] * 2, [500.0] * 2, [100.0] * 2)
     >>> sol = solve_by_counts(inst)

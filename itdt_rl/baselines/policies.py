@@ -244,7 +244,7 @@ class SlotOptimumPolicy(_Reference):
 
     Args:
         config: the environment config.
-        time_limit: (keyword) HiGHS's limit per slot (s); None: none (exact).
+        time_limit: (keyword) the solver's limit per slot (s); None: none (exact).
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -327,7 +327,7 @@ class UpperBoundPolicy(GreedyPolicy):
 
     Args:
         config: the environment config.
-        time_limit: (keyword) HiGHS's limit per slot (s); None: none.
+        time_limit: (keyword) the solver's limit per slot (s); None: none (exact).
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
