@@ -253,8 +253,9 @@ def transportation_incumbent(instance: SlotInstance, bounds: LevelBounds | None 
         table = bounds.pair_bounds(lam)
         pair, lam_best = np.minimum(pair, table), min(lam_best, (table.max(), tuple(lam)))
         steps = best_steps(inst, idx)
-        if steps is not None and evaluate_assignment(inst, idx, steps) > best[0]:
-            best = (evaluate_assignment(inst, idx, steps), idx, steps)
+        found = -np.inf if steps is None else evaluate_assignment(inst, idx, steps)
+        if found > best[0]:
+            best = (found, idx, steps)
         if pair.argmax(1).sum() != n_sen or np.array_equal(pair.argmax(1), count):
             break
         count = pair.argmax(1)

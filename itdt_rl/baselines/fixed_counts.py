@@ -70,8 +70,7 @@ class FixedCountProgram:
         if inst.f_min > 0:  # p_r >= F_min - F_r
             prog.add([(prog.var((n_sen, 1), 0, inf, 1.0), 1.0)] + fid_terms, inst.f_min, inf,
                      True)
-        lb, ub, cost, integ = (np.concatenate(c) for c in prog.cols)
-        row, col, val, rlb, rub = (np.concatenate(e) for e in prog.entries)
+        (lb, ub, cost, integ), (row, col, val, rlb, rub) = prog.arrays()
         self._cost, self._row_lower, self._row_upper = cost, rlb, rub
         model = (prog.size, prog.rows, lb, ub, cost, row, col, val, rlb, rub)
         # The LP relaxation first (warm-started from the last vector's basis): it bounds the

@@ -249,9 +249,13 @@ class _Program:
             store.append(np.broadcast_to(np.asarray(value, np.float64), (count,)))
         self.rows += count
 
+    def arrays(self):
+        """(lb, ub, cost, integrality) per column and (row, col, value, lb, ub) in coordinates."""
+        return (tuple(np.concatenate(c) for c in self.cols),
+                tuple(np.concatenate(e) for e in self.entries))
+
     def solve(self, options: dict):
-        lb, ub, cost, integ = (np.concatenate(c) for c in self.cols)
-        row, col, val, rlb, rub = (np.concatenate(e) for e in self.entries)
+        (lb, ub, cost, integ), (row, col, val, rlb, rub) = self.arrays()
         return milp(cost, integrality=integ, bounds=Bounds(lb, ub), options=options,
                     constraints=LinearConstraint(csr_array((val, (row, col)), shape=(
                         self.rows, self.size)), rlb, rub))
