@@ -36,6 +36,7 @@ DIAGNOSTICS = {
     "delay": "sensor",
     "penalty": "sensor",
     "makespan": "uav",
+    "reward_share": "uav",
     "utility": None,
 }
 
@@ -134,6 +135,7 @@ class ITDTEnv(EnvBase):
             position=box(b, n, 2, high=cfg.area_size),
             frequency=box(b, n),
             makespan=box(b, n),
+            reward_share=Unbounded(shape=(b, n), device=self.device),
             shape=(b, n),
         )
         self.observation_spec = Composite(
@@ -232,7 +234,8 @@ class ITDTEnv(EnvBase):
         for name, group in DIAGNOSTICS.items():
             if group == "sensor":
                 out.set((group, name), zeros.long() if name == "uav_index" else zeros.clone())
-        out.set(("uav", "makespan"), torch.zeros(b, n, device=self.device))
+        for name in ("makespan", "reward_share"):
+            out.set(("uav", name), torch.zeros(b, n, device=self.device))
         out.set("utility", torch.zeros(b, 1, device=self.device))
         for key in ("done", "terminated", "truncated"):
             out.set(key, torch.zeros(b, 1, dtype=torch.bool, device=self.device))

@@ -175,6 +175,7 @@ class SlotOutcome(NamedTuple):
     makespan: Tensor  # [*B, N] D_n (s)
     utility: Tensor  # [*B, 1] U_t
     reward: Tensor  # [*B, 1] U_t - sum_r rho_r
+    reward_share: Tensor  # [*B, N] sum over UAV n's tasks of phi1 F_r - phi2 D_r - rho_r
 
 
 def evaluate_slot(
@@ -246,10 +247,11 @@ def _evaluate_slot(
 
     penalty = (delay - config.deadline).clamp_min_(0.0)
     penalty.add_((config.sensor_min_fidelity - fid).clamp_min_(0.0))
-    utility = torch.mul(fid, config.phi_fidelity).sub_(delay, alpha=config.phi_delay)
-    utility = utility.sum(-1, keepdim=True)
+    term = torch.mul(fid, config.phi_fidelity).sub_(delay, alpha=config.phi_delay)
+    utility = term.sum(-1, keepdim=True)
     reward = utility - penalty.sum(-1, keepdim=True)
-    return SlotOutcome(uav_index, steps, fid, rate, delay, penalty, makespan, utility, reward)
+    share = per_uav_sum(term.sub_(penalty), uav_index, n)  # sums to the reward over n
+    return SlotOutcome(uav_index, steps, fid, rate, delay, penalty, makespan, utility, reward, share)
 
 
 def move_uavs(uav_action: Tensor, uav_position: Tensor, config: ITDTConfig) -> Tensor:
