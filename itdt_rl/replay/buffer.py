@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
 from torchrl.envs.transforms import Transform
@@ -114,8 +114,14 @@ def make_replay_buffer(config: ReplayConfig, env_config: ITDTConfig) -> ReplayBu
     )
 
 
+#: The separator of the flattened key strings of :func:`replay_state_dict`.
+KEY_SEPARATOR = "."
+
+
 def replay_state_dict(buffer: ReplayBuffer) -> dict:
-    """The filled part of the buffer and its write cursor (not the whole capacity).
+    """The filled part of the buffer and its write cursor (not the whole capacity), as
+    plain data: ``data`` is a dict of tensors keyed by flattened key strings
+    (``"next.sensor.position"``), which ``torch.load(..., weights_only=True)`` reads.
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -123,29 +129,65 @@ def replay_state_dict(buffer: ReplayBuffer) -> dict:
         >>> rb = make_replay_buffer(ReplayConfig(capacity=10, batch_size=2), env.config)
         >>> _ = rb.extend(env.rollout(4).reshape(-1))  # 12 > 10: the cursor wrapped
         >>> state = replay_state_dict(rb)
-        >>> state["len"], state["cursor"]
-        (10, 2)
+        >>> state["len"], state["cursor"], state["data"]["next.uav.position"].shape
+        (10, 2, torch.Size([10, 1, 2]))
         >>> fresh = make_replay_buffer(ReplayConfig(capacity=10, batch_size=2), env.config)
         >>> load_replay_state_dict(fresh, state)
         >>> len(fresh), fresh._writer._cursor
         (10, 2)
     """
     n = len(buffer)
-    data = buffer.storage.get(torch.arange(n)).clone() if n else None
+    data = {}
+    if n:
+        stored = buffer.storage.get(torch.arange(n)).clone()
+        data = dict(stored.flatten_keys(KEY_SEPARATOR).items())
     return {"data": data, "cursor": buffer._writer._cursor, "len": n}
+
+
+def _check_replay_state(state: Any, capacity: int) -> None:
+    """A :class:`ValueError` naming what is wrong, unless ``state`` fits a buffer."""
+    if not isinstance(state, Mapping) or not {"data", "cursor", "len"} <= set(state):
+        raise ValueError(f"a replay state is a dict with 'data', 'cursor' and 'len', got {state!r:.200}")
+    n, cursor, data = state["len"], state["cursor"], state["data"]
+    if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= capacity:
+        raise ValueError(f"replay state: len must be an integer in [0, {capacity}], got {n!r}")
+    if isinstance(cursor, bool) or not isinstance(cursor, int) or not 0 <= cursor <= capacity:
+        raise ValueError(f"replay state: cursor must be an integer in [0, {capacity}], got {cursor!r}")
+    if not isinstance(data, Mapping):
+        raise ValueError(  # noqa: TRY004 (a bad file: ValueError, like every load error)
+            f"replay state: data must be a dict of tensors, got {type(data).__name__}")
+    bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)
+           or v.dim() == 0 or v.shape[0] != n]
+    if bad:
+        raise ValueError(f"replay state: entries {bad[:5]} are not tensors of {n} transitions")
+    if n:
+        wanted = {KEY_SEPARATOR.join(key) for key in STORED_KEYS}
+        missing = sorted(wanted - set(data))
+        if missing:
+            raise ValueError(f"replay state: the transitions lack {missing}")
 
 
 def load_replay_state_dict(buffer: ReplayBuffer, state: dict) -> None:
     """Restores what :func:`replay_state_dict` saved into an empty buffer.
 
+    Raises:
+        ValueError: the buffer is not empty, or ``state`` is not a replay state that
+            fits it (the buffer is left unchanged).
+
     Examples:
         See :func:`replay_state_dict`.
 
-        >>> load_replay_state_dict  # doctest: +ELLIPSIS
-        <function load_replay_state_dict at ...>
+        >>> rb = make_replay_buffer(ReplayConfig(capacity=10), ITDTConfig())
+        >>> load_replay_state_dict(rb, {"data": {}, "cursor": 11, "len": 0})
+        Traceback (most recent call last):
+        ...
+        ValueError: replay state: cursor must be an integer in [0, 10], got 11
     """
     if len(buffer):
         raise ValueError(f"load_replay_state_dict needs an empty buffer, got {len(buffer)} items")
-    if state["len"]:
-        buffer.extend(state["data"])
+    _check_replay_state(state, buffer.storage.max_size)
+    n = state["len"]
+    if n:
+        data = TensorDict(dict(state["data"]), batch_size=[n]).unflatten_keys(KEY_SEPARATOR)
+        buffer.extend(data)
     buffer._writer._cursor = int(state["cursor"])

@@ -1,9 +1,26 @@
-"""Checkpoints: everything a resumed run needs, written atomically."""
+"""Checkpoints and policy files: plain data, written atomically, loaded without running code.
+
+Two file kinds, both ``torch.save`` of a dict of tensors and plain Python data (dicts,
+lists, tuples, strings, numbers, booleans, None), read back with
+``torch.load(..., weights_only=True)``, which can only build those types: a file holding a
+pickled object of any other class (or a callable) is refused, and nothing in it runs.
+
+- A training checkpoint (``checkpoints/last.pt``, ``format: "itdt_rl-checkpoint"``): the
+  run config, counters, the policy, loss and optimizer states, the replay buffer's filled
+  part (:func:`itdt_rl.replay.replay_state_dict`), and the RNG states (:func:`rng_state`).
+- A policy file (``format: "itdt_rl-policy"``, written by :mod:`itdt_rl.export`): the env
+  and model configs and the policy's weights alone.
+"""
 from __future__ import annotations
 
 import os
+import pickle
 import random
+import re
+import warnings
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -14,6 +31,27 @@ from itdt_rl.modules.policy import JointPolicy
 
 CHECKPOINT_DIR = "checkpoints"
 LAST = "last.pt"
+CHECKPOINT_FORMAT = "itdt_rl-checkpoint"
+POLICY_FORMAT = "itdt_rl-policy"
+VERSION = 1
+#: The entries every file of a format holds (besides ``format`` and ``version``).
+REQUIRED_KEYS = {
+    CHECKPOINT_FORMAT: ("config", "iteration", "frames", "elapsed", "best_eval", "last_eval",
+                        "policy", "loss", "updater", "exploration_frames", "replay", "env_rng",
+                        "rng"),
+    POLICY_FORMAT: ("env", "model", "policy"),
+}
+_KIND = {CHECKPOINT_FORMAT: "an itdt_rl training checkpoint", POLICY_FORMAT: "an itdt_rl policy file"}
+
+
+class CheckpointError(ValueError):
+    """A file that is not a loadable itdt_rl checkpoint or policy file; the message names
+    the file and what is wrong with it.
+
+    Examples:
+        >>> isinstance(CheckpointError("'x.pt' is truncated"), ValueError)
+        True
+    """
 
 
 def checkpoint_path(run_dir: Path | str) -> Path:
@@ -27,14 +65,23 @@ def checkpoint_path(run_dir: Path | str) -> Path:
 
 
 def rng_state() -> dict:
-    """The global RNG states of torch, numpy and Python.
+    """The global RNG states of torch, numpy and Python, as tensors and plain data.
 
     Examples:
         >>> state = rng_state(); a = torch.rand(1); set_rng_state(state)
         >>> torch.equal(torch.rand(1), a)
         True
+        >>> sorted(state["numpy"]), type(state["python"][1])
+        (['bit_generator', 'cached_gaussian', 'has_gauss', 'key', 'pos'], <class 'list'>)
     """
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    name, key, pos, has_gauss, cached = np.random.get_state()
+    version, internal, gauss_next = random.getstate()
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy": {"bit_generator": str(name), "key": torch.from_numpy(key.astype(np.int64)),
+                  "pos": int(pos), "has_gauss": int(has_gauss), "cached_gaussian": float(cached)},
+        "python": [version, list(internal), gauss_next],
+    }
 
 
 def set_rng_state(state: dict) -> None:
@@ -44,8 +91,12 @@ def set_rng_state(state: dict) -> None:
         >>> set_rng_state(rng_state())
     """
     torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])
-    random.setstate(state["python"])
+    n = state["numpy"]
+    key = np.asarray(n["key"].numpy(), dtype=np.uint32)
+    np.random.set_state((n["bit_generator"], key, int(n["pos"]), int(n["has_gauss"]),
+                         float(n["cached_gaussian"])))
+    version, internal, gauss_next = state["python"]
+    random.setstate((int(version), tuple(int(x) for x in internal), gauss_next))
 
 
 def save_atomic(obj: dict, path: Path) -> None:
@@ -64,29 +115,174 @@ def save_atomic(obj: dict, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def _load_failure(path: Path, error: Exception) -> str:
+    """Why ``torch.load(path, weights_only=True)`` failed, in one line."""
+    text = str(error)
+    found = re.search(r"GLOBAL ([\w.]+)", text)
+    if found:
+        name = found.group(1)
+        old = (" (checkpoints of itdt_rl before its plain-data format hold TensorDicts and "
+               "numpy arrays: retrain, or load that trusted file with torch.load yourself)"
+               if name.startswith(("tensordict.", "numpy.")) else "")
+        return (f"it holds a pickled object ({name}), not only tensors and plain data; "
+                f"refused without running it{old}")
+    if path.stat().st_size == 0:
+        return "the file is empty"
+    if isinstance(error, pickle.UnpicklingError):
+        detail = re.search(r"Unsupported operand \d+", text)
+        return ("it is not a torch file of tensors and plain data"
+                + (f" ({detail.group(0)})" if detail else ""))
+    first = text.split(". ")[0].strip() or type(error).__name__
+    return f"it is truncated or corrupted ({first})"
+
+
+def safe_load(path: Path | str) -> Any:
+    """``torch.load(path, weights_only=True)`` onto the CPU: tensors and plain data only.
+
+    Raises:
+        CheckpointError: the file is empty, truncated, not a torch file, or holds a
+            pickled object other than tensors and plain data (which is never run).
+
+    Examples:
+        >>> import tempfile
+        >>> path = Path(tempfile.mkdtemp()) / "x.pt"
+        >>> torch.save({"w": torch.ones(2), "n": [1, "a", None]}, path)
+        >>> safe_load(path)
+        {'w': tensor([1., 1.]), 'n': [1, 'a', None]}
+        >>> _ = path.write_bytes(path.read_bytes()[:40])
+        >>> safe_load(path)  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        itdt_rl.training.checkpoint.CheckpointError: cannot load '.../x.pt': it is truncated or corrupted (...)
+    """
+    path = Path(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "pickle protocol 4" of foreign files
+            return torch.load(path, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, TypeError,
+            AttributeError, IndexError, KeyError, OverflowError, MemoryError) as error:
+        raise CheckpointError(f"cannot load {str(path)!r}: {_load_failure(path, error)}") from error
+
+
+def _file_of(path: Path | str) -> Path:
+    path = Path(path)
+    if path.is_dir():
+        path = checkpoint_path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {str(path)!r}")
+    return path
+
+
+def _check_format(state: Any, path: Path, formats: tuple[str, ...]) -> dict:
+    """``state`` if it is a dict of one of ``formats`` with all its entries, else an error."""
+    wanted = " or ".join(_KIND[f] for f in formats)
+    where = f"{str(path)!r} is not {wanted}"
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{where}: it holds a {type(state).__name__}, not a dict")
+    fmt = state.get("format")
+    if fmt not in formats:
+        if isinstance(fmt, str) and fmt in _KIND:
+            raise CheckpointError(f"{where}: it is {_KIND[fmt]}")
+        shown = sorted(map(str, state))[:8]
+        raise CheckpointError(f"{where}: its format is {fmt!r} (expected {' or '.join(map(repr, formats))}); "
+                              f"it holds the keys {shown}")
+    if state.get("version") != VERSION:
+        raise CheckpointError(f"{str(path)!r}: {fmt} version {state.get('version')!r}, but "
+                              f"this itdt_rl reads version {VERSION}")
+    missing = [key for key in REQUIRED_KEYS[fmt] if key not in state]
+    if missing:
+        raise CheckpointError(f"{str(path)!r} is an incomplete {fmt} file: it lacks {missing}")
+    config = state.get("config")
+    if fmt == CHECKPOINT_FORMAT and not (
+        isinstance(config, dict) and all(isinstance(config.get(k), dict) for k in ("env", "model"))
+    ):
+        raise CheckpointError(f"{str(path)!r}: its config is not a dict with 'env' and 'model' dicts")
+    return state
+
+
 def load_checkpoint(path: Path | str) -> dict:
-    """Loads a checkpoint (a file or a run directory), with a clear error for a missing
-    or foreign file.
+    """Loads a training checkpoint (a file or a run directory) with :func:`safe_load`.
+
+    Raises:
+        FileNotFoundError: no such file (or no ``checkpoints/last.pt`` in the directory).
+        CheckpointError: the file is not a complete itdt_rl training checkpoint.
 
     Examples:
         >>> load_checkpoint("no/such/run")
         Traceback (most recent call last):
         ...
         FileNotFoundError: no checkpoint at 'no/such/run'
+        >>> import tempfile
+        >>> path = Path(tempfile.mkdtemp()) / "foo.pt"
+        >>> torch.save({"foo": 1}, path)
+        >>> load_checkpoint(path)  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        itdt_rl.training.checkpoint.CheckpointError: '.../foo.pt' is not an itdt_rl training checkpoint: its format is None (expected 'itdt_rl-checkpoint'); it holds the keys ['foo']
     """
-    path = Path(path)
-    if path.is_dir():
-        path = checkpoint_path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint at {str(path)!r}")
-    state = torch.load(path, map_location="cpu", weights_only=False)
-    if not isinstance(state, dict) or "policy" not in state or "config" not in state:
-        raise ValueError(f"{str(path)!r} is not an itdt_rl training checkpoint")
-    return state
+    path = _file_of(path)
+    return _check_format(safe_load(path), path, (CHECKPOINT_FORMAT,))
+
+
+def _policy_parts(state: dict) -> tuple[Any, Any, Any]:
+    """The env config, model config and weights of a checkpoint or policy file."""
+    if state.get("format") == CHECKPOINT_FORMAT:
+        return state["config"]["env"], state["config"]["model"], state["policy"]
+    return state["env"], state["model"], state["policy"]
+
+
+def _shorten(error: Exception, limit: int = 600) -> str:
+    text = " ".join(str(error).split())
+    return text if len(text) <= limit else text[:limit] + " ..."
+
+
+def policy_from_state(state: dict, path: Path | str = "<memory>") -> tuple[JointPolicy, ITDTConfig]:
+    """Rebuilds the joint policy of a loaded checkpoint or policy file.
+
+    Raises:
+        CheckpointError: its configs do not build a policy, or its weights do not fit it.
+
+    Examples:
+        >>> env = ITDTConfig(num_uavs=1, num_sensors=2)
+        >>> model = {"actor_cells": [8], "sensor_actor_cells": [8]}
+        >>> weights = build_joint_policy(env, ModelConfig.from_mapping(model)).state_dict()
+        >>> state = {"format": POLICY_FORMAT, "env": env.to_dict(), "model": model, "policy": weights}
+        >>> policy_from_state(state)[1].num_sensors
+        2
+        >>> state["model"] = {"actor_cells": [16], "sensor_actor_cells": [8]}
+        >>> policy_from_state(state, "p.pt")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        itdt_rl.training.checkpoint.CheckpointError: 'p.pt': its weights do not match its model config {'actor_cells': [16], ...}: ...size mismatch...
+    """
+    env_map, model_map, weights = _policy_parts(state)
+    name = str(path)
+    if not isinstance(env_map, Mapping) or not isinstance(model_map, Mapping):
+        raise CheckpointError(f"{name!r}: its env and model configs must be dicts")
+    if not isinstance(weights, Mapping) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
+        raise CheckpointError(f"{name!r}: its policy weights are not a dict of tensors")
+    try:
+        env = ITDTConfig.from_mapping(env_map)
+        policy = build_joint_policy(env, ModelConfig.from_mapping(model_map))
+    except (ValueError, TypeError, KeyError) as error:
+        raise CheckpointError(f"{name!r}: its config does not build a policy: {error}") from error
+    try:
+        policy.load_state_dict(weights)
+    except (RuntimeError, ValueError, KeyError, TypeError) as error:
+        raise CheckpointError(f"{name!r}: its weights do not match its model config "
+                              f"{dict(model_map)}: {_shorten(error)}") from error
+    return policy, env
 
 
 def load_policy(path: Path | str) -> tuple[JointPolicy, ITDTConfig]:
-    """The trained joint policy of a checkpoint (or run directory), and its env config.
+    """The trained joint policy of a checkpoint, run directory or policy file, and its env
+    config.
+
+    Raises:
+        FileNotFoundError: no such file (or no checkpoint in the directory).
+        CheckpointError: the file is not a checkpoint or policy file, or its config does
+            not match its weights.
 
     Examples:
         >>> import tempfile
@@ -104,9 +300,6 @@ def load_policy(path: Path | str) -> tuple[JointPolicy, ITDTConfig]:
         >>> env_config.num_sensors
         2
     """
-    state = load_checkpoint(path)
-    config = state["config"]
-    env = ITDTConfig.from_mapping(config["env"])
-    policy = build_joint_policy(env, ModelConfig.from_mapping(config.get("model") or {}))
-    policy.load_state_dict(state["policy"])
-    return policy, env
+    path = _file_of(path)
+    state = _check_format(safe_load(path), path, (CHECKPOINT_FORMAT, POLICY_FORMAT))
+    return policy_from_state(state, path)

@@ -94,32 +94,55 @@ class Trainer:
 
     # ------------------------------------------------------------------ checkpoints
     def _resume(self) -> None:
-        state = ckpt.load_checkpoint(ckpt.checkpoint_path(self.run_dir))
+        path = ckpt.checkpoint_path(self.run_dir)
+        state = ckpt.load_checkpoint(path)  # tensors and plain data only: no code runs
         saved = state["config"]
         if saved != run_config_dict(self.run):
             raise ValueError(
                 f"the config of {str(self.run_dir)!r} differs from the checkpoint's; resume "
                 "a run with the config it was started with"
             )
-        self.algo.loss.load_state_dict(state["loss"])
-        self.algo.updater.load_state_dict(state["updater"])
-        self.algo.exploration.frames.fill_(state["exploration_frames"])
-        load_replay_state_dict(self.replay, state["replay"])
-        self.env.set_rng_state(state["env_rng"])
-        self.iteration, self.frames = state["iteration"], state["frames"]
-        self.elapsed, self.best_eval = state["elapsed"], state["best_eval"]
-        self.last_eval = state["last_eval"]
+
+        def counters() -> None:
+            self.iteration, self.frames = int(state["iteration"]), int(state["frames"])
+            self.elapsed = float(state["elapsed"])
+            best = state["best_eval"]
+            self.best_eval = None if best is None else float(best)
+            self.last_eval = {str(k): float(v) for k, v in dict(state["last_eval"]).items()}
+
+        # Everything is restored in memory before the run directory is touched (the CSV
+        # truncation): a checkpoint that does not restore leaves the directory as it was.
+        steps = [
+            ("loss", lambda: self.algo.loss.load_state_dict(state["loss"])),
+            ("updater", lambda: self.algo.updater.load_state_dict(state["updater"])),
+            ("exploration", lambda: self.algo.exploration.frames.fill_(int(state["exploration_frames"]))),
+            ("replay", lambda: load_replay_state_dict(self.replay, state["replay"])),
+            ("env_rng", lambda: self.env.set_rng_state(state["env_rng"])),
+            ("counter", counters),
+            ("rng", lambda: ckpt.set_rng_state(state["rng"])),
+        ]
+        for name, restore in steps:
+            try:
+                restore()
+            except (KeyError, TypeError, ValueError, RuntimeError, IndexError, AttributeError) as error:
+                raise ckpt.CheckpointError(
+                    f"{str(path)!r}: its {name} state does not restore: {error}"
+                ) from error
         truncate_scalars(self.run_dir, self.iteration)
-        ckpt.set_rng_state(state["rng"])
         logger.info("resumed %s at iteration %d", self.run_dir, self.iteration)
 
     def save_checkpoint(self) -> Path:
-        """Writes ``checkpoints/last.pt`` atomically and returns its path."""
+        """Writes ``checkpoints/last.pt`` atomically and returns its path.
+
+        It holds tensors and plain data only (see :mod:`itdt_rl.training.checkpoint`).
+        """
         env_rng = self.env.get_rng_state()
         # The collector has already reset for the next iteration's episodes; a resumed
         # collector resets once on start, so it must redo that same episode.
         env_rng["episodes"] -= 1
         state = {
+            "format": ckpt.CHECKPOINT_FORMAT,
+            "version": ckpt.VERSION,
             "config": run_config_dict(self.run),
             "iteration": self.iteration,
             "frames": self.frames,
