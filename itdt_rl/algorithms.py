@@ -20,6 +20,10 @@ from itdt_rl.updaters import UPDATERS, ActorCriticUpdater
 from itdt_rl.utils.config import from_mapping, to_container
 
 
+#: What the critics regress on: the shared reward, or each UAV's share of it.
+REWARD_KEYS = {"shared": "reward", "per_uav": ("uav", "reward_share")}
+
+
 def _check(config, section: str, *, positive_int=(), positive=(), non_negative=(), unit=()):
     """Raises a ValueError naming ``section.key`` and the value of the first bad field."""
     for name in positive_int:
@@ -48,6 +52,9 @@ class ObjectiveConfig:
         noise_clip: target smoothing noise clip (TD3: 0.5).
         gamma: discount factor (the paper's 0.99).
         reward_scale: constant factor on the reward.
+        reward: what the critics learn: ``"per_uav"`` (each UAV's value head on that
+            UAV's share of the reward; needs ``model.critic=pooled``) or ``"shared"`` (the
+            one shared reward).
 
     Examples:
         >>> ObjectiveConfig(kind="ddpg", num_critics=1, policy_noise=0.0).num_critics
@@ -60,10 +67,15 @@ class ObjectiveConfig:
     noise_clip: float = 0.5
     gamma: float = 0.99
     reward_scale: float = 0.01
+    reward: str = "per_uav"
 
     def __post_init__(self) -> None:
         if self.kind not in LOSSES:
             raise ValueError(f"algo.objective.kind must be one of {sorted(LOSSES)}, got {self.kind!r}")
+        if self.reward not in REWARD_KEYS:
+            raise ValueError(
+                f"algo.objective.reward must be one of {sorted(REWARD_KEYS)}, got {self.reward!r}"
+            )
         _check(self, "algo.objective", positive_int=("num_critics",), positive=("reward_scale",),
                non_negative=("policy_noise", "noise_clip"), unit=("gamma",))
 
@@ -217,8 +229,13 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
         >>> type(algo.loss).__name__, type(algo.updater).__name__
         ('MultiGroupTD3Loss', 'SequentialUpdater')
     """
-    policy = build_joint_policy(env, model)
     o = algo.objective
+    if o.reward == "per_uav" and model.critic != "pooled":
+        raise ValueError(
+            "algo.objective.reward=per_uav needs one value head per UAV (model.critic=pooled), "
+            f"got model.critic={model.critic!r}; use algo.objective.reward=shared"
+        )
+    policy = build_joint_policy(env, model)
     loss = LOSSES[o.kind](
         policy,
         build_critics(env, model, o.num_critics),
@@ -228,6 +245,7 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
         gamma=o.gamma,
         reward_scale=o.reward_scale,
     )
+    loss.set_keys(reward=REWARD_KEYS[o.reward])
     u = algo.updater
     updater = UPDATERS[u.kind](
         loss,

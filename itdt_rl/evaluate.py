@@ -118,7 +118,7 @@ def _check_args(episodes, seed, time_limit) -> None:
         raise ValueError(f"time_limit must be null or a positive number, got {time_limit!r}")
 
 
-def episode_rows(rollout, *, bound: bool = False) -> list[dict[str, float]]:
+def episode_rows(rollout, config: ITDTConfig, *, bound: bool = False) -> list[dict[str, float]]:
     """One row of :data:`COLUMNS` per episode of a rollout ``[episodes, T]``.
 
     Each row is :func:`itdt_rl.metrics.rollout_metrics` of that episode alone. With
@@ -129,7 +129,7 @@ def episode_rows(rollout, *, bound: bool = False) -> list[dict[str, float]]:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
         >>> env = ITDTEnv(ITDTConfig(num_uavs=1, num_sensors=2, episode_length=3),
         ...               batch_size=[2], seed=0)
-        >>> rows = episode_rows(env.rollout(3))
+        >>> rows = episode_rows(env.rollout(3), env.config)
         >>> len(rows), sorted(rows[0]) == sorted(["episode", *METRICS])
         (2, True)
     """
@@ -140,7 +140,7 @@ def episode_rows(rollout, *, bound: bool = False) -> list[dict[str, float]]:
             metrics = {name: math.nan for name in METRICS}
             metrics.update({"return": values.sum().item(), "utility": values.mean().item()})
         else:
-            metrics = rollout_metrics(rollout[i : i + 1])
+            metrics = rollout_metrics(rollout[i : i + 1], config)
         rows.append({"episode": i, **metrics})
     return rows
 
@@ -211,7 +211,7 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episod
     start = time.perf_counter()
     _, rollout = evaluate_policy(module, config, episodes=episodes, seed=seed)
     wall = time.perf_counter() - start
-    rows = episode_rows(rollout, bound=policy == "upper_bound")
+    rows = episode_rows(rollout, config, bound=policy == "upper_bound")
     summary: dict[str, Any] = {
         "policy": policy,
         "kind": "checkpoint" if checkpoint else "baseline",

@@ -6,6 +6,7 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from itdt_rl.envs import ITDTConfig, ITDTEnv
+from itdt_rl.envs.physics import distances, per_uav_sum
 
 #: The metrics of :func:`rollout_metrics`, with their meaning (used for docs and CSVs).
 METRICS = {
@@ -15,30 +16,73 @@ METRICS = {
     "delay": "delay D_r charged to a task (s), mean over tasks",
     "penalty": "sum over sensors of the penalties rho_r per slot, mean over slots",
     "violations": "fraction of tasks with a positive penalty (C2 or C4 violated)",
+    "load_max": "tasks of the most loaded UAV per slot, mean over slots (an even split: R / N)",
+    "load_imbalance": "share of the tasks that would have to move for an even split, "
+    "sum_n |k_n - R/N| / 2R, mean over slots (0: even; 1 - 1/N: all on one UAV)",
+    "nearest_share": "share of the tasks sent to the sensor's nearest UAV",
+    "step_fraction": "requested step weight w_n(r),r of a task in [0, 1], mean over tasks",
+    "delay_share": "utility lost to delay: phi2 sum_r D_r / (phi1 sum_r F_r) over the rollout "
+    "(above 1: the delays cost more than the fidelity earns)",
 }
 
 
-def rollout_metrics(rollout: TensorDictBase) -> dict[str, float]:
-    """Metrics of a rollout ``[B, steps]`` made of whole episodes.
+def rollout_metrics(rollout: TensorDictBase, config: ITDTConfig) -> dict[str, float]:
+    """Metrics of a rollout ``[B, steps]`` made of whole episodes (see :data:`METRICS`).
 
     Examples:
-        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3, episode_length=4),
-        ...               batch_size=[2], seed=0)
-        >>> m = rollout_metrics(env.rollout(4))
+        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=3, episode_length=4)
+        >>> env = ITDTEnv(cfg, batch_size=[2], seed=0)
+        >>> m = rollout_metrics(env.rollout(4), cfg)
         >>> sorted(m) == sorted(METRICS)
+        True
+        >>> 1.5 <= m["load_max"] <= 3 and 0 <= m["nearest_share"] <= 1
         True
     """
     nxt = rollout.get("next")
     reward = nxt.get("reward")
     episodes = max(int(nxt.get("truncated").sum() + nxt.get("terminated").sum()), 1)
     penalty = nxt.get(("sensor", "penalty"))
+    fidelity, delay = nxt.get(("sensor", "fidelity")), nxt.get(("sensor", "delay"))
     return {
         "return": reward.sum().item() / episodes,
         "utility": nxt.get("utility").mean().item(),
-        "fidelity": nxt.get(("sensor", "fidelity")).mean().item(),
-        "delay": nxt.get(("sensor", "delay")).mean().item(),
+        "fidelity": fidelity.mean().item(),
+        "delay": delay.mean().item(),
         "penalty": penalty.sum(-1).mean().item(),
         "violations": (penalty > 0).float().mean().item(),
+        **decision_metrics(rollout, config),
+        "delay_share": (config.phi_delay * delay.double().sum()
+                        / (config.phi_fidelity * fidelity.double().sum()).clamp_min(1e-12)).item(),
+    }
+
+
+def decision_metrics(rollout: TensorDictBase, config: ITDTConfig) -> dict[str, float]:
+    """The offloading and step metrics of :data:`METRICS` (load, nearest share, steps).
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=4)
+        >>> td = TensorDict({   # 3 tasks on UAV 0, 1 on UAV 1; UAV 0 is nearest to all
+        ...     ("sensor", "position"): torch.zeros(1, 4, 2),
+        ...     ("uav", "position"): torch.tensor([[[0.0, 0.0], [500.0, 0.0]]]),
+        ...     ("uav", "action"): torch.tensor([[[0.0, 0.0, 1.0, 1.0, -1.0, 0.0],
+        ...                                       [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]]),
+        ...     ("next", "sensor", "uav_index"): torch.tensor([[0, 0, 0, 1]])}, [1])
+        >>> decision_metrics(td, cfg)  # |3-2| + |1-2| = 2 of 2R = 8 tasks; w = 1, 1, 0, 0.5
+        {'load_max': 3.0, 'load_imbalance': 0.25, 'nearest_share': 0.75, 'step_fraction': 0.625}
+    """
+    index = rollout.get(("next", "sensor", "uav_index"))
+    load = per_uav_sum(torch.ones_like(index, dtype=torch.float32), index, config.num_uavs)
+    even = config.num_sensors / config.num_uavs
+    nearest = distances(rollout.get(("uav", "position")), rollout.get(("sensor", "position")),
+                        config.altitude).argmin(-2)
+    action = rollout.get(("uav", "action"))[..., 2:].clamp(-1.0, 1.0)
+    weight = (action.gather(-2, index.unsqueeze(-2)).squeeze(-2) + 1.0) / 2.0
+    return {
+        "load_max": load.max(-1).values.mean().item(),
+        "load_imbalance": ((load - even).abs().sum(-1) / (2 * config.num_sensors)).mean().item(),
+        "nearest_share": (nearest == index).float().mean().item(),
+        "step_fraction": weight.mean().item(),
     }
 
 
@@ -73,4 +117,4 @@ def evaluate_policy(
     finally:
         if was_training:
             policy.train()
-    return rollout_metrics(rollout), rollout
+    return rollout_metrics(rollout, config), rollout

@@ -1,8 +1,13 @@
-# Actor and critic networks (ModelConfig).
-actor_cells: [256, 256]         # UAV actors
-sensor_actor_cells: [64, 64]    # sensor actors: R x batch rows, so kept small
-critic_cells: [256, 256]
+# Actor and critic networks (ModelConfig): built on the problem's structure.
+sensor_actor: per_uav     # per_uav (one score head shared by the UAVs) | mlp (flat)
+uav_actor: per_sensor     # per_sensor (one step head shared by the sensor slots) | mlp (flat)
+critic: pooled            # pooled (sensor-UAV pairs pooled per UAV, a value per UAV) | mlp (flat)
+actor_cells: [64, 64]           # UAV actors
+sensor_actor_cells: [64]         # sensor actors (R x N score rows per batch entry)
+critic_cells: [128, 128]        # the critic (the pooled critic's per-UAV head)
+pair_cells: [128]               # the pooled critic's sensor-UAV pair encoder
+offloading_temperature: 0.1     # softmax temperature of the pooled offloading's gradient
 activation: relu
-share_params: true        # one actor per group; false: one per agent
+share_params: true        # one actor per group; false: one per agent (flat actors only)
 offloading_head: tanh     # tanh scores | gumbel (straight-through Gumbel-softmax)
 gumbel_temperature: 1.0

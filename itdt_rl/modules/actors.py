@@ -54,6 +54,7 @@ def make_group_actor(
     activation: str = "relu",
     head: str = "tanh",
     gumbel_temperature: float = 1.0,
+    body: nn.Module | None = None,
 ) -> TensorDictModule:
     """A deterministic actor for every agent of ``group``, reading ``(group, "observation")``.
 
@@ -71,6 +72,10 @@ def make_group_actor(
         head: ``"tanh"`` (actions in [-1, 1]) or ``"gumbel"`` (a straight-through
             Gumbel-softmax one-hot, for the sensors' offloading choice).
         gumbel_temperature: temperature of the ``"gumbel"`` head.
+        body: the network before the head, mapping ``[*B, n_agents, observation_dim]`` to
+            ``[*B, n_agents, action_dim]`` (e.g. a structured actor of
+            :mod:`itdt_rl.modules.set_actors`); ``None``: a
+            :class:`~torchrl.modules.MultiAgentMLP` of ``num_cells``.
 
     Returns:
         A module writing ``(group, "action")``, ``[*B, n_agents, action_dim]``.
@@ -90,18 +95,19 @@ def make_group_actor(
                         ("action_dim", action_dim)):
         if not isinstance(value, int) or value <= 0:
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    mlp = MultiAgentMLP(
-        n_agent_inputs=observation_dim,
-        n_agent_outputs=action_dim,
-        n_agents=n_agents,
-        centralized=False,
-        share_params=share_params,
-        depth=len(num_cells),
-        num_cells=list(num_cells),
-        activation_class=ACTIVATIONS[activation],
-    )
+    if body is None:
+        body = MultiAgentMLP(
+            n_agent_inputs=observation_dim,
+            n_agent_outputs=action_dim,
+            n_agents=n_agents,
+            centralized=False,
+            share_params=share_params,
+            depth=len(num_cells),
+            num_cells=list(num_cells),
+            activation_class=ACTIVATIONS[activation],
+        )
     out = nn.Tanh() if head == "tanh" else StraightThroughGumbelHead(gumbel_temperature)
     return TensorDictModule(
-        nn.Sequential(mlp, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
+        nn.Sequential(body, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
     )
 

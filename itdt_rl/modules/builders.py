@@ -11,7 +11,15 @@ from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.modules.actors import ACTIVATIONS, make_group_actor
 from itdt_rl.modules.critics import make_twin_critics
+from itdt_rl.modules.entities import SENSOR_OWN, UAV_OWN
 from itdt_rl.modules.policy import JointPolicy
+from itdt_rl.modules.pooled_critic import make_pooled_critic
+from itdt_rl.modules.set_actors import PerSensorStepActor, PerUAVScoreActor
+
+#: The architectures each network may take: the paper's flat MLP, or a structured one.
+SENSOR_ACTORS = ("per_uav", "mlp")
+UAV_ACTORS = ("per_sensor", "mlp")
+CRITICS = ("pooled", "mlp")
 from itdt_rl.utils.config import from_mapping
 
 
@@ -21,10 +29,23 @@ class ModelConfig:
 
     Args:
         actor_cells: hidden layer sizes of the UAV actors.
-        critic_cells: hidden layer sizes of every critic.
+        critic_cells: hidden layer sizes of every critic (of its per-UAV value head, for
+            the pooled critic).
         sensor_actor_cells: hidden layer sizes of the sensor actors. A sensor actor runs
             once per sensor (R x batch rows), so it is kept small: at R=40 a 256-wide
             sensor actor costs more than the critics.
+        sensor_actor: ``"per_uav"`` (one score head shared by all UAVs,
+            :class:`~itdt_rl.modules.set_actors.PerUAVScoreActor`) or ``"mlp"`` (the
+            paper's flat MLP over the observation).
+        uav_actor: ``"per_sensor"`` (one step head shared by all sensor slots, over the
+            UAV's pooled load, :class:`~itdt_rl.modules.set_actors.PerSensorStepActor`)
+            or ``"mlp"`` (flat).
+        critic: ``"pooled"`` (sensor-UAV pairs pooled per UAV, one value per UAV,
+            :class:`~itdt_rl.modules.pooled_critic.PooledCritic`) or ``"mlp"`` (the
+            paper's flat MLP over the 2,825-long joint vector at N=5, R=40).
+        pair_cells: hidden sizes of the pooled critic's pair encoder.
+        offloading_temperature: the softmax temperature through which the pooled
+            critic passes gradient to the sensors' scores.
         activation: hidden activation (``relu``, ``tanh``, ``elu``).
         share_params: one actor per group (True) or one per agent (False).
         offloading_head: ``"tanh"`` scores, or ``"gumbel"`` (straight-through
@@ -33,23 +54,34 @@ class ModelConfig:
 
     Examples:
         >>> ModelConfig(actor_cells=[64]).critic_cells
-        [256, 256]
+        [128, 128]
         >>> ModelConfig(offloading_head="softmax")
         Traceback (most recent call last):
         ...
         ValueError: model.offloading_head must be 'tanh' or 'gumbel', got 'softmax'
     """
 
-    actor_cells: list[int] = field(default_factory=lambda: [256, 256])
-    critic_cells: list[int] = field(default_factory=lambda: [256, 256])
-    sensor_actor_cells: list[int] = field(default_factory=lambda: [64, 64])
+    actor_cells: list[int] = field(default_factory=lambda: [64, 64])
+    critic_cells: list[int] = field(default_factory=lambda: [128, 128])
+    sensor_actor_cells: list[int] = field(default_factory=lambda: [64])
     activation: str = "relu"
     share_params: bool = True
     offloading_head: str = "tanh"
     gumbel_temperature: float = 1.0
+    sensor_actor: str = "per_uav"
+    uav_actor: str = "per_sensor"
+    critic: str = "pooled"
+    pair_cells: list[int] = field(default_factory=lambda: [128])
+    offloading_temperature: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("actor_cells", "critic_cells", "sensor_actor_cells"):
+        for name, choices in (("sensor_actor", SENSOR_ACTORS), ("uav_actor", UAV_ACTORS),
+                              ("critic", CRITICS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(
+                    f"model.{name} must be one of {list(choices)}, got {getattr(self, name)!r}"
+                )
+        for name in ("actor_cells", "critic_cells", "sensor_actor_cells", "pair_cells"):
             cells = list(getattr(self, name))
             if not cells or any(not isinstance(c, int) or c <= 0 for c in cells):
                 raise ValueError(f"model.{name} must be positive integers, got {cells!r}")
@@ -62,12 +94,18 @@ class ModelConfig:
             raise ValueError(
                 f"model.offloading_head must be 'tanh' or 'gumbel', got {self.offloading_head!r}"
             )
-        if not self.gumbel_temperature > 0:
-            raise ValueError(
-                f"model.gumbel_temperature must be positive, got {self.gumbel_temperature!r}"
-            )
+        for name in ("gumbel_temperature", "offloading_temperature"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ValueError(f"model.{name} must be positive, got {value!r}")
         if not isinstance(self.share_params, bool):  # "no" would be truthy: shared nets
             raise ValueError(f"model.share_params must be a boolean, got {self.share_params!r}")
+        if not self.share_params and (self.sensor_actor != "mlp" or self.uav_actor != "mlp"):
+            raise ValueError(
+                "model.share_params=false (one network per agent) needs the flat actors "
+                f"(model.sensor_actor=mlp, model.uav_actor=mlp), got {self.sensor_actor!r}, "
+                f"{self.uav_actor!r}: a structured actor is one network shared by design"
+            )
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> ModelConfig:
@@ -85,22 +123,33 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
     """
     model = model or ModelConfig()
     common = dict(share_params=model.share_params, activation=model.activation)
+    activation = ACTIVATIONS[model.activation]
+    n, r = env_config.num_uavs, env_config.num_sensors
+    sensor_body = uav_body = None
+    if model.sensor_actor == "per_uav":
+        uav_features = (env_config.sensor_obs_dim - SENSOR_OWN) // n
+        sensor_body = PerUAVScoreActor(n, uav_features, model.sensor_actor_cells, activation)
+    if model.uav_actor == "per_sensor":
+        sensor_features = (env_config.uav_obs_dim - UAV_OWN) // r
+        uav_body = PerSensorStepActor(r, n, sensor_features, model.actor_cells, activation)
     sensor = make_group_actor(
         "sensor",
-        n_agents=env_config.num_sensors,
+        n_agents=r,
         observation_dim=env_config.sensor_obs_dim,
         action_dim=env_config.sensor_action_dim,
         num_cells=model.sensor_actor_cells,
         head=model.offloading_head,
         gumbel_temperature=model.gumbel_temperature,
+        body=sensor_body,
         **common,
     )
     uav = make_group_actor(
         "uav",
-        n_agents=env_config.num_uavs,
+        n_agents=n,
         observation_dim=env_config.uav_obs_dim,
         action_dim=env_config.uav_action_dim,
         num_cells=model.actor_cells,
+        body=uav_body,
         **common,
     )
     return JointPolicy(sensor, uav, UAVObservation(env_config))
@@ -114,6 +163,17 @@ def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics
         2
     """
     model = model or ModelConfig()
-    return make_twin_critics(
-        env_config, num_critics, num_cells=model.critic_cells, activation=model.activation
-    )
+    if model.critic == "mlp":
+        return make_twin_critics(
+            env_config, num_critics, num_cells=model.critic_cells, activation=model.activation
+        )
+    if not isinstance(num_critics, int) or num_critics < 1:
+        raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
+    return [
+        make_pooled_critic(
+            env_config, pair_cells=model.pair_cells, head_cells=model.critic_cells,
+            activation_class=ACTIVATIONS[model.activation],
+            temperature=model.offloading_temperature,
+        )
+        for _ in range(num_critics)
+    ]

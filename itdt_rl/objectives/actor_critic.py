@@ -23,7 +23,6 @@ from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 from torchrl.objectives.utils import _vmap_func
 
-from itdt_rl.modules.critics import CRITIC_IN_KEYS
 from itdt_rl.modules.policy import JointPolicy
 
 
@@ -37,6 +36,14 @@ class MultiGroupActorCriticLoss(LossModule):
     ``y = reward_scale * r + gamma * (1 - terminated) * min_i Q'_i(o', a')``, so a
     time-limit truncation bootstraps; the loss is the sum over critics of the mean
     squared error against ``y``.
+
+    Value heads: a critic may write K values ``[*, K]`` (e.g. one per UAV, see
+    :class:`~itdt_rl.modules.pooled_critic.PooledCritic`) whose sum is Q. With a reward
+    key of K terms (``set_keys(reward=("uav", "reward_share"))``, the per-UAV shares of
+    the reward) each head is regressed on its own term, ``y_k = reward_scale * r_k +
+    gamma * (1 - terminated) * Q'_{i*,k}`` with ``i*`` the critic whose total is lowest
+    (the hybrid reward architecture of van Seijen et al., 2017); with the one shared
+    reward the heads' sum is regressed on it. The actor term maximizes the sum.
 
     Actor term (:meth:`actor_loss`): ``-mean Q_1(o, a)`` with a joint action in which
     only the ``live`` agents carry gradient; the others come from the current policy or,
@@ -163,11 +170,23 @@ class MultiGroupActorCriticLoss(LossModule):
         return (action + noise).clamp(-1.0, 1.0)
 
     def _qvalues(self, tensordict: TensorDictBase, params: TensorDictBase) -> torch.Tensor:
-        """Q_i(o, a) of every critic, ``[num_qvalue_nets, *batch]``."""
-        td = tensordict.select(*CRITIC_IN_KEYS).expand(
+        """Q_i(o, a) of every critic, ``[num_qvalue_nets, *batch, heads]``."""
+        td = tensordict.select(*self.qvalue_network.in_keys).expand(
             self.num_qvalue_nets, *tensordict.batch_size
         )
-        return self._vmap_qvalue(td, params).get(self.tensor_keys.state_action_value).squeeze(-1)
+        return self._vmap_qvalue(td, params).get(self.tensor_keys.state_action_value)
+
+    @staticmethod
+    def _match_heads(value: torch.Tensor, width: int) -> torch.Tensor:
+        """The critics' heads ``[..., K]`` as ``width`` values: themselves, or their sum
+        when the reward is one shared scalar (``width == 1``)."""
+        if value.shape[-1] == width:
+            return value
+        if width == 1:
+            return value.sum(-1, keepdim=True)
+        raise ValueError(
+            f"a critic with {value.shape[-1]} heads cannot learn a reward of {width} terms"
+        )
 
     # ------------------------------------------------------------------ terms
     def value_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
@@ -177,13 +196,19 @@ class MultiGroupActorCriticLoss(LossModule):
             smooth = self._smooth if self.policy_noise > 0 else None
             with self.target_actor_network_params.to_module(self.actor_network):
                 self.actor_network(next_td, perturb=smooth)
-            next_value = self._qvalues(next_td, self.target_qvalue_network_params).min(0).values
-            reward = tensordict.get(("next", self.tensor_keys.reward)).squeeze(-1)
-            terminated = tensordict.get(("next", self.tensor_keys.terminated)).squeeze(-1)
+            reward = tensordict.get(("next", self.tensor_keys.reward))
+            heads = reward.shape[-1]
+            next_values = self._match_heads(
+                self._qvalues(next_td, self.target_qvalue_network_params), heads
+            )
+            # the critic whose total is lowest (TD3's min; per head for a one-wide reward)
+            lowest = next_values.sum(-1, keepdim=True).argmin(0, keepdim=True)
+            next_value = next_values.gather(0, lowest.expand(1, *next_values.shape[1:]))[0]
+            terminated = tensordict.get(("next", self.tensor_keys.terminated))
             target = self.reward_scale * reward + self.gamma * (~terminated) * next_value
-        pred = self._qvalues(tensordict, self.qvalue_network_params)
-        loss = (pred - target).square().mean(-1).sum(0)
-        return loss, {"pred_value": pred.detach(), "target_value": target}
+        pred = self._match_heads(self._qvalues(tensordict, self.qvalue_network_params), heads)
+        loss = (pred - target).square().sum(-1).mean(-1).sum(0)
+        return loss, {"pred_value": pred.detach().sum(-1), "target_value": target.sum(-1)}
 
     def actor_loss(
         self,
@@ -208,8 +233,8 @@ class MultiGroupActorCriticLoss(LossModule):
         # Only Q_1 enters the actor term: run the first critic alone, with its parameters
         # detached so that this term never moves a critic.
         with self.qvalue_network_params[0].detach().to_module(self.qvalue_network):
-            value = self.qvalue_network(actor_td.select(*CRITIC_IN_KEYS))
-        value = value.get(self.tensor_keys.state_action_value).squeeze(-1)
+            value = self.qvalue_network(actor_td.select(*self.qvalue_network.in_keys))
+        value = value.get(self.tensor_keys.state_action_value).sum(-1)  # the sum of the heads
         return -value.mean(), {"state_action_value_actor": value.detach()}
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

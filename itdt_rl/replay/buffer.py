@@ -29,6 +29,7 @@ STORED_KEYS = [
     ("uav", "action"),
     *[("next", *key) for key in STATE_KEYS.values()],
     ("next", "reward"),
+    ("next", "uav", "reward_share"),
     ("next", "done"),
     ("next", "terminated"),
     ("next", "truncated"),

@@ -209,7 +209,7 @@ class Trainer:
                 self.algo.exploration.step(data.numel())
                 self.frames += data.numel()
                 self.iteration += 1
-                metrics = {"frames": float(self.frames), **rollout_metrics(data)}
+                metrics = {"frames": float(self.frames), **rollout_metrics(data, self.run.env)}
                 metrics["sigma"] = self.algo.exploration.sigma
                 metrics.update(self._update())
                 last = self.iteration == self.total_iterations

@@ -48,7 +48,8 @@ class SequentialUpdater(ActorCriticUpdater):
                 from_buffer = {g: ~(updated[g] | live[g]) for g in live}
             loss, _ = self.loss.actor_loss(batch, live=live, from_buffer=from_buffer)
             optimizer = self.actor_optimizers[unit.group]
-            if unit.agent is not None and not self.loss.policy.actor(unit.group).module[0].share_params:
+            body = self.loss.policy.actor(unit.group).module[0]
+            if unit.agent is not None and not getattr(body, "share_params", True):
                 self._step_agent(optimizer, loss, unit)
             else:
                 self._step(optimizer, loss)

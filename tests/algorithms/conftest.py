@@ -30,6 +30,8 @@ SENSOR_OBS, UAV_OBS, SENSOR_ACT, UAV_ACT = 5 + 4 * N, 3 + 7 * R, N, 2 + R
 OBS_DIM = R * SENSOR_OBS + N * UAV_OBS  # 87: the observation part of the critic input
 ACT_DIM = R * SENSOR_ACT + N * UAV_ACT  # 16: the action part
 HIDDEN_BIAS = 10.0  # keeps the single hidden ReLU unit of a linear critic active
+#: The paper's flat networks, whose parameters the helpers below set by hand.
+FLAT = {"sensor_actor": "mlp", "uav_actor": "mlp", "critic": "mlp"}
 
 #: Tiny training overrides (Hydra syntax), shared by the config and training tests.
 TINY_OVERRIDES = [
@@ -71,7 +73,7 @@ def make_loss(kind: str = "td3", *, share_params: bool = True, critic_cells=(1,)
     """A TD3 (twin critics) or DDPG (one critic) loss over tiny nets of the tiny config."""
     cfg = tiny_config()
     model = ModelConfig(actor_cells=[8], sensor_actor_cells=[8], critic_cells=list(critic_cells),
-                        share_params=share_params)
+                        share_params=share_params, **FLAT)
     n = 2 if kind == "td3" else 1
     cls = MultiGroupTD3Loss if kind == "td3" else MultiGroupDDPGLoss
     return cls(build_joint_policy(cfg, model), build_critics(cfg, model, n), **kwargs)

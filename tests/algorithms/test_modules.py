@@ -1,4 +1,4 @@
-"""Each module alone, against numbers worked out from the spec (shared/spec/*.md) by hand."""
+"""Each module alone, against numbers worked out by hand from the spec (docs/*.md)."""
 from __future__ import annotations
 
 import math
@@ -20,6 +20,7 @@ from itdt_rl.modules import (
 from itdt_rl.modules.critics import critic_input_dim
 
 from .conftest import (
+    FLAT,
     ACT_DIM,
     OBS_DIM,
     SENSOR_OBS,
@@ -32,7 +33,7 @@ from .conftest import (
     tiny_config,
 )
 
-MODEL = ModelConfig(actor_cells=[8], sensor_actor_cells=[8], critic_cells=[8])
+MODEL = ModelConfig(actor_cells=[8], sensor_actor_cells=[8], critic_cells=[8], **FLAT)
 
 
 def _obs_td(group: str, obs: torch.Tensor) -> TensorDict:
@@ -267,7 +268,7 @@ def test_exploration_is_uniform_during_warmup_whatever_the_policy():
     assert torch.equal(td["uav", "action"], u_uav)
     # a differently initialized policy explores identically under the same seed
     torch.manual_seed(7)
-    other = _explore(build_joint_policy(cfg, ModelConfig(actor_cells=[4], sensor_actor_cells=[4],
+    other = _explore(build_joint_policy(cfg, ModelConfig(**FLAT, actor_cells=[4], sensor_actor_cells=[4],
                                                           critic_cells=[4])))
     torch.manual_seed(7)
     assert torch.equal(other(state.clone())["uav", "action"], u_uav)

@@ -75,6 +75,7 @@ def check(out, **expected):
         "fidelity": ("sensor", "fidelity"), "rate": ("sensor", "rate"),
         "delay": ("sensor", "delay"), "penalty": ("sensor", "penalty"),
         "makespan": ("uav", "makespan"), "utility": ("utility",), "reward": ("reward",),
+        "reward_share": ("uav", "reward_share"),
         "position": ("uav", "position"),
     }
     for name, value in expected.items():
@@ -104,6 +105,8 @@ def test_default_config():
         # U = (100 + 25 + 75) - 5 * (4.042051654 * 2 + 1.2) = 200 - 46.42051654
         utility=[153.5794835],
         reward=[153.5794835],  # no penalty
+        # per UAV: U0 (100 + 25) - 5 * 4.042051654 * 2 = 84.57948346; U1 75 - 5 * 1.2 = 69
+        reward_share=[84.57948346, 69.0],
         # U0: (100 + 150 cos 0, 100 + 150 sin 0); U1: (600 + 70 cos(pi/2), 600 + 70 sin(pi/2))
         position=[[250.0, 100.0], [600.0, 670.0]],
     )
@@ -247,6 +250,8 @@ def test_binding_deadline_penalty():
         utility=[153.5794835],  # the utility does not see the deadline
         # r = 153.5794835 - 2 * 1.042051654 = 151.4953802
         reward=[151.4953802],
+        # U0's tasks carry both penalties: 84.57948346 - 2.084103308; U1 unchanged
+        reward_share=[82.49537815, 69.0],
     )
 
 

@@ -1,0 +1,157 @@
+"""Entity views of the flat observations, and the layers that structured networks share.
+
+The environment's observations are flat vectors (the spec's eq. 15 and 18). Networks
+built on the problem's structure read them as entities instead:
+
+- a sensor observation ``[*, R, 5 + per * N]`` is the sensor's own features ``[*, R, 5]``
+  (S^max, F^max, x_r, y_r, s_r,t) and one block per UAV ``[*, R, N, per]``
+  (x_n, y_n, f_n and, with distance features, d_n,r);
+- a UAV observation ``[*, N, 3 + per * R]`` is the UAV's own features ``[*, N, 3]``
+  (x_n, y_n, f_n) and one block per sensor slot ``[*, N, R, per]`` (alpha_n,r, S^max,
+  F^max, x_r, y_r, s_r,t and, with distance features, d_n,r).
+
+These are views (no copy). :class:`FactorizedLinear` is the first layer of a network over
+pairs of entities: a linear map of the concatenated features, computed as a sum of one
+linear map per entity, each on its own (smaller) tensor and broadcast, so a pair encoder
+over R x N pairs costs R + N rows for its first layer instead of R x N.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor, nn
+
+SENSOR_OWN = 5  #: S^max, F^max, x_r, y_r, s_r,t
+UAV_OWN = 3  #: x_n, y_n, f_n
+
+
+def split_sensor_observation(observation: Tensor, num_uavs: int) -> tuple[Tensor, Tensor]:
+    """A sensor observation as ``(own [*, R, 5], per_uav [*, R, N, per])``.
+
+    Examples:
+        >>> own, per_uav = split_sensor_observation(torch.arange(13.0).view(1, 13), 2)
+        >>> own.tolist(), per_uav.tolist()
+        ([[0.0, 1.0, 2.0, 3.0, 4.0]], [[[5.0, 6.0, 7.0, 8.0], [9.0, 10.0, 11.0, 12.0]]])
+    """
+    rest = observation.shape[-1] - SENSOR_OWN
+    if rest <= 0 or rest % num_uavs:
+        raise ValueError(
+            f"a sensor observation of length {observation.shape[-1]} does not hold "
+            f"{SENSOR_OWN} own features and {num_uavs} equal UAV blocks"
+        )
+    own = observation[..., :SENSOR_OWN]
+    return own, observation[..., SENSOR_OWN:].unflatten(-1, (num_uavs, rest // num_uavs))
+
+
+def split_uav_observation(observation: Tensor, num_sensors: int) -> tuple[Tensor, Tensor]:
+    """A UAV observation as ``(own [*, N, 3], per_sensor [*, N, R, per])``.
+
+    Examples:
+        >>> own, per_sensor = split_uav_observation(torch.arange(7.0).view(1, 7), 2)
+        >>> own.tolist(), per_sensor.tolist()
+        ([[0.0, 1.0, 2.0]], [[[3.0, 4.0], [5.0, 6.0]]])
+    """
+    rest = observation.shape[-1] - UAV_OWN
+    if rest <= 0 or rest % num_sensors:
+        raise ValueError(
+            f"a UAV observation of length {observation.shape[-1]} does not hold "
+            f"{UAV_OWN} own features and {num_sensors} equal sensor blocks"
+        )
+    own = observation[..., :UAV_OWN]
+    return own, observation[..., UAV_OWN:].unflatten(-1, (num_sensors, rest // num_sensors))
+
+
+class FactorizedLinear(nn.Module):
+    """``W [x_1, ..., x_k] + b`` for parts that broadcast against each other, computed as
+    ``sum_i W_i x_i + b`` on each part's own shape.
+
+    Args:
+        in_features: the feature length of each part.
+        out_features: the output length.
+
+    Examples:
+        >>> layer = FactorizedLinear([2, 3], 4)
+        >>> a, b = torch.rand(5, 1, 2), torch.rand(1, 6, 3)   # 5 x 6 pairs
+        >>> joint = torch.cat([a.expand(5, 6, 2), b.expand(5, 6, 3)], -1)
+        >>> weight = torch.cat([layer.parts[0].weight, layer.parts[1].weight], -1)
+        >>> torch.allclose(layer(a, b), joint @ weight.T + layer.parts[0].bias, atol=1e-6)
+        True
+    """
+
+    def __init__(self, in_features: Sequence[int], out_features: int) -> None:
+        super().__init__()
+        if not in_features or any(int(f) <= 0 for f in in_features):
+            raise ValueError(f"in_features must be positive integers, got {list(in_features)!r}")
+        self.parts = nn.ModuleList(
+            nn.Linear(int(f), out_features, bias=i == 0) for i, f in enumerate(in_features)
+        )
+        # one fan-in for the whole layer, as nn.Linear over the concatenation would have
+        bound = 1.0 / sum(int(f) for f in in_features) ** 0.5
+        for part in self.parts:
+            nn.init.uniform_(part.weight, -bound, bound)
+        nn.init.uniform_(self.parts[0].bias, -bound, bound)
+
+    def forward(self, *parts: Tensor) -> Tensor:
+        if len(parts) != len(self.parts):
+            raise ValueError(f"expected {len(self.parts)} parts, got {len(parts)}")
+        out = self.parts[0](parts[0])
+        for layer, x in zip(self.parts[1:], parts[1:]):
+            out = out + layer(x)
+        return out
+
+
+class PairEncoder(nn.Module):
+    """An MLP over pairs of entities whose first layer is a :class:`FactorizedLinear`.
+
+    Args:
+        in_features: the feature length of each part.
+        num_cells: hidden sizes; the output has ``num_cells[-1]`` features, after the
+            activation.
+        activation_class: the hidden activation.
+
+    Examples:
+        >>> encoder = PairEncoder([5, 4], [16, 8], nn.ReLU)
+        >>> encoder(torch.rand(3, 7, 1, 5), torch.rand(3, 7, 2, 4)).shape
+        torch.Size([3, 7, 2, 8])
+    """
+
+    def __init__(
+        self, in_features: Sequence[int], num_cells: Sequence[int], activation_class: type[nn.Module]
+    ) -> None:
+        super().__init__()
+        cells = list(num_cells)
+        if not cells:
+            raise ValueError("num_cells must name at least one hidden layer")
+        self.first = FactorizedLinear(in_features, cells[0])
+        layers: list[nn.Module] = [activation_class()]
+        for a, b in zip(cells[:-1], cells[1:]):
+            layers += [nn.Linear(a, b), activation_class()]
+        self.rest = nn.Sequential(*layers)
+        self.out_features = cells[-1]
+
+    def forward(self, *parts: Tensor) -> Tensor:
+        return self.rest(self.first(*parts))
+
+
+def straight_through_one_hot(scores: Tensor, temperature: float) -> Tensor:
+    """The one-hot of ``argmax(scores)`` forward, the gradient of
+    ``softmax(scores / temperature)`` backward (ties: the lowest index, as the
+    environment's offloading decision).
+
+    Examples:
+        >>> scores = torch.tensor([[0.2, 0.9, -0.1]], requires_grad=True)
+        >>> out = straight_through_one_hot(scores, 1.0)
+        >>> out
+        tensor([[0., 1., 0.]], grad_fn=<AddBackward0>)
+        >>> (out * torch.tensor([1.0, 2.0, 3.0])).sum().backward()
+        >>> soft = torch.softmax(scores.detach(), -1)  # d/ds of sum_k c_k softmax_k
+        >>> expected = soft * (torch.tensor([1.0, 2.0, 3.0]) - (soft * torch.tensor([1.0, 2.0, 3.0])).sum())
+        >>> torch.allclose(scores.grad, expected)
+        True
+    """
+    if not temperature > 0:
+        raise ValueError(f"temperature must be positive, got {temperature!r}")
+    soft = torch.softmax(scores / temperature, dim=-1)
+    hard = nn.functional.one_hot(scores.argmax(-1), scores.shape[-1]).to(soft.dtype)
+    return hard - soft.detach() + soft

@@ -1,0 +1,145 @@
+"""A centralized critic built on the problem's structure: sensor-UAV pairs pooled per UAV.
+
+The utility of a slot is a sum over UAVs of what each UAV's tasks earn, and what they
+earn depends on how many tasks share the UAV's makespan. A flat MLP over the 2,825-long
+joint vector must learn that from scratch; :class:`PooledCritic` has it in its shape:
+
+1. every (sensor r, UAV n) pair is encoded from the sensor's own features, UAV n's block
+   of the sensor observation (x_n, y_n, f_n, d_n,r) and UAV n's step weight for slot r:
+   ``h_rn = enc(own_r, uav_rn, a_n[2 + r])``;
+2. the pairs are pooled per UAV through the offloading decision:
+   ``pool_n = sum_r p_rn h_rn / (R / N)``, where ``p`` is the one-hot of each sensor's
+   argmax score forward (exactly the decision the environment takes) and the softmax of
+   ``scores / temperature`` backward, so the sensors' actors get a gradient. Where the
+   scores need no gradient (the critic's own loss, its targets, the UAVs' actor loss)
+   only the R chosen pairs are encoded: the same value at N times less cost;
+3. one value head per UAV: ``Q_n = head(pool_n, (A pool_n) * (B pool_n), x_n, y_n, f_n,
+   a_n[0:2])``. The products of two projections of the pool give the head the product
+   of two sums over the UAV's tasks directly (the makespan, a sum, is charged once per
+   task, a count: the delay cost of a UAV is their product).
+
+It writes the N values ``[*, N]``; a loss regresses them on the per-UAV reward shares
+(``("uav", "reward_share")``, hybrid reward architecture, van Seijen et al. 2017) or
+their sum on the shared reward. It reads the whole state (the sensor observations hold
+every sensor's and every UAV's features) and the joint action, so it is centralized; the
+UAV observations are functions of those and are not read. It works for any R and N.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import Tensor, nn
+from torchrl.modules import MLP
+
+from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.modules.entities import (
+    SENSOR_OWN,
+    UAV_OWN,
+    PairEncoder,
+    split_sensor_observation,
+    straight_through_one_hot,
+)
+
+#: What a :class:`PooledCritic` reads, in order.
+POOLED_CRITIC_IN_KEYS = [("sensor", "observation"), ("sensor", "action"), ("uav", "action")]
+
+
+class PooledCritic(nn.Module):
+    """Per-UAV values from sensor-UAV pair encodings pooled through the offloading.
+
+    Args:
+        num_uavs: N.
+        uav_features: the length of one UAV block of the sensor observation.
+        pair_cells: hidden sizes of the pair encoder.
+        head_cells: hidden sizes of the per-UAV value head.
+        activation_class: the hidden activation.
+        temperature: the softmax temperature of the offloading's backward pass.
+
+    Examples:
+        >>> critic = PooledCritic(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8])
+        >>> obs, scores, uav_action = torch.rand(6, 3, 13), torch.rand(6, 3, 2), torch.rand(6, 2, 5)
+        >>> critic(obs, scores, uav_action).shape
+        torch.Size([6, 2])
+        >>> with_grad = critic(obs, scores.requires_grad_(), uav_action)   # all pairs
+        >>> torch.allclose(with_grad, critic(obs, scores.detach(), uav_action), atol=1e-6)
+        True
+    """
+
+    def __init__(
+        self,
+        num_uavs: int,
+        uav_features: int,
+        pair_cells: Sequence[int] = (128,),
+        head_cells: Sequence[int] = (128, 128),
+        activation_class: type[nn.Module] = nn.ReLU,
+        temperature: float = 0.1,
+    ) -> None:
+        super().__init__()
+        if not temperature > 0:
+            raise ValueError(f"temperature must be positive, got {temperature!r}")
+        self.num_uavs, self.temperature = num_uavs, float(temperature)
+        self.pair_encoder = PairEncoder([SENSOR_OWN, uav_features, 1], pair_cells,
+                                        activation_class)
+        width = self.pair_encoder.out_features
+        self.products = nn.ModuleList(nn.Linear(width, width, bias=False) for _ in range(2))
+        self.head = MLP(
+            in_features=2 * width + UAV_OWN + 2, out_features=1,
+            num_cells=list(head_cells), activation_class=activation_class,
+        )
+
+    def forward(self, sensor_observation: Tensor, sensor_action: Tensor, uav_action: Tensor) -> Tensor:
+        own, uavs = split_sensor_observation(sensor_observation, self.num_uavs)
+        if torch.is_grad_enabled() and sensor_action.requires_grad:
+            pooled = self._pool_all_pairs(own, uavs, sensor_action, uav_action)
+        else:
+            pooled = self._pool_chosen_pairs(own, uavs, sensor_action, uav_action)
+        uav_own = uavs[..., 0, :, :UAV_OWN]  # every sensor holds the same UAV features
+        products = self.products[0](pooled) * self.products[1](pooled)
+        head_in = torch.cat([pooled, products, uav_own, uav_action[..., :2]], -1)
+        return self.head(head_in).squeeze(-1)
+
+    def _pool_all_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
+        """Every (r, n) pair encoded: what the sensors' gradient needs."""
+        steps = uav_action[..., 2:].transpose(-1, -2).unsqueeze(-1)  # [*, R, N, 1]
+        pairs = self.pair_encoder(own.unsqueeze(-2), uavs, steps)  # [*, R, N, H]
+        choice = straight_through_one_hot(sensor_action, self.temperature)  # [*, R, N]
+        share = sensor_action.shape[-2] / self.num_uavs
+        return (choice.unsqueeze(-1) * pairs).sum(-3) / share
+
+    def _pool_chosen_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
+        """The same forward value from the R chosen pairs alone (no gradient to the
+        scores is needed): N times fewer rows."""
+        choice = nn.functional.one_hot(sensor_action.argmax(-1), self.num_uavs)
+        choice = choice.to(sensor_action.dtype)  # [*, R, N]
+        uav = (choice.unsqueeze(-1) * uavs).sum(-2)  # [*, R, per]
+        steps = (choice * uav_action[..., 2:].transpose(-1, -2)).sum(-1, keepdim=True)
+        pairs = self.pair_encoder(own, uav, steps)  # [*, R, H]
+        return choice.transpose(-1, -2) @ pairs / (sensor_action.shape[-2] / self.num_uavs)
+
+
+def make_pooled_critic(
+    config: ITDTConfig,
+    *,
+    pair_cells: Sequence[int] = (128,),
+    head_cells: Sequence[int] = (128, 128),
+    activation_class: type[nn.Module] = nn.ReLU,
+    temperature: float = 0.1,
+) -> TensorDictModule:
+    """A :class:`PooledCritic` for ``config``, writing ``"state_action_value"`` ``[*, N]``.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> td = env.rand_step(env.reset())
+        >>> make_pooled_critic(env.config, pair_cells=[8])(td)["state_action_value"].shape
+        torch.Size([4, 2])
+    """
+    uav_features = (config.sensor_obs_dim - SENSOR_OWN) // config.num_uavs
+    return TensorDictModule(
+        PooledCritic(config.num_uavs, uav_features, pair_cells, head_cells, activation_class,
+                     temperature),
+        in_keys=list(POOLED_CRITIC_IN_KEYS),
+        out_keys=["state_action_value"],
+    )

@@ -1,0 +1,152 @@
+"""Actors built on the problem's structure: one shared head per UAV or per sensor slot.
+
+- :class:`PerUAVScoreActor` (sensors): the score of UAV n comes from one network applied
+  to (the sensor's own features, UAV n's block, the mean UAV block), so it is the same
+  function for every UAV (permutation-equivariant over UAVs) and works for any N.
+- :class:`PerSensorStepActor` (UAVs): every sensor slot's step weight comes from one
+  network applied to (the slot's encoding, the UAV's pooled load), and the heading and
+  speed from the UAV's own features and that pooled load. The pooled load is the sum of
+  the encodings of the sensors that offloaded to this UAV, so the step of one task can
+  depend on how many others share the UAV's makespan (the bang-bang rule of the greedy
+  reference needs exactly that), for any R.
+
+Both return raw outputs; :func:`~itdt_rl.modules.actors.make_group_actor` adds the head
+(tanh, or the straight-through Gumbel one-hot for the sensors).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor, nn
+from torchrl.modules import MLP
+
+from itdt_rl.modules.entities import (
+    SENSOR_OWN,
+    UAV_OWN,
+    PairEncoder,
+    split_sensor_observation,
+    split_uav_observation,
+)
+
+
+class PerUAVScoreActor(nn.Module):
+    """Sensor actor: ``score_n = g(own_r, uav_n, mean_m uav_m)`` for every UAV n.
+
+    Args:
+        num_uavs: N.
+        uav_features: the length of one UAV block of the sensor observation (4 with
+            distance features, else 3).
+        num_cells: hidden sizes of g.
+        activation_class: the hidden activation.
+
+    Examples:
+        >>> actor = PerUAVScoreActor(num_uavs=2, uav_features=4, num_cells=[8])
+        >>> actor(torch.rand(6, 3, 13)).shape    # [batch, R, N]
+        torch.Size([6, 3, 2])
+        >>> obs = torch.rand(1, 1, 13)
+        >>> swapped = torch.cat([obs[..., :5], obs[..., 9:], obs[..., 5:9]], -1)
+        >>> torch.allclose(actor(swapped), actor(obs).flip(-1))   # equivariant in the UAVs
+        True
+    """
+
+    def __init__(
+        self,
+        num_uavs: int,
+        uav_features: int,
+        num_cells: Sequence[int] = (64, 64),
+        activation_class: type[nn.Module] = nn.ReLU,
+    ) -> None:
+        super().__init__()
+        self.num_uavs = num_uavs
+        self.encoder = PairEncoder([SENSOR_OWN, uav_features, uav_features], num_cells,
+                                   activation_class)
+        self.out = nn.Linear(self.encoder.out_features, 1)
+
+    def forward(self, observation: Tensor) -> Tensor:
+        own, uavs = split_sensor_observation(observation, self.num_uavs)
+        hidden = self.encoder(own.unsqueeze(-2), uavs, uavs.mean(-2, keepdim=True))
+        return self.out(hidden).squeeze(-1)
+
+
+class PerSensorStepActor(nn.Module):
+    """UAV actor: ``[heading, speed]`` from (own, load) and ``w_r`` from (e_r, load).
+
+    ``e_r = enc(own_n, slot_r)`` encodes each sensor slot; ``load = sum_r alpha_n,r e_r
+    / (R / N)`` pools the slots of the sensors that offloaded to this UAV (a sum, so it
+    counts them; scaled by the even share R / N); ``w_r = step(e_r, load)``.
+
+    A sensor's block is non-zero in its own UAV's observation only (alpha_n,r = 1 there,
+    every entry 0 elsewhere), so the encoder runs on the R own slots of a batch entry,
+    found from alpha, plus one empty slot per UAV, rather than on all N x R slots: the
+    same function, N times fewer rows. The input must be built that way (as the
+    environment's :class:`~itdt_rl.envs.observation.UAVObservation` does).
+
+    Args:
+        num_sensors: R.
+        num_uavs: N (for the scale of the pooled load).
+        sensor_features: the length of one sensor block of the UAV observation (7 with
+            distance features, else 6); its first entry is alpha_n,r.
+        num_cells: hidden sizes of the slot encoder and of both heads.
+        activation_class: the hidden activation.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.envs.observation import UAVObservation
+        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> td = ITDTEnv(cfg, batch_size=[6], seed=0).reset()
+        >>> td["sensor", "action"] = torch.rand(6, 3, 2)
+        >>> obs = UAVObservation(cfg)(td)["uav", "observation"]
+        >>> actor = PerSensorStepActor(num_sensors=3, num_uavs=2, sensor_features=7,
+        ...                            num_cells=[8])
+        >>> actor(obs).shape    # [batch, N, 2 + R]
+        torch.Size([6, 2, 5])
+        >>> torch.allclose(actor(obs), actor.forward_all_slots(obs), atol=1e-6)
+        True
+    """
+
+    def __init__(
+        self,
+        num_sensors: int,
+        num_uavs: int,
+        sensor_features: int,
+        num_cells: Sequence[int] = (64, 64),
+        activation_class: type[nn.Module] = nn.ReLU,
+    ) -> None:
+        super().__init__()
+        cells = list(num_cells)
+        self.num_sensors, self.sensor_features = num_sensors, sensor_features
+        self.share = num_sensors / num_uavs
+        self.encoder = PairEncoder([UAV_OWN, sensor_features], cells, activation_class)
+        width = self.encoder.out_features
+        self.step_encoder = PairEncoder([width, width], cells, activation_class)
+        self.step_out = nn.Linear(cells[-1], 1)
+        self.motion_head = MLP(
+            in_features=UAV_OWN + width, out_features=2, num_cells=cells,
+            activation_class=activation_class,
+        )
+
+    def _heads(self, own: Tensor, load: Tensor, encoded: Tensor, load_at: Tensor) -> tuple:
+        steps = self.step_out(self.step_encoder(encoded, load_at)).squeeze(-1)
+        return self.motion_head(torch.cat([own, load], -1)), steps
+
+    def forward(self, observation: Tensor) -> Tensor:
+        own, slots = split_uav_observation(observation, self.num_sensors)  # [*, N, R, per]
+        alpha = slots[..., 0]  # [*, N, R], one 1 per sensor
+        own_slots = slots.sum(-3)  # [*, R, per]: each sensor's block at its own UAV
+        encoded = self.encoder(alpha.transpose(-1, -2) @ own, own_slots)  # [*, R, H]
+        load = alpha @ encoded / self.share  # [*, N, H]
+        motion, steps = self._heads(own, load, encoded, alpha.transpose(-1, -2) @ load)
+        empty = self.encoder(own, own.new_zeros(*own.shape[:-1], self.sensor_features))
+        _, empty_steps = self._heads(own, load, empty, load)  # [*, N]: every empty slot
+        empty_steps = empty_steps.unsqueeze(-1)
+        all_steps = empty_steps + alpha * (steps.unsqueeze(-2) - empty_steps)  # [*, N, R]
+        return torch.cat([motion, all_steps], -1)
+
+    def forward_all_slots(self, observation: Tensor) -> Tensor:
+        """The same function on all N x R slots (the reference :meth:`forward` matches)."""
+        own, slots = split_uav_observation(observation, self.num_sensors)
+        encoded = self.encoder(own.unsqueeze(-2), slots)  # [*, N, R, H]
+        load = (slots[..., :1] * encoded).sum(-2) / self.share  # [*, N, H]
+        motion, steps = self._heads(own, load, encoded, load.unsqueeze(-2))
+        return torch.cat([motion, steps], -1)

@@ -1,0 +1,201 @@
+"""The structured networks and the per-UAV value heads, against independent computations.
+
+Each expectation is computed here with explicit loops over sensors and UAVs (or by hand),
+never by calling the vectorized code under test a second time.
+"""
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from itdt_rl.algorithms import AlgoConfig, build_algorithm
+from itdt_rl.envs import ITDTConfig, ITDTEnv
+from itdt_rl.envs.observation import UAVObservation
+from itdt_rl.modules import ModelConfig
+from itdt_rl.modules.entities import straight_through_one_hot
+from itdt_rl.modules.pooled_critic import PooledCritic
+from itdt_rl.modules.set_actors import PerSensorStepActor, PerUAVScoreActor
+
+N, R = 2, 3
+
+
+def _linear(layer, x):
+    return x @ layer.weight.T + (layer.bias if layer.bias is not None else 0.0)
+
+
+def _mlp(mlp, x):
+    """A torchrl MLP (Linear, act, ..., Linear) applied layer by layer."""
+    for layer in mlp:
+        x = _linear(layer, x) if isinstance(layer, torch.nn.Linear) else torch.relu(x)
+    return x
+
+
+def _pair(encoder, *parts):
+    """A PairEncoder with one hidden layer, on one pair: relu(W [parts] + b)."""
+    weight = torch.cat([p.weight for p in encoder.first.parts], -1)
+    return torch.relu(torch.cat(parts) @ weight.T + encoder.first.parts[0].bias)
+
+
+def test_pooled_critic_matches_a_loop_over_pairs():
+    torch.manual_seed(0)
+    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5])
+    obs, scores, uav_action = torch.rand(R, 5 + 4 * N), torch.rand(R, N), torch.rand(N, 2 + R)
+    values = critic(obs, scores, uav_action)
+    chosen = scores.argmax(-1)
+    for n in range(N):
+        pooled = sum(
+            _pair(critic.pair_encoder, obs[r, :5], obs[r, 5 + 4 * n: 9 + 4 * n],
+                  uav_action[n, 2 + r: 3 + r])
+            for r in range(R) if chosen[r] == n
+        ) / (R / N)
+        pooled = pooled if torch.is_tensor(pooled) else torch.zeros(6)
+        products = _linear(critic.products[0], pooled) * _linear(critic.products[1], pooled)
+        head_in = torch.cat([pooled, products, obs[0, 5 + 4 * n: 8 + 4 * n], uav_action[n, :2]])
+        assert values[n].item() == pytest.approx(_mlp(critic.head, head_in).item(), abs=1e-5)
+
+
+def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
+    torch.manual_seed(1)
+    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5],
+                          temperature=0.5)
+    obs, uav_action = torch.rand(R, 5 + 4 * N), torch.rand(N, 2 + R)
+    scores = torch.rand(R, N, requires_grad=True)
+    critic(obs, scores, uav_action).sum().backward()
+    # d sum(Q) / d score_{r,m} = sum_n g_{r,n} p_{r,n} (delta_nm - p_{r,m}) / T, where
+    # g_{r,n} = dQ/dp_{r,n} is found by perturbing the (one-hot) choice numerically.
+    p = torch.softmax(scores.detach() / 0.5, -1)
+    for r in range(R):
+        g = torch.zeros(N)
+        for n in range(N):
+            def total(eps):
+                choice = torch.nn.functional.one_hot(scores.detach().argmax(-1), N).float()
+                choice[r, n] += eps
+                return _total_with_choice(critic, obs, choice, uav_action)
+            g[n] = (total(1e-3) - total(-1e-3)) / 2e-3
+        expected = (g * p[r] - p[r] * (g * p[r]).sum()) / 0.5
+        torch.testing.assert_close(scores.grad[r], expected, rtol=1e-2, atol=1e-3)
+
+
+def _total_with_choice(critic, obs, choice, uav_action):
+    """sum_n Q_n with a given (soft) choice matrix, from the critic's own layers."""
+    own, uavs = obs[:, :5], obs[:, 5:].view(R, N, 4)
+    steps = uav_action[:, 2:].T.unsqueeze(-1)
+    pairs = critic.pair_encoder(own.unsqueeze(-2), uavs, steps)
+    pooled = (choice.unsqueeze(-1) * pairs).sum(0) / (R / N)
+    products = critic.products[0](pooled) * critic.products[1](pooled)
+    head_in = torch.cat([pooled, products, uavs[0, :, :3], uav_action[:, :2]], -1)
+    return critic.head(head_in).sum().item()
+
+
+def test_straight_through_one_hot_is_the_decision_forward():
+    scores = torch.tensor([[0.5, 0.5, -1.0], [-1.0, 0.2, 0.3]])
+    assert straight_through_one_hot(scores, 0.1).tolist() == [[1, 0, 0], [0, 0, 1]]
+
+
+def _env_uav_observation(seed=0):
+    cfg = ITDTConfig(num_uavs=N, num_sensors=R)
+    td = ITDTEnv(cfg, batch_size=[4], seed=seed).reset()
+    td["sensor", "action"] = torch.rand(4, R, N)
+    return cfg, UAVObservation(cfg)(td)["uav", "observation"]
+
+
+def test_step_actor_matches_a_loop_over_slots():
+    torch.manual_seed(2)
+    cfg, obs = _env_uav_observation()
+    actor = PerSensorStepActor(R, N, 7, num_cells=[6])
+    out = actor(obs)
+    for b in range(obs.shape[0]):
+        for n in range(N):
+            own = obs[b, n, :3]
+            slots = obs[b, n, 3:].view(R, 7)
+            encoded = [_pair(actor.encoder, own, slots[r]) for r in range(R)]
+            load = sum(slots[r, 0] * encoded[r] for r in range(R)) / (R / N)
+            motion = _mlp(actor.motion_head, torch.cat([own, load]))
+            torch.testing.assert_close(out[b, n, :2], motion, atol=1e-5, rtol=1e-5)
+            for r in range(R):
+                step = _linear(actor.step_out, _pair(actor.step_encoder, encoded[r], load))
+                assert out[b, n, 2 + r].item() == pytest.approx(step.item(), abs=1e-5)
+
+
+def test_score_actor_matches_a_loop_over_uavs():
+    torch.manual_seed(3)
+    actor = PerUAVScoreActor(N, 4, num_cells=[6])
+    obs = torch.rand(R, 5 + 4 * N)
+    out = actor(obs)
+    for r in range(R):
+        blocks = obs[r, 5:].view(N, 4)
+        for n in range(N):
+            hidden = _pair(actor.encoder, obs[r, :5], blocks[n], blocks.mean(0))
+            assert out[r, n].item() == pytest.approx(_linear(actor.out, hidden).item(), abs=1e-5)
+
+
+def test_per_uav_heads_regress_on_the_reward_shares():
+    """Heads set to constants c_k: y_n = s * r_n + gamma * c_min,n; loss by hand."""
+    cfg = ITDTConfig(num_uavs=N, num_sensors=R)
+    algo = build_algorithm(cfg, ModelConfig(pair_cells=[4], critic_cells=[4]),
+                           AlgoConfig.from_mapping({"objective": {"gamma": 0.5,
+                                                                  "reward_scale": 0.1}}))
+    loss = algo.loss
+    constants = (1.0, 3.0)  # critic 0 and 1 (and their targets) output these per head
+    for params in (loss.qvalue_network_params, loss.target_qvalue_network_params):
+        for i, c in enumerate(constants):
+            params["module", "head", "2", "weight"].data[i].zero_()
+            params["module", "head", "2", "bias"].data[i].fill_(c)
+    batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
+    share = torch.tensor([[10.0, -20.0]]).expand(8, 2).clone()
+    batch["next", "uav", "reward_share"] = share
+    value, info = loss.value_loss(batch)
+    # the lower total is critic 0 (1 + 1 < 3 + 3): y_n = 0.1 * r_n + 0.5 * 1 = 1.5, -1.5
+    # loss = sum over critics of mean_b sum_n (c - y_n)^2
+    #      = [(1 - 1.5)^2 + (1 + 1.5)^2] + [(3 - 1.5)^2 + (3 + 1.5)^2] = 6.5 + 22.5 = 29
+    assert value.item() == pytest.approx(29.0, rel=1e-6)
+    torch.testing.assert_close(info["target_value"], torch.zeros(8))  # 1.5 - 1.5
+
+
+def test_shared_reward_regresses_the_sum_of_the_heads():
+    cfg = ITDTConfig(num_uavs=N, num_sensors=R)
+    algo = build_algorithm(cfg, ModelConfig(pair_cells=[4], critic_cells=[4]),
+                           AlgoConfig.from_mapping({"objective": {
+                               "gamma": 0.5, "reward_scale": 0.1, "reward": "shared"}}))
+    loss = algo.loss
+    for params in (loss.qvalue_network_params, loss.target_qvalue_network_params):
+        for i, c in enumerate((1.0, 3.0)):
+            params["module", "head", "2", "weight"].data[i].zero_()
+            params["module", "head", "2", "bias"].data[i].fill_(c)
+    batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
+    batch["next", "reward"] = torch.full((8, 1), -10.0)
+    value, _ = loss.value_loss(batch)
+    # Q = 2c: 2 and 6; y = 0.1 * -10 + 0.5 * 2 = 0; loss = 2^2 + 6^2 = 40
+    assert value.item() == pytest.approx(40.0, rel=1e-6)
+
+
+def test_per_uav_reward_needs_the_pooled_critic():
+    with pytest.raises(ValueError, match="model.critic=pooled"):
+        build_algorithm(ITDTConfig(num_uavs=N, num_sensors=R),
+                        ModelConfig(critic="mlp"), AlgoConfig())
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"critic": "gnn"}, "model.critic must be one of"),
+    ({"uav_actor": "flat"}, "model.uav_actor must be one of"),
+    ({"offloading_temperature": 0.0}, "model.offloading_temperature must be positive"),
+    ({"share_params": False}, "needs the flat actors"),
+])
+def test_bad_model_config_names_the_key(bad, match):
+    with pytest.raises(ValueError, match=match):
+        ModelConfig(**bad)
+
+
+def test_structured_defaults_run_a_sequential_update():
+    cfg = ITDTConfig(num_uavs=N, num_sensors=R)
+    algo = build_algorithm(cfg, ModelConfig(pair_cells=[8], critic_cells=[8]),
+                           AlgoConfig.from_mapping({"updater": {"policy_delay": 1}}))
+    batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
+    before = {g: [p.clone() for p in algo.policy.actor(g).parameters()] for g in ("sensor", "uav")}
+    metrics = algo.updater.update(batch)
+    assert set(metrics) >= {"loss_critic", "loss_actor"}
+    for group, params in before.items():
+        moved = any(not torch.equal(a, b) for a, b in zip(params, algo.policy.actor(group).parameters()))
+        assert moved, group
+    assert isinstance(batch, TensorDict)
