@@ -8,13 +8,15 @@ the seed, and draws each figure as ``<out>/<name>.png`` with its numbers in
 Without ``--figure``, the figures come from the ``+experiment=NAME`` the runs were launched
 with (``fig4a`` also gives ``fig5``, which reuses its runs), or else from what varies: one
 environment parameter gives ``utility`` (final utility against it), anything else gives
-``convergence`` (or ``metrics`` bars for evaluate runs alone).
+``convergence`` (or ``metrics`` bars for evaluate runs alone). A single training run also
+gets ``diagnostics`` (its behaviour and evaluation policies' decision metrics).
 
 Examples (shell)::
 
     python -m itdt_rl.plot multirun/fig4a/2026-12-14/10-00-00 multirun/fig4a_references/...
     python -m itdt_rl.plot multirun/fig6a/... multirun/fig6a_references/... --out docs/results
     python -m itdt_rl.plot multirun/fig4a/... --figure fig5
+    python -m itdt_rl.plot outputs/2026-12-14/10-00-00     # one run: convergence, diagnostics
 """
 from __future__ import annotations
 
@@ -49,13 +51,25 @@ def figure_of_experiment(experiment: str | None) -> str | None:
 def infer_figures(runs: Sequence[Run]) -> list[tuple[str, list[Run]]]:
     """``(figure name, its runs)`` for the runs, from their experiments or what varies.
 
+    One training run (with or without references) also gets ``diagnostics``.
+
     Examples:
         >>> from pathlib import Path
         >>> runs = [Run(Path(f"{n}{s}"), {"algo.name": "matd3", "env.num_uavs": n, "seed": s})
         ...         for n in (3, 5) for s in (0, 1)]
         >>> [name for name, _ in infer_figures(runs)]
         ['utility']
+        >>> [name for name, _ in infer_figures(runs[:1])]
+        ['convergence', 'diagnostics']
     """
+    figures = _infer(runs)
+    train = [r for r in runs if r.kind == "train"]
+    if len(train) == 1 and "diagnostics" not in {name for name, _ in figures}:
+        figures.append(("diagnostics", train))
+    return figures
+
+
+def _infer(runs: Sequence[Run]) -> list[tuple[str, list[Run]]]:
     by_figure: dict[str, list[Run]] = {}
     for run in runs:
         figure = figure_of_experiment(run.experiment)

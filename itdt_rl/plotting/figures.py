@@ -1,6 +1,6 @@
 """The paper's figures (Section VI) drawn from sweep runs, with their numbers as CSV.
 
-Four kinds of figure, each written as ``<name>.png`` plus ``<name>.csv`` (columns
+Five kinds of figure, each written as ``<name>.png`` plus ``<name>.csv`` (columns
 ``kind, label, metric, [x], mean, ci95, n``; ``kind`` is ``train`` or ``reference``):
 
 - ``curves`` (Figs. 4a-c): evaluation return against frames, one line per group with its
@@ -10,7 +10,9 @@ Four kinds of figure, each written as ``<name>.png`` plus ``<name>.csv`` (column
   line per algorithm, the reference policies dashed;
 - ``trajectories`` (Fig. 10): one evaluation episode of the first trained run (lowest
   seed) from its checkpoint, by :mod:`itdt_rl.plotting.trajectories`; its CSV holds the
-  positions (``kind, index, slot, x_m, y_m``).
+  positions (``kind, index, slot, x_m, y_m``);
+- ``diagnostics``: the behaviour and evaluation policies' return and decision metrics
+  against frames, a panel each, by :mod:`itdt_rl.plotting.diagnostics`.
 """
 from __future__ import annotations
 
@@ -37,6 +39,7 @@ from itdt_rl.plotting.aggregate import (
     short_name,
     varying_keys,
 )
+from itdt_rl.plotting.diagnostics import draw_diagnostics
 
 logger = logging.getLogger(__name__)
 
@@ -46,7 +49,7 @@ class FigureSpec:
     """What one figure shows.
 
     Args:
-        kind: ``curves``, ``bars``, ``sweep`` or ``trajectories``.
+        kind: ``curves``, ``bars``, ``sweep``, ``trajectories`` or ``diagnostics``.
         title: the figure's title.
         metrics: the evaluation metrics drawn (``return``, ``utility``, ``fidelity``,
             ``delay``, ``penalty``, ``violations``); training runs log them as ``eval_<m>``.
@@ -58,7 +61,7 @@ class FigureSpec:
         ('sweep', ('utility',), 'env.num_uavs')
     """
 
-    kind: Literal["curves", "bars", "sweep", "trajectories"]
+    kind: Literal["curves", "bars", "sweep", "trajectories", "diagnostics"]
     title: str
     metrics: tuple[str, ...] = ("return",)
     param: str | None = None
@@ -76,6 +79,7 @@ FIGURES: dict[str, FigureSpec] = {
     "fig6c": FigureSpec("sweep", "Fig. 6c: system utility vs UAV compute frequency",
                         ("utility",), "env.uav_frequency"),
     "fig10": FigureSpec("trajectories", "Fig. 10: UAV trajectories"),
+    "diagnostics": FigureSpec("diagnostics", "Training diagnostics"),
     # generic figures, for sweeps that are not the paper's
     "convergence": FigureSpec("curves", "Convergence"),
     "metrics": FigureSpec("bars", "Final evaluation", ("utility", "fidelity", "delay")),
@@ -298,6 +302,13 @@ def _draw_sweep(spec: FigureSpec, runs: Sequence[Run], fig: Figure) -> tuple[lis
     return rows, x
 
 
+def _draw_diagnostics(spec: FigureSpec, runs: Sequence[Run], fig: Figure) -> tuple[list, str]:
+    train, _ = _split(runs)
+    if not train:
+        raise ValueError("diagnostics: needs training runs (csv/scalars)")
+    return draw_diagnostics(fig, _groups(train)), "frames"
+
+
 def draw(name: str, runs: Sequence[Run], out_dir: Path | str,
          spec: FigureSpec | None = None) -> tuple[Path, Path] | None:
     """Draws figure ``name`` (a key of :data:`FIGURES`) from ``runs`` into ``out_dir``.
@@ -330,16 +341,18 @@ def draw(name: str, runs: Sequence[Run], out_dir: Path | str,
     if not runs:
         raise ValueError(f"{name}: no runs to draw")
     check_references(runs)
-    drawer = {"curves": _draw_curves, "bars": _draw_bars, "sweep": _draw_sweep}[spec.kind]
-    fig = Figure(figsize=(4.2 * max(1, len(spec.metrics)) if spec.kind == "bars" else 6.4, 4.4),
-                 layout="constrained")
+    drawer = {"curves": _draw_curves, "bars": _draw_bars, "sweep": _draw_sweep,
+              "diagnostics": _draw_diagnostics}[spec.kind]
+    size = {"bars": (4.2 * max(1, len(spec.metrics)), 4.4), "diagnostics": (14.4, 6.8)}
+    fig = Figure(figsize=size.get(spec.kind, (6.4, 4.4)), layout="constrained")
     rows, x = drawer(spec, runs, fig)
     scenario = setting(runs)
     fig.suptitle(f"{spec.title} ({scenario})" if scenario else spec.title, fontsize="medium")
     for ax in fig.axes:
         ax.grid(alpha=0.3)
-    if spec.kind != "bars" and fig.axes[0].get_legend_handles_labels()[0]:
-        fig.axes[0].legend(fontsize="small", loc="best")  # bars: the ticks name them
+    if spec.kind in ("curves", "sweep") and fig.axes[0].get_legend_handles_labels()[0]:
+        fig.axes[0].legend(fontsize="small", loc="best")  # bars: the ticks name them;
+        # diagnostics: its own legend panel
     png = out_dir / f"{name}.png"
     fig.savefig(png, dpi=150)
     return png, _write_csv(out_dir / f"{name}.csv", rows, x)
