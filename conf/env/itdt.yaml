@@ -1,4 +1,4 @@
-# The ITDT environment at the defaults of shared/spec/model.md (ITDTConfig's defaults).
+# The ITDT environment at the defaults of docs/model.md (ITDTConfig's defaults).
 # Every "(low, high)" range is drawn uniformly; low == high fixes the value.
 num_uavs: 5
 num_sensors: 40

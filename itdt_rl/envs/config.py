@@ -1,6 +1,6 @@
 """Configuration of the ITDT environment: the spec's constants, ranges and options.
 
-Every value of ``shared/spec/model.md``'s entity table lives here, with the spec's
+Every value of the entity table of docs/model.md lives here, with the spec's
 default. Construction validates everything, so that a bad value fails before any work
 starts, with a :class:`ValueError` naming the key and the value.
 """

@@ -17,6 +17,7 @@ from itdt_rl.envs.observation import (
     UAVObservation,
     _uav_observation,
     sensor_observation,
+    uav_observation_before_offloading,
 )
 from itdt_rl.envs.physics import (
     _evaluate_slot,
@@ -45,7 +46,7 @@ class ITDTEnv(EnvBase):
     """The GAI-empowered intelligent-transportation digital twin of the paper.
 
     B parallel environments of R roadside sensors and N UAVs. Each step is one slot of
-    ``shared/spec/model.md``: sensors choose a UAV, UAVs choose heading, speed and step
+    the model of ``docs/model.md``: sensors choose a UAV, UAVs choose heading, speed and step
     weights, the slot is evaluated, the UAVs move. The state lives in the tensordict (the
     public keys ``("sensor", "position")``, ``("uav", "position")`` and the like), so a
     slot can be recomputed, or set up by hand, from a tensordict alone.
@@ -54,12 +55,22 @@ class ITDTEnv(EnvBase):
     ``"reward"``; ``"done"``, ``"terminated"`` and ``"truncated"`` at the root. Episodes
     are truncated (never terminated) after ``config.episode_length`` slots.
 
-    The UAV observation depends on the sensors' actions of the same slot, so it is not an
-    output of ``reset`` or ``step``: it is declared in the state spec, built by
-    :class:`~itdt_rl.envs.observation.UAVObservation` in a policy pipeline, and built
-    again by :meth:`_step` with the same builder (a policy may not have built it, e.g.
-    random actions), so every stored transition carries the UAV observation that matches
-    its sensor actions.
+    The UAV observation depends on the sensors' actions of the same slot, so it is an
+    input of the step, declared in the state spec: ``("uav", "observation")`` at the root
+    of a transition is the one built from that transition's sensor actions, and it is
+    written by whoever picks the actions: a policy pipeline with
+    :class:`~itdt_rl.envs.observation.UAVObservation`, :meth:`rand_action` (random
+    rollouts and collectors' random frames, also through a ``TransformedEnv``, which calls
+    it), and :meth:`_step`, which rebuilds it into its input for a caller that set the
+    actions by hand (only a bare env's step sees the caller's tensordict; a wrapper's sees
+    a copy). ``reset`` outputs it as it stands before any sensor has chosen
+    (:func:`~itdt_rl.envs.observation.uav_observation_before_offloading`), so the entry
+    exists from the first input on; ``step_mdp`` then carries each slot's into the next
+    input, where the next actions' builder replaces it. The step does not output it (it
+    belongs to no ``"next"``), which keeps the step free of a ``[B, N, 3 + 7R]`` write.
+    ``check_env_specs`` passes bare and wrapped. TorchRL's action-spec
+    ``RandomPolicy`` cannot build it: collect random data with :meth:`rand_action` or
+    :class:`itdt_rl.baselines.policies.RandomPolicy` instead.
 
     Throughput: every operation is batched over the B environments and the agents, with
     no Python loop over either; ``benchmarks/env_throughput.py`` measures it (and
@@ -77,6 +88,8 @@ class ITDTEnv(EnvBase):
         >>> from torchrl.envs.utils import check_env_specs
         >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
         >>> check_env_specs(env)
+        >>> from torchrl.envs import RewardSum, StepCounter, TransformedEnv
+        >>> check_env_specs(TransformedEnv(env, StepCounter()).append_transform(RewardSum()))
         >>> td = env.rollout(5)
         >>> td["next", "sensor", "fidelity"].shape, td["next", "reward"].shape
         (torch.Size([4, 5, 3]), torch.Size([4, 5, 1]))
@@ -155,6 +168,7 @@ class ITDTEnv(EnvBase):
             ),
             shape=(b,),
         )
+        # Not an observation: built mid-slot by whoever picks the actions (see the class).
         self.state_spec = Composite(
             uav=Composite(observation=box(b, n, cfg.uav_obs_dim, high=1.0), shape=(b, n)),
             shape=(b,),
@@ -237,6 +251,10 @@ class ITDTEnv(EnvBase):
         for name in ("makespan", "reward_share"):
             out.set(("uav", name), torch.zeros(b, n, device=self.device))
         out.set("utility", torch.zeros(b, 1, device=self.device))
+        before = uav_observation_before_offloading(
+            state["uav_position"], state["frequency"], cfg
+        )
+        out.set(("uav", "observation"), before)  # the state entry, until actions are picked
         for key in ("done", "terminated", "truncated"):
             out.set(key, torch.zeros(b, 1, dtype=torch.bool, device=self.device))
         return out
@@ -257,6 +275,23 @@ class ITDTEnv(EnvBase):
         out.set(("sensor", "observation"), sensor_observation(config=cfg, **state))
         return out
 
+    def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
+        """Uniform random actions, and the UAV observation built from their sensor actions.
+
+        A ``TransformedEnv`` that leaves the actions alone calls this method too, so random
+        rollouts carry the mid-slot UAV observation through any wrapper.
+
+        Examples:
+            >>> from torchrl.envs import StepCounter, TransformedEnv
+            >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+            >>> td = TransformedEnv(env, StepCounter()).rand_action(env.reset())
+            >>> rebuilt = env.uav_observation(td.exclude(("uav", "observation")))
+            >>> torch.equal(td["uav", "observation"], rebuilt["uav", "observation"])
+            True
+        """
+        td = super().rand_action(tensordict)
+        return td if tensordict is None else self.uav_observation(td)
+
     @torch.no_grad()  # the slot is not differentiable: a policy's graph stops here
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.config
@@ -267,8 +302,9 @@ class ITDTEnv(EnvBase):
             state["uav_position"], state["sensor_position"], uav_index, cfg.altitude
         )
         # Always (re)build the UAV observation of this slot with the shared builder: a
-        # policy may not have built it (random actions), and step_mdp carries the previous
-        # slot's one over, so only a rebuild keeps every transition consistent.
+        # caller that set the actions by hand has the one before offloading (step_mdp
+        # carried it over), so only a rebuild keeps every transition of a bare env
+        # consistent. Under a TransformedEnv this writes into a copy (see the docstring).
         tensordict.set(
             ("uav", "observation"), _uav_observation(uav_index, squared, config=cfg, **state)
         )

@@ -1,10 +1,11 @@
 """The agents' observations (spec eq. 15, 18), one source of truth for env and policies.
 
-The UAV observation depends on the sensors' actions of the same slot, so it cannot be
-part of the environment's step output. :func:`uav_observation` (and its TensorDict form
-:class:`UAVObservation`) builds it from the environment state and the sensor actions;
-the environment fills it in with the same function, and every policy pipeline calls it
-between the sensor actors and the UAV actors.
+The UAV observation depends on the sensors' actions of the same slot, so the environment
+cannot output it: :func:`uav_observation` (and its TensorDict form :class:`UAVObservation`)
+builds it from the environment state and the sensor actions, every policy pipeline calls
+it between the sensor actors and the UAV actors, and the environment uses the same
+function (``rand_action``, the step). ``reset`` outputs
+:func:`uav_observation_before_offloading`, the layout with every alpha zero.
 
 Every feature is divided by the upper end of its configured range (positions by l,
 distances by the area's largest 3-D distance, clipped at 1), so observations lie in
@@ -159,6 +160,28 @@ def uav_observation(
         uav_index, squared, sensor_position, data_size, s_max, f_max, uav_position,
         frequency, config,
     )
+
+
+def uav_observation_before_offloading(
+    uav_position: Tensor, frequency: Tensor, config: ITDTConfig
+) -> Tensor:
+    """UAV n's observation before any sensor has chosen: ``[x_n, y_n, f_n]``, zeros after.
+
+    What :meth:`~itdt_rl.envs.ITDTEnv.reset` and :meth:`~itdt_rl.envs.ITDTEnv.step` output
+    as ``("uav", "observation")``: the layout of :func:`uav_observation` with every
+    alpha_{n,r} (and so every sensor entry) zero. The policy pipeline replaces it with the
+    observation built from the sensors' actions of the slot.
+
+    Examples:
+        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=1, distance_features=False)
+        >>> uav_observation_before_offloading(torch.tensor([[500.0, 0.0], [0.0, 250.0]]),
+        ...                                   torch.tensor([100.0, 400.0]), cfg)
+        tensor([[0.5000, 0.0000, 0.2500, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000],
+                [0.0000, 0.2500, 1.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000]])
+    """
+    out = uav_position.new_zeros(*uav_position.shape[:-1], config.uav_obs_dim)
+    _write_uav_features(out, uav_position, frequency, config)
+    return out
 
 
 def _uav_observation(

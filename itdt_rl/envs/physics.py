@@ -1,7 +1,7 @@
 """The slot of the ITDT model as batched tensor functions (spec steps 1-8).
 
 Each function takes tensors with any leading batch dimensions ``*B`` and does one step
-of ``shared/spec/model.md``'s "One slot t"; none loops over environments or agents.
+of the model's "One slot t" (docs/model.md); none loops over environments or agents.
 :func:`evaluate_slot` chains steps 1-7; :func:`move_uavs` is step 8.
 
 The step path is written for CPU throughput at large B: every per-sensor quantity is a

@@ -33,7 +33,7 @@ from .conftest import TINY_OVERRIDES
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
-#: The spec's table (shared/spec/algorithms.md): critics, actor update, teammates, delay.
+#: The spec's table (docs/algorithms.md): critics, actor update, teammates, delay.
 TABLE = {
     "su_hatd3": ("td3", 2, "sequential", "policy", 2),
     "haddpg": ("ddpg", 1, "sequential", "policy", 1),
@@ -132,7 +132,7 @@ def test_env_yaml_equals_the_env_config_defaults():
 
 
 def test_spec_defaults_in_the_yaml():
-    """The paper's numbers (shared/spec/algorithms.md "Defaults")."""
+    """The paper's numbers (docs/algorithms.md "Defaults")."""
     assert load_yaml("replay/default.yaml") == {"capacity": 1_000_000, "batch_size": 256}
     td3 = load_yaml("algo/objective/td3.yaml")
     assert (td3["num_critics"], td3["policy_noise"], td3["noise_clip"], td3["gamma"]) == (

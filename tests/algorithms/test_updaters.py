@@ -2,7 +2,7 @@
 
 A recorder wraps the loss's ``actor_loss`` and the joint policy's ``forward`` to keep, for
 every actor unit, its live mask, the joint action it was trained against and the actor
-parameters at that moment. The expectations come from the spec (shared/spec/algorithms.md):
+parameters at that moment. The expectations come from the spec (docs/algorithms.md):
 sequential units see their predecessors' new actions, simultaneous units see the replay
 batch's, per-agent units move only their own slice, actors and targets move every
 ``policy_delay`` updates, and ``target <- (1 - tau) target + tau param``.
