@@ -13,14 +13,20 @@ joint vector must learn that from scratch; :class:`PooledCritic` has it in its s
    ``scores / temperature`` backward, so the sensors' actors get a gradient. Where the
    scores need no gradient (the critic's own loss, its targets, the UAVs' actor loss)
    only the R chosen pairs are encoded: the same value at N times less cost;
-3. one value head per UAV: ``Q_n = head(pool_n, (A pool_n) * (B pool_n), x_n, y_n, f_n,
-   a_n[0:2])``. The products of two projections of the pool give the head the product
-   of two sums over the UAV's tasks directly (the makespan, a sum, is charged once per
-   task, a count: the delay cost of a UAV is their product).
+3. per UAV, ``Q_n = r_n + c_n``, the sum of two heads that follow the slot's order:
+   the offloading and the steps act on this slot's reward only, the flight (heading and
+   speed) on the next slots only. The reward head sees what the slot's reward depends on,
+   ``r_n = reward(pool_n, (A pool_n) * (B pool_n), x_n, y_n, f_n)`` (the products of two
+   projections of the pool give it the product of two sums over the UAV's tasks
+   directly: the makespan, a sum, is charged once per task, a count); the continuation
+   head sees the flight, ``c_n = continuation(sg(pool_n), x_n, y_n, f_n, a_n[0:2])``,
+   with the pool's gradient stopped (``sg``), so that the actors' gradient for the
+   offloading and the steps comes from the reward head alone.
 
-It writes the N values ``[*, N]``; a loss regresses them on the per-UAV reward shares
-(``("uav", "reward_share")``, hybrid reward architecture, van Seijen et al. 2017) or
-their sum on the shared reward. It reads the whole state (the sensor observations hold
+It writes the N values ``[*, N]`` as ``"state_action_value"`` and the reward head's
+``[*, N]`` as ``"reward_prediction"``; a loss regresses the values on the per-UAV reward
+shares (``("uav", "reward_share")``, hybrid reward architecture, van Seijen et al. 2017)
+or their sum on the shared reward, and the reward head on the reward itself. It reads the whole state (the sensor observations hold
 every sensor's and every UAV's features) and the joint action, so it is centralized; the
 UAV observations are functions of those and are not read. It works for any R and N.
 """
@@ -60,10 +66,11 @@ class PooledCritic(nn.Module):
     Examples:
         >>> critic = PooledCritic(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8])
         >>> obs, scores, uav_action = torch.rand(6, 3, 13), torch.rand(6, 3, 2), torch.rand(6, 2, 5)
-        >>> critic(obs, scores, uav_action).shape
-        torch.Size([6, 2])
-        >>> with_grad = critic(obs, scores.requires_grad_(), uav_action)   # all pairs
-        >>> torch.allclose(with_grad, critic(obs, scores.detach(), uav_action), atol=1e-6)
+        >>> value, reward = critic(obs, scores, uav_action)
+        >>> value.shape, reward.shape
+        (torch.Size([6, 2]), torch.Size([6, 2]))
+        >>> with_grad, _ = critic(obs, scores.requires_grad_(), uav_action)   # all pairs
+        >>> torch.allclose(with_grad, value, atol=1e-6)
         True
     """
 
@@ -84,12 +91,19 @@ class PooledCritic(nn.Module):
                                         activation_class)
         width = self.pair_encoder.out_features
         self.products = nn.ModuleList(nn.Linear(width, width, bias=False) for _ in range(2))
-        self.head = MLP(
-            in_features=2 * width + UAV_OWN + 2, out_features=1,
+        self.reward_head = MLP(
+            in_features=2 * width + UAV_OWN, out_features=1,
+            num_cells=list(head_cells), activation_class=activation_class,
+        )
+        self.continuation_head = MLP(
+            in_features=width + UAV_OWN + 2, out_features=1,
             num_cells=list(head_cells), activation_class=activation_class,
         )
 
-    def forward(self, sensor_observation: Tensor, sensor_action: Tensor, uav_action: Tensor) -> Tensor:
+    def forward(
+        self, sensor_observation: Tensor, sensor_action: Tensor, uav_action: Tensor
+    ) -> tuple[Tensor, Tensor]:
+        """``(Q [*, N], reward head [*, N])``."""
         own, uavs = split_sensor_observation(sensor_observation, self.num_uavs)
         if torch.is_grad_enabled() and sensor_action.requires_grad:
             pooled = self._pool_all_pairs(own, uavs, sensor_action, uav_action)
@@ -97,8 +111,9 @@ class PooledCritic(nn.Module):
             pooled = self._pool_chosen_pairs(own, uavs, sensor_action, uav_action)
         uav_own = uavs[..., 0, :, :UAV_OWN]  # every sensor holds the same UAV features
         products = self.products[0](pooled) * self.products[1](pooled)
-        head_in = torch.cat([pooled, products, uav_own, uav_action[..., :2]], -1)
-        return self.head(head_in).squeeze(-1)
+        reward = self.reward_head(torch.cat([pooled, products, uav_own], -1)).squeeze(-1)
+        flight = torch.cat([pooled.detach(), uav_own, uav_action[..., :2]], -1)
+        return reward + self.continuation_head(flight).squeeze(-1), reward
 
     def _pool_all_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
         """Every (r, n) pair encoded: what the sensors' gradient needs."""
@@ -127,7 +142,8 @@ def make_pooled_critic(
     activation_class: type[nn.Module] = nn.ReLU,
     temperature: float = 0.1,
 ) -> TensorDictModule:
-    """A :class:`PooledCritic` for ``config``, writing ``"state_action_value"`` ``[*, N]``.
+    """A :class:`PooledCritic` for ``config``, writing ``"state_action_value"`` and
+    ``"reward_prediction"``, ``[*, N]`` each.
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -141,5 +157,5 @@ def make_pooled_critic(
         PooledCritic(config.num_uavs, uav_features, pair_cells, head_cells, activation_class,
                      temperature),
         in_keys=list(POOLED_CRITIC_IN_KEYS),
-        out_keys=["state_action_value"],
+        out_keys=["state_action_value", "reward_prediction"],
     )

@@ -45,6 +45,11 @@ class MultiGroupActorCriticLoss(LossModule):
     (the hybrid reward architecture of van Seijen et al., 2017); with the one shared
     reward the heads' sum is regressed on it. The actor term maximizes the sum.
 
+    Reward split: a critic that also writes ``"reward_prediction"`` (``r^``, its
+    estimate of this slot's scaled reward, with ``Q = r^ + c``) has ``r^`` regressed on
+    ``reward_scale * r`` and ``c = Q - r^`` on ``gamma * (1 - terminated) * Q'``: the
+    same fixed point as the plain TD loss, with the slot's reward learned by regression.
+
     Actor term (:meth:`actor_loss`): ``-mean Q_1(o, a)`` with a joint action in which
     only the ``live`` agents carry gradient; the others come from the current policy or,
     where ``from_buffer`` says so, from the replay batch. The UAV observation is always
@@ -90,12 +95,15 @@ class MultiGroupActorCriticLoss(LossModule):
             terminated: the termination flag, read under ``"next"`` (truncation is not
                 termination: the target bootstraps through it).
             state_action_value: where the critics write Q(o, a).
+            reward_prediction: where a critic that splits Q into this slot's reward and
+                the continuation writes the reward part (absent: no split).
         """
 
         reward: NestedKey = "reward"
         done: NestedKey = "done"
         terminated: NestedKey = "terminated"
         state_action_value: NestedKey = "state_action_value"
+        reward_prediction: NestedKey = "reward_prediction"
 
     default_keys = _AcceptedKeys
     tensor_keys: _AcceptedKeys
@@ -169,12 +177,16 @@ class MultiGroupActorCriticLoss(LossModule):
         )
         return (action + noise).clamp(-1.0, 1.0)
 
-    def _qvalues(self, tensordict: TensorDictBase, params: TensorDictBase) -> torch.Tensor:
-        """Q_i(o, a) of every critic, ``[num_qvalue_nets, *batch, heads]``."""
+    def _critics(self, tensordict: TensorDictBase, params: TensorDictBase) -> TensorDictBase:
+        """Every critic's outputs, ``[num_qvalue_nets, *batch]``."""
         td = tensordict.select(*self.qvalue_network.in_keys).expand(
             self.num_qvalue_nets, *tensordict.batch_size
         )
-        return self._vmap_qvalue(td, params).get(self.tensor_keys.state_action_value)
+        return self._vmap_qvalue(td, params)
+
+    @property
+    def _splits_reward(self) -> bool:
+        return self.tensor_keys.reward_prediction in self.qvalue_network.out_keys
 
     @staticmethod
     def _match_heads(value: torch.Tensor, width: int) -> torch.Tensor:
@@ -198,16 +210,24 @@ class MultiGroupActorCriticLoss(LossModule):
                 self.actor_network(next_td, perturb=smooth)
             reward = tensordict.get(("next", self.tensor_keys.reward))
             heads = reward.shape[-1]
+            next_values = self._critics(next_td, self.target_qvalue_network_params)
             next_values = self._match_heads(
-                self._qvalues(next_td, self.target_qvalue_network_params), heads
+                next_values.get(self.tensor_keys.state_action_value), heads
             )
             # the critic whose total is lowest (TD3's min; per head for a one-wide reward)
             lowest = next_values.sum(-1, keepdim=True).argmin(0, keepdim=True)
             next_value = next_values.gather(0, lowest.expand(1, *next_values.shape[1:]))[0]
             terminated = tensordict.get(("next", self.tensor_keys.terminated))
-            target = self.reward_scale * reward + self.gamma * (~terminated) * next_value
-        pred = self._match_heads(self._qvalues(tensordict, self.qvalue_network_params), heads)
-        loss = (pred - target).square().sum(-1).mean(-1).sum(0)
+            scaled = self.reward_scale * reward
+            target = scaled + self.gamma * (~terminated) * next_value
+        out = self._critics(tensordict, self.qvalue_network_params)
+        pred = self._match_heads(out.get(self.tensor_keys.state_action_value), heads)
+        if self._splits_reward:  # the reward head on the reward, the rest on gamma Q'
+            reward_pred = self._match_heads(out.get(self.tensor_keys.reward_prediction), heads)
+            error = (reward_pred - scaled).square() + (pred - reward_pred - target + scaled).square()
+        else:
+            error = (pred - target).square()
+        loss = error.sum(-1).mean(-1).sum(0)
         return loss, {"pred_value": pred.detach().sum(-1), "target_value": target.sum(-1)}
 
     def actor_loss(

@@ -51,8 +51,11 @@ def test_pooled_critic_matches_a_loop_over_pairs():
         ) / (R / N)
         pooled = pooled if torch.is_tensor(pooled) else torch.zeros(6)
         products = _linear(critic.products[0], pooled) * _linear(critic.products[1], pooled)
-        head_in = torch.cat([pooled, products, obs[0, 5 + 4 * n: 8 + 4 * n], uav_action[n, :2]])
-        assert values[n].item() == pytest.approx(_mlp(critic.head, head_in).item(), abs=1e-5)
+        uav = obs[0, 5 + 4 * n: 8 + 4 * n]
+        reward = _mlp(critic.reward_head, torch.cat([pooled, products, uav]))
+        flight = _mlp(critic.continuation_head, torch.cat([pooled, uav, uav_action[n, :2]]))
+        assert values[0][n].item() == pytest.approx((reward + flight).item(), abs=1e-5)
+        assert values[1][n].item() == pytest.approx(reward.item(), abs=1e-5)
 
 
 def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
@@ -61,7 +64,7 @@ def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
                           temperature=0.5)
     obs, uav_action = torch.rand(R, 5 + 4 * N), torch.rand(N, 2 + R)
     scores = torch.rand(R, N, requires_grad=True)
-    critic(obs, scores, uav_action).sum().backward()
+    critic(obs, scores, uav_action)[0].sum().backward()
     # d sum(Q) / d score_{r,m} = sum_n g_{r,n} p_{r,n} (delta_nm - p_{r,m}) / T, where
     # g_{r,n} = dQ/dp_{r,n} is found by perturbing the (one-hot) choice numerically.
     p = torch.softmax(scores.detach() / 0.5, -1)
@@ -84,8 +87,8 @@ def _total_with_choice(critic, obs, choice, uav_action):
     pairs = critic.pair_encoder(own.unsqueeze(-2), uavs, steps)
     pooled = (choice.unsqueeze(-1) * pairs).sum(0) / (R / N)
     products = critic.products[0](pooled) * critic.products[1](pooled)
-    head_in = torch.cat([pooled, products, uavs[0, :, :3], uav_action[:, :2]], -1)
-    return critic.head(head_in).sum().item()
+    reward = critic.reward_head(torch.cat([pooled, products, uavs[0, :, :3]], -1))
+    return reward.sum().item()  # the continuation head's pool is detached: no gradient
 
 
 def test_straight_through_one_hot_is_the_decision_forward():
@@ -130,26 +133,30 @@ def test_score_actor_matches_a_loop_over_uavs():
             assert out[r, n].item() == pytest.approx(_linear(actor.out, hidden).item(), abs=1e-5)
 
 
+def _constant_heads(loss, constants):
+    """Critic i (and its target) outputs reward head rho_i and continuation kappa_i."""
+    for params in (loss.qvalue_network_params, loss.target_qvalue_network_params):
+        for i, (rho, kappa) in enumerate(constants):
+            for head, c in (("reward_head", rho), ("continuation_head", kappa)):
+                params["module", head, "2", "weight"].data[i].zero_()
+                params["module", head, "2", "bias"].data[i].fill_(c)
+
+
 def test_per_uav_heads_regress_on_the_reward_shares():
-    """Heads set to constants c_k: y_n = s * r_n + gamma * c_min,n; loss by hand."""
+    """y_n = s r_n + gamma Q'_n; reward head on s r_n, continuation on y_n - s r_n."""
     cfg = ITDTConfig(num_uavs=N, num_sensors=R)
     algo = build_algorithm(cfg, ModelConfig(pair_cells=[4], critic_cells=[4]),
                            AlgoConfig.from_mapping({"objective": {"gamma": 0.5,
                                                                   "reward_scale": 0.1}}))
-    loss = algo.loss
-    constants = (1.0, 3.0)  # critic 0 and 1 (and their targets) output these per head
-    for params in (loss.qvalue_network_params, loss.target_qvalue_network_params):
-        for i, c in enumerate(constants):
-            params["module", "head", "2", "weight"].data[i].zero_()
-            params["module", "head", "2", "bias"].data[i].fill_(c)
+    _constant_heads(algo.loss, [(0.5, 0.5), (1.0, 2.0)])  # Q = 1 and 3 per head
     batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
-    share = torch.tensor([[10.0, -20.0]]).expand(8, 2).clone()
-    batch["next", "uav", "reward_share"] = share
-    value, info = loss.value_loss(batch)
-    # the lower total is critic 0 (1 + 1 < 3 + 3): y_n = 0.1 * r_n + 0.5 * 1 = 1.5, -1.5
-    # loss = sum over critics of mean_b sum_n (c - y_n)^2
-    #      = [(1 - 1.5)^2 + (1 + 1.5)^2] + [(3 - 1.5)^2 + (3 + 1.5)^2] = 6.5 + 22.5 = 29
-    assert value.item() == pytest.approx(29.0, rel=1e-6)
+    batch["next", "uav", "reward_share"] = torch.tensor([[10.0, -20.0]]).expand(8, 2).clone()
+    value, info = algo.loss.value_loss(batch)
+    # s r = (1, -2); the lower target total is critic 0 (1 + 1 < 3 + 3): Q' = 1 per head,
+    # y = (1 + 0.5, -2 + 0.5) = (1.5, -1.5); y - s r = (0.5, 0.5).
+    # critic 0: (0.5 - 1)^2 + (0.5 + 2)^2 + (0.5 - 0.5)^2 * 2 = 0.25 + 6.25 = 6.5
+    # critic 1: (1 - 1)^2 + (1 + 2)^2 + (2 - 0.5)^2 * 2 = 9 + 4.5 = 13.5
+    assert value.item() == pytest.approx(20.0, rel=1e-6)
     torch.testing.assert_close(info["target_value"], torch.zeros(8))  # 1.5 - 1.5
 
 
@@ -158,16 +165,13 @@ def test_shared_reward_regresses_the_sum_of_the_heads():
     algo = build_algorithm(cfg, ModelConfig(pair_cells=[4], critic_cells=[4]),
                            AlgoConfig.from_mapping({"objective": {
                                "gamma": 0.5, "reward_scale": 0.1, "reward": "shared"}}))
-    loss = algo.loss
-    for params in (loss.qvalue_network_params, loss.target_qvalue_network_params):
-        for i, c in enumerate((1.0, 3.0)):
-            params["module", "head", "2", "weight"].data[i].zero_()
-            params["module", "head", "2", "bias"].data[i].fill_(c)
+    _constant_heads(algo.loss, [(0.5, 0.5), (1.0, 2.0)])  # sums over 2 heads: r^ 1, 2; Q 2, 6
     batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
     batch["next", "reward"] = torch.full((8, 1), -10.0)
-    value, _ = loss.value_loss(batch)
-    # Q = 2c: 2 and 6; y = 0.1 * -10 + 0.5 * 2 = 0; loss = 2^2 + 6^2 = 40
-    assert value.item() == pytest.approx(40.0, rel=1e-6)
+    value, _ = algo.loss.value_loss(batch)
+    # s r = -1; Q' = 2 (critic 0); y = -1 + 0.5 * 2 = 0, y - s r = 1
+    # critic 0: (1 + 1)^2 + (2 - 1 - 1)^2 = 4; critic 1: (2 + 1)^2 + (6 - 2 - 1)^2 = 18
+    assert value.item() == pytest.approx(22.0, rel=1e-6)
 
 
 def test_per_uav_reward_needs_the_pooled_critic():
