@@ -41,6 +41,39 @@ def rollout_trajectories(rollout: TensorDictBase, episode: int = 0) -> tuple[np.
     return sensors, path
 
 
+def policy_label(policy: str, checkpoint: Path | str | None = None) -> str:
+    """The name of a policy in a figure: a baseline's name, else its run directory's name.
+
+    A checkpoint under ``<run>/checkpoints/`` is named after ``<run>``, any other file
+    (an exported policy) after its stem; an empty name falls back to ``"policy"``.
+
+    Examples:
+        >>> policy_label("greedy")
+        'greedy'
+        >>> policy_label("outputs/matd3/run7", "outputs/matd3/run7/checkpoints/last.pt")
+        'run7'
+        >>> policy_label("/checkpoints", "/checkpoints/last.pt")
+        'policy'
+    """
+    if checkpoint is None:
+        return str(policy).strip() or "policy"
+    file = Path(checkpoint).expanduser().absolute()
+    name = file.parent.parent.name if file.parent.name == "checkpoints" else file.stem
+    return name or "policy"
+
+
+def _titled(title: str | None, default: str) -> str:
+    """``title``, with ``"policy"`` for an empty name before its first colon.
+
+    Examples:
+        >>> _titled(": episode 0 (N=5, R=40)", "")
+        'policy: episode 0 (N=5, R=40)'
+    """
+    if not title:
+        return default
+    return f"policy{title.lstrip()}" if title.lstrip().startswith(":") else title
+
+
 def plot_trajectories(sensor_position, uav_path, area_size: float, path: Path | str | None = None,
                       *, title: str | None = None, dpi: int = 150) -> Figure:
     """Draws UAV paths over the sensor map (Fig. 10); saves a PNG if ``path`` is given.
@@ -52,7 +85,8 @@ def plot_trajectories(sensor_position, uav_path, area_size: float, path: Path | 
         path: where to save the figure (PNG), or None.
 
     Keyword Args:
-        title: the figure's title.
+        title: the figure's title (an empty name before its colon reads ``"policy"``; see
+            :func:`policy_label`).
         dpi: resolution of the saved PNG.
 
     Returns:
@@ -95,8 +129,8 @@ def plot_trajectories(sensor_position, uav_path, area_size: float, path: Path | 
     order = sorted(range(len(labels)), key=lambda i: labels[i] == "end")  # "end" last
     ax.legend([handles[i] for i in order], [labels[i] for i in order], fontsize="small",
               loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    ax.set_title(title or f"UAV trajectories (N={uavs.shape[1]}, R={len(sensors)})",
-                 fontsize="medium")
+    default = f"UAV trajectories (N={uavs.shape[1]}, R={len(sensors)})"
+    ax.set_title(_titled(title, default), fontsize="medium")
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=dpi)
