@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Create .venv with the CPU build of torch (installed first, so that the pinned
-# requirement in pyproject.toml is already satisfied and no CUDA build is fetched),
+# Create .venv with the CPU build of torch (installed first, so that the torch range
+# in pyproject.toml is already satisfied and no CUDA build is fetched),
 # then the package with its dev extra. Idempotent: a second run is quick.
 set -euo pipefail
 cd "$(dirname "$0")/.."
