@@ -1,40 +1,54 @@
 """Training throughput at paper scale (N=5, R=40): frames/s and updates/s.
 
 Runs a few iterations of the real Trainer per algorithm, timing collection and updates
-separately, and prints a markdown table.
+separately, and prints a markdown table. Each algorithm is the one the CLI trains: its
+yaml of ``conf/algo/`` composed with Hydra's compose API into the full run config
+(``python -m itdt_rl.train algo=<name>``), with the benchmark's sizes as overrides.
 
     python benchmarks/train_throughput.py --algos su_hatd3 matd3 --iterations 3
+    python benchmarks/train_throughput.py --algos maddpg --iterations 1 --num-envs 2 \
+        --updates 2 --override env.num_sensors=5 env.episode_length=5   # a quick check
 """
 from __future__ import annotations
 
 import argparse
 import tempfile
 import time
+from pathlib import Path
 
 import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
 
-ALGOS = {
-    "su_hatd3": {"objective": {"kind": "td3"}, "updater": {"kind": "sequential", "teammates": "policy"}},
-    "haddpg": {"objective": {"kind": "ddpg", "num_critics": 1, "policy_noise": 0.0, "noise_clip": 0.0},
-               "updater": {"kind": "sequential", "teammates": "policy", "policy_delay": 1}},
-    "matd3": {"objective": {"kind": "td3"}, "updater": {"kind": "simultaneous", "teammates": "buffer"}},
-    "maddpg": {"objective": {"kind": "ddpg", "num_critics": 1, "policy_noise": 0.0, "noise_clip": 0.0},
-               "updater": {"kind": "simultaneous", "teammates": "buffer", "policy_delay": 1}},
-}
+CONF = Path(__file__).resolve().parents[1] / "conf"
+#: The algorithms of conf/algo/ (one yaml each), as the CLI's ``algo=<name>`` sees them.
+ALGOS = sorted(p.stem for p in (CONF / "algo").glob("*.yaml"))
 
 
-def measure(algo: str, iterations: int, num_envs: int, updates: int, threads: int) -> dict:
-    run = RunConfig.from_mapping(
-        {
-            "algo": {"name": algo, **ALGOS[algo], "exploration": {"warmup_frames": 0}},
-            "train": {"num_envs": num_envs, "total_frames": 10**9, "updates_per_iteration": updates,
-                      "progress": False, "threads": threads},
-            "replay": {"capacity": 200_000},
-        }
-    )
+def run_config(algo: str, num_envs: int, updates: int, threads: int,
+               overrides: tuple[str, ...] = ()) -> RunConfig:
+    """The CLI's run config of ``algo=<algo>``, sized for the benchmark.
+
+    Examples:
+        >>> run = run_config("matd3", 4, 8, 1, ("env.num_uavs=2",))
+        >>> run.algo.name, run.algo.updater.kind, run.train.num_envs, run.env.num_uavs
+        ('matd3', 'simultaneous', 4, 2)
+    """
+    sizes = [f"algo={algo}", "algo.exploration.warmup_frames=0", f"train.num_envs={num_envs}",
+             "train.total_frames=1000000000", f"train.updates_per_iteration={updates}",
+             "train.progress=false", f"train.threads={threads}", "replay.capacity=200000"]
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=[*sizes, *overrides])
+    return RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))
+
+
+def measure(algo: str, iterations: int, num_envs: int, updates: int, threads: int,
+            overrides: tuple[str, ...] = ()) -> dict:
+    """Collection frames/s, updates/s and their mix per iteration of one algorithm."""
+    run = run_config(algo, num_envs, updates, threads, overrides)
     trainer = Trainer(run, tempfile.mkdtemp())
     # collection alone
     from torchrl.collectors import Collector
@@ -60,7 +74,8 @@ def measure(algo: str, iterations: int, num_envs: int, updates: int, threads: in
     frames = trainer.frames_per_iteration
     iteration = collect + updates * per_update
     return {
-        "algo": algo,
+        "algo": run.algo.name,
+        "run": run,
         "collect_frames_per_s": frames / collect,
         "updates_per_s": 1.0 / per_update,
         "train_frames_per_s": frames / iteration,
@@ -75,11 +90,16 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, default=64)
     parser.add_argument("--updates", type=int, default=64, help="updates per iteration")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="further Hydra overrides of the run config, e.g. env.num_uavs=2")
     args = parser.parse_args()
     torch.manual_seed(0)
-    rows = [measure(a, args.iterations, args.num_envs, args.updates, args.threads) for a in args.algos]
-    print(f"N=5, R=40, B={args.num_envs} envs x 50 slots per iteration, {args.updates} updates "
-          f"of batch 256 per iteration, {args.threads} threads\n")
+    rows = [measure(a, args.iterations, args.num_envs, args.updates, args.threads,
+                    tuple(args.override)) for a in args.algos]
+    run = rows[0]["run"]
+    print(f"N={run.env.num_uavs}, R={run.env.num_sensors}, B={args.num_envs} envs x "
+          f"{run.env.episode_length} slots per iteration, {args.updates} updates of batch "
+          f"{run.replay.batch_size} per iteration, {args.threads} threads\n")
     print("| algo | collection frames/s | updates/s | training frames/s | s/iteration |")
     print("|---|---|---|---|---|")
     for r in rows:
