@@ -235,10 +235,11 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episod
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if plot_trajectories:
         from itdt_rl.plotting.trajectories import plot_trajectories as draw
+        from itdt_rl.plotting.trajectories import policy_label
         from itdt_rl.plotting.trajectories import rollout_trajectories
 
         sensors, path = rollout_trajectories(rollout, 0)
-        label = Path(policy).parent.parent.name if checkpoint and checkpoint.name == "last.pt" else policy
+        label = policy_label(policy, checkpoint)
         draw(sensors, path, config.area_size, out / "trajectories.png",
              title=f"{label}: episode 0 (N={config.num_uavs}, R={config.num_sensors})")
     logger.info("%s: return %.2f +- %s over %d episodes; results in %s", policy,

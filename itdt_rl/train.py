@@ -21,6 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer, run_config_dict
+from itdt_rl.utils.performance import keep_freed_memory
 
 logger = logging.getLogger(__name__)
 CONFIG_FILE = "config.yaml"
@@ -76,6 +77,7 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     """The Hydra app; returns the final evaluation return (for sweepers)."""
+    keep_freed_memory()  # reuse big freed buffers: the update's pair tensors are tens of MB
     summary = train(cfg)
     logger.info("done: %s", summary)
     return summary.get("eval_return")

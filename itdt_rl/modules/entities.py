@@ -62,6 +62,20 @@ def split_uav_observation(observation: Tensor, num_sensors: int) -> tuple[Tensor
     return own, observation[..., UAV_OWN:].unflatten(-1, (num_sensors, rest // num_sensors))
 
 
+def split_uav_blocks(per_uav: Tensor) -> tuple[Tensor, Tensor]:
+    """The UAV blocks of a sensor observation ``[*, R, N, per]`` as what every sensor sees
+    alike, the UAVs' own ``[x_n, y_n, f_n]`` ``[*, 1, N, 3]`` (taken from the first sensor's
+    copy: the environment writes the same values for every sensor), and the pair-specific
+    rest ``[*, R, N, per - 3]`` (d_n,r with distance features, else empty).
+
+    Examples:
+        >>> own, pair = split_uav_blocks(torch.arange(16.0).view(2, 2, 4))  # R = N = 2
+        >>> own.tolist(), pair.squeeze(-1).tolist()
+        ([[[0.0, 1.0, 2.0], [4.0, 5.0, 6.0]]], [[3.0, 7.0], [11.0, 15.0]])
+    """
+    return per_uav[..., :1, :, :UAV_OWN], per_uav[..., UAV_OWN:]
+
+
 class FactorizedLinear(nn.Module):
     """``W [x_1, ..., x_k] + b`` for parts that broadcast against each other, computed as
     ``sum_i W_i x_i + b`` on each part's own shape.
@@ -97,7 +111,10 @@ class FactorizedLinear(nn.Module):
             raise ValueError(f"expected {len(self.parts)} parts, got {len(parts)}")
         out = self.parts[0](parts[0])
         for layer, x in zip(self.parts[1:], parts[1:]):
-            out = out + layer(x)
+            if layer.in_features == 1:  # a fused broadcast x * w: a matmul over K=1 is slow
+                out = torch.addcmul(out, x, layer.weight[:, 0])
+            else:
+                out = out + layer(x)
         return out
 
 

@@ -104,11 +104,13 @@ class JointPolicy(TensorDictModuleBase):
         if buffer_mask is not None and bool(buffer_mask.all()):
             tensordict.set(key, buffer.get(key))  # no agent of this group needs the actor
             return
-        self.actor(group)(tensordict)
+        dead = live_mask is not None and not bool(live_mask.any())
+        with torch.set_grad_enabled(torch.is_grad_enabled() and not dead):
+            self.actor(group)(tensordict)  # no graph for a group with no live agent
         action = tensordict.get(key)
         if perturb is not None:
             action = perturb(group, action)
-        if live_mask is not None and not bool(live_mask.all()):
+        if live_mask is not None and not dead and not bool(live_mask.all()):
             action = torch.where(live_mask.unsqueeze(-1), action, action.detach())
         if buffer_mask is not None and bool(buffer_mask.any()):
             action = torch.where(buffer_mask.unsqueeze(-1), buffer.get(key), action)

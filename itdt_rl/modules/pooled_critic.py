@@ -45,6 +45,7 @@ from itdt_rl.modules.entities import (
     UAV_OWN,
     PairEncoder,
     split_sensor_observation,
+    split_uav_blocks,
     straight_through_one_hot,
 )
 
@@ -65,7 +66,10 @@ class PooledCritic(nn.Module):
 
     Examples:
         >>> critic = PooledCritic(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8])
-        >>> obs, scores, uav_action = torch.rand(6, 3, 13), torch.rand(6, 3, 2), torch.rand(6, 2, 5)
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> obs = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[6],
+        ...               seed=0).reset()["sensor", "observation"]
+        >>> scores, uav_action = torch.rand(6, 3, 2), torch.rand(6, 2, 5)
         >>> value, reward = critic(obs, scores, uav_action)
         >>> value.shape, reward.shape
         (torch.Size([6, 2]), torch.Size([6, 2]))
@@ -87,7 +91,10 @@ class PooledCritic(nn.Module):
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature!r}")
         self.num_uavs, self.temperature = num_uavs, float(temperature)
-        self.pair_encoder = PairEncoder([SENSOR_OWN, uav_features, 1], pair_cells,
+        # own, then the pair's scalars (d_n,r where present, the step weight), then
+        # the UAV's own features: the scalars enter as broadcast products, not matmuls
+        scalars = [1] * (uav_features - UAV_OWN + 1)
+        self.pair_encoder = PairEncoder([SENSOR_OWN, *scalars, UAV_OWN], pair_cells,
                                         activation_class)
         width = self.pair_encoder.out_features
         self.products = nn.ModuleList(nn.Linear(width, width, bias=False) for _ in range(2))
@@ -117,8 +124,15 @@ class PooledCritic(nn.Module):
 
     def _pool_all_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
         """Every (r, n) pair encoded: what the sensors' gradient needs."""
+        uav_own, pair = split_uav_blocks(uavs)
         steps = uav_action[..., 2:].transpose(-1, -2).unsqueeze(-1)  # [*, R, N, 1]
-        pairs = self.pair_encoder(own.unsqueeze(-2), uavs, steps)  # [*, R, N, H]
+        scalars = [pair[..., k: k + 1] for k in range(pair.shape[-1])] + [steps]
+        # Without parameter gradients (the actors' loss), the pairs are constants of the
+        # scores' gradient: no graph for the R x N x H encodings.
+        needs_graph = any(p.requires_grad for p in self.pair_encoder.parameters()) or any(
+            s.requires_grad for s in scalars)
+        with torch.set_grad_enabled(torch.is_grad_enabled() and needs_graph):
+            pairs = self.pair_encoder(own.unsqueeze(-2), *scalars, uav_own)  # [*, R, N, H]
         choice = straight_through_one_hot(sensor_action, self.temperature)  # [*, R, N]
         share = sensor_action.shape[-2] / self.num_uavs
         return (choice.unsqueeze(-1) * pairs).sum(-3) / share
@@ -130,7 +144,8 @@ class PooledCritic(nn.Module):
         choice = choice.to(sensor_action.dtype)  # [*, R, N]
         uav = (choice.unsqueeze(-1) * uavs).sum(-2)  # [*, R, per]
         steps = (choice * uav_action[..., 2:].transpose(-1, -2)).sum(-1, keepdim=True)
-        pairs = self.pair_encoder(own, uav, steps)  # [*, R, H]
+        scalars = [uav[..., k: k + 1] for k in range(UAV_OWN, uav.shape[-1])] + [steps]
+        pairs = self.pair_encoder(own, *scalars, uav[..., :UAV_OWN])  # [*, R, H]
         return choice.transpose(-1, -2) @ pairs / (sensor_action.shape[-2] / self.num_uavs)
 
 

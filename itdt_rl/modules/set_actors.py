@@ -26,6 +26,7 @@ from itdt_rl.modules.entities import (
     UAV_OWN,
     PairEncoder,
     split_sensor_observation,
+    split_uav_blocks,
     split_uav_observation,
 )
 
@@ -44,7 +45,7 @@ class PerUAVScoreActor(nn.Module):
         >>> actor = PerUAVScoreActor(num_uavs=2, uav_features=4, num_cells=[8])
         >>> actor(torch.rand(6, 3, 13)).shape    # [batch, R, N]
         torch.Size([6, 3, 2])
-        >>> obs = torch.rand(1, 1, 13)
+        >>> obs = torch.rand(1, 1, 13)  # one sensor
         >>> swapped = torch.cat([obs[..., :5], obs[..., 9:], obs[..., 5:9]], -1)
         >>> torch.allclose(actor(swapped), actor(obs).flip(-1))   # equivariant in the UAVs
         True
@@ -59,13 +60,16 @@ class PerUAVScoreActor(nn.Module):
     ) -> None:
         super().__init__()
         self.num_uavs = num_uavs
-        self.encoder = PairEncoder([SENSOR_OWN, uav_features, uav_features], num_cells,
-                                   activation_class)
+        parts = [SENSOR_OWN, uav_features, UAV_OWN] + [1] * (uav_features - UAV_OWN)
+        self.encoder = PairEncoder(parts, num_cells, activation_class)
         self.out = nn.Linear(self.encoder.out_features, 1)
 
     def forward(self, observation: Tensor) -> Tensor:
         own, uavs = split_sensor_observation(observation, self.num_uavs)
-        hidden = self.encoder(own.unsqueeze(-2), uavs, uavs.mean(-2, keepdim=True))
+        uav_own, pair = split_uav_blocks(uavs)  # the pair part (d_n,r) is one feature
+        context = uavs.mean(-2, keepdim=True)
+        pair_parts = [pair[..., k: k + 1] for k in range(pair.shape[-1])]
+        hidden = self.encoder(own.unsqueeze(-2), context, uav_own, *pair_parts)
         return self.out(hidden).squeeze(-1)
 
 

@@ -251,9 +251,14 @@ class MultiGroupActorCriticLoss(LossModule):
         with self.actor_network_params.to_module(self.actor_network):
             self.actor_network(actor_td, live=live, from_buffer=from_buffer, buffer=tensordict)
         # Only Q_1 enters the actor term: run the first critic alone, with its parameters
-        # detached so that this term never moves a critic.
-        with self.qvalue_network_params[0].detach().to_module(self.qvalue_network):
-            value = self.qvalue_network(actor_td.select(*self.qvalue_network.in_keys))
+        # detached so that this term never moves a critic (a functional call: swapping
+        # them in with ``to_module`` would make them parameters again, and the backward
+        # pass would compute the critic's parameter gradients for nothing).
+        params = self.qvalue_network_params[0].detach().flatten_keys(".")
+        value = torch.func.functional_call(
+            self.qvalue_network, dict(params.items()),
+            (actor_td.select(*self.qvalue_network.in_keys),),
+        )
         value = value.get(self.tensor_keys.state_action_value).sum(-1)  # the sum of the heads
         return -value.mean(), {"state_action_value_actor": value.detach()}
 

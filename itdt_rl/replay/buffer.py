@@ -190,5 +190,8 @@ def load_replay_state_dict(buffer: ReplayBuffer, state: dict) -> None:
     n = state["len"]
     if n:
         data = TensorDict(dict(state["data"]), batch_size=[n]).unflatten_keys(KEY_SEPARATOR)
+        for key in ("sensor", "uav", ("next", "sensor"), ("next", "uav")):
+            if key in data.keys(True):  # the groups' agent dimension, as the env wrote it
+                data.get(key).auto_batch_size_()
         buffer.extend(data)
     buffer._writer._cursor = int(state["cursor"])

@@ -31,6 +31,9 @@ class TrainConfig:
         checkpoint_every: a checkpoint every this many iterations (and at the end).
         threads: torch intra-op threads.
         progress: show a tqdm progress bar.
+        max_minutes: a wall-clock budget (minutes of training, summed over resumes): the
+            iteration that crosses it is the last (evaluated and checkpointed).
+            ``None``: only ``total_frames`` ends the run.
 
     Examples:
         >>> TrainConfig(num_envs=0)
@@ -49,10 +52,16 @@ class TrainConfig:
     checkpoint_every: int = 10
     threads: int = 2
     progress: bool = True
+    max_minutes: float | None = None
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
                                       "eval_every", "eval_episodes", "checkpoint_every", "threads"))
+        if self.max_minutes is not None and (
+            isinstance(self.max_minutes, bool) or not isinstance(self.max_minutes, (int, float))
+            or not self.max_minutes > 0
+        ):
+            raise ValueError(f"train.max_minutes must be positive or null, got {self.max_minutes!r}")
         if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:
             raise ValueError(
                 "train.updates_per_iteration must be a non-negative integer, got "

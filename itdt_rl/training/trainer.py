@@ -212,7 +212,10 @@ class Trainer:
                 metrics = {"frames": float(self.frames), **rollout_metrics(data, self.run.env)}
                 metrics["sigma"] = self.algo.exploration.sigma
                 metrics.update(self._update())
-                last = self.iteration == self.total_iterations
+                out_of_time = t.max_minutes is not None and (
+                    self.elapsed + time.perf_counter() - start >= 60.0 * t.max_minutes
+                )
+                last = self.iteration == self.total_iterations or out_of_time
                 if self.iteration % t.eval_every == 0 or last:
                     self.last_eval = self._evaluate()
                     metrics.update(self.last_eval)
@@ -225,6 +228,10 @@ class Trainer:
                     self.save_checkpoint()
                 bar.update(1)
                 bar.set_postfix(ret=f"{metrics['return']:.0f}", fps=f"{metrics['frames_per_s']:.0f}")
+                if out_of_time:
+                    logger.info("train.max_minutes=%s reached after %d iterations",
+                                t.max_minutes, self.iteration)
+                    break
         finally:
             bar.close()
             collector.shutdown()

@@ -47,10 +47,10 @@ def test_stored_transitions_hold_no_observations():
                 ("sensor", "action"), ("uav", "action"), ("next", "reward"),
                 ("next", "terminated"), ("next", "truncated"), ("next", "uav", "position")]:
         assert key in keys, key
-    # floats per transition: 2 x state (5R + 3N) + actions (RN + N(2+R)) + reward = 59,
-    # against 2 x (13R + 24N) = 174 for the observations alone
+    # floats per transition: 2 x state (5R + 3N) + actions (RN + N(2+R)) + reward + its N
+    # per-UAV shares = 61, against 2 x (13R + 24N) = 174 for the observations alone
     floats = sum(v[0].numel() for k, v in data.items(True, True) if v.is_floating_point())
-    assert floats == 2 * (5 * R + 3 * N) + R * N + N * (2 + R) + 1 == 59
+    assert floats == 2 * (5 * R + 3 * N) + R * N + N * (2 + R) + 1 + N == 61
 
 
 def test_sampled_batches_have_the_environments_observations():

@@ -37,16 +37,24 @@ def _pair(encoder, *parts):
     return torch.relu(torch.cat(parts) @ weight.T + encoder.first.parts[0].bias)
 
 
+def _sensor_observation(seed=0):
+    """An environment-built sensor observation ``[R, 5 + 4N]`` (every sensor holds the
+    same UAV features, as the structured networks assume)."""
+    td = ITDTEnv(ITDTConfig(num_uavs=N, num_sensors=R), batch_size=[1], seed=seed).reset()
+    return td["sensor", "observation"][0]
+
+
 def test_pooled_critic_matches_a_loop_over_pairs():
     torch.manual_seed(0)
     critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5])
-    obs, scores, uav_action = torch.rand(R, 5 + 4 * N), torch.rand(R, N), torch.rand(N, 2 + R)
+    obs, scores, uav_action = _sensor_observation(), torch.rand(R, N), torch.rand(N, 2 + R)
     values = critic(obs, scores, uav_action)
     chosen = scores.argmax(-1)
     for n in range(N):
-        pooled = sum(
-            _pair(critic.pair_encoder, obs[r, :5], obs[r, 5 + 4 * n: 9 + 4 * n],
-                  uav_action[n, 2 + r: 3 + r])
+        block = slice(5 + 4 * n, 9 + 4 * n)
+        pooled = sum(  # parts: own, d_n,r, w_n,r, then UAV n's x, y, f
+            _pair(critic.pair_encoder, obs[r, :5], obs[r, block][3:],
+                  uav_action[n, 2 + r: 3 + r], obs[r, block][:3])
             for r in range(R) if chosen[r] == n
         ) / (R / N)
         pooled = pooled if torch.is_tensor(pooled) else torch.zeros(6)
@@ -62,7 +70,7 @@ def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
     torch.manual_seed(1)
     critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5],
                           temperature=0.5)
-    obs, uav_action = torch.rand(R, 5 + 4 * N), torch.rand(N, 2 + R)
+    obs, uav_action = _sensor_observation(1), torch.rand(N, 2 + R)
     scores = torch.rand(R, N, requires_grad=True)
     critic(obs, scores, uav_action)[0].sum().backward()
     # d sum(Q) / d score_{r,m} = sum_n g_{r,n} p_{r,n} (delta_nm - p_{r,m}) / T, where
@@ -84,7 +92,9 @@ def _total_with_choice(critic, obs, choice, uav_action):
     """sum_n Q_n with a given (soft) choice matrix, from the critic's own layers."""
     own, uavs = obs[:, :5], obs[:, 5:].view(R, N, 4)
     steps = uav_action[:, 2:].T.unsqueeze(-1)
-    pairs = critic.pair_encoder(own.unsqueeze(-2), uavs, steps)
+    pairs = torch.stack([torch.stack([
+        _pair(critic.pair_encoder, own[r], uavs[r, n, 3:], steps[r, n], uavs[r, n, :3])
+        for n in range(N)]) for r in range(R)])
     pooled = (choice.unsqueeze(-1) * pairs).sum(0) / (R / N)
     products = critic.products[0](pooled) * critic.products[1](pooled)
     reward = critic.reward_head(torch.cat([pooled, products, uavs[0, :, :3]], -1))
@@ -124,12 +134,13 @@ def test_step_actor_matches_a_loop_over_slots():
 def test_score_actor_matches_a_loop_over_uavs():
     torch.manual_seed(3)
     actor = PerUAVScoreActor(N, 4, num_cells=[6])
-    obs = torch.rand(R, 5 + 4 * N)
+    obs = _sensor_observation(2)
     out = actor(obs)
     for r in range(R):
         blocks = obs[r, 5:].view(N, 4)
-        for n in range(N):
-            hidden = _pair(actor.encoder, obs[r, :5], blocks[n], blocks.mean(0))
+        for n in range(N):  # parts: own, mean block, UAV n's x, y, f, then d_n,r
+            hidden = _pair(actor.encoder, obs[r, :5], blocks.mean(0), blocks[n, :3],
+                           blocks[n, 3:])
             assert out[r, n].item() == pytest.approx(_linear(actor.out, hidden).item(), abs=1e-5)
 
 

@@ -1,0 +1,104 @@
+"""Does a learner learn? Train with a wall-clock budget, then score as a user would.
+
+For each seed, ``python -m itdt_rl.train`` runs with ``train.max_minutes`` (one core per
+run, ``--jobs`` runs at once), then ``python -m itdt_rl.evaluate policy=<run dir>`` scores
+the trained policy on the seeded evaluation episodes, next to the random, greedy and
+per-slot optimum references on the same episodes. It prints (and writes as
+``<out>/learning.md`` and ``learning.json``) the utility per slot of each run and its
+optimality score ``(J - J_random) / (J_optimum - J_random)`` (greedy: about 0.71 at
+N=5, R=40).
+
+Usage::
+
+    python benchmarks/learning.py                              # SU-HATD3, seeds 0 1 2, 30 min
+    python benchmarks/learning.py --minutes 10 --seeds 0 --algo matd3
+    python benchmarks/learning.py --minutes 5 -- model=paper algo.objective.reward=shared
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+REFERENCES = ("random", "greedy", "optimum")
+
+
+def _run(args: list[str], log: Path) -> None:
+    with log.open("w") as out:
+        subprocess.run([sys.executable, *args], check=True, stdout=out, stderr=subprocess.STDOUT)
+
+
+def evaluate(policy: str, out: Path, episodes: int, overrides: list[str]) -> dict:
+    """Scores ``policy`` (a reference or a run directory) into ``out``; its summary."""
+    _run(["-m", "itdt_rl.evaluate", f"policy={policy}", f"episodes={episodes}",
+          "plot_trajectories=false", f"hydra.run.dir={out}", *overrides], out.with_suffix(".log"))
+    return json.loads((out / "summary.json").read_text())
+
+
+def train_and_score(algo: str, seed: int, minutes: float, root: Path, episodes: int,
+                    overrides: list[str]) -> dict:
+    """One training run with a wall-clock budget, then its evaluation."""
+    run_dir = root / f"{algo}_seed{seed}"
+    start = time.perf_counter()
+    _run(["-m", "itdt_rl.train", f"algo={algo}", f"seed={seed}", "train.threads=1",
+          "train.progress=false", f"train.max_minutes={minutes}", f"hydra.run.dir={run_dir}",
+          *overrides], root / f"{algo}_seed{seed}.log")
+    wall = time.perf_counter() - start
+    trained = json.loads((run_dir / "summary.json").read_text())
+    scored = evaluate(str(run_dir), root / f"{algo}_seed{seed}_eval", episodes, [])
+    return {"seed": seed, "wall_minutes": wall / 60, "frames": trained["frames"],
+            "updates": trained["updates"], "utility": scored["utility_mean"],
+            "return": scored["return_mean"]}
+
+
+def score(utility: float, refs: dict[str, float]) -> float:
+    """The optimality score of a utility per slot.
+
+    Examples:
+        >>> score(424.0, {"random": -880.0, "optimum": 950.0})
+        0.7125...
+    """
+    return (utility - refs["random"]) / (refs["optimum"] - refs["random"])
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", default="su_hatd3")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--minutes", type=float, default=30.0, help="training budget per run")
+    parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
+    parser.add_argument("--episodes", type=int, default=16)
+    parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/learning"))
+    parser.add_argument("overrides", nargs="*", help="train overrides, after --")
+    args = parser.parse_args(argv)
+    root = args.out / time.strftime("%Y-%m-%d_%H-%M-%S")
+    root.mkdir(parents=True, exist_ok=True)
+    env_overrides = [o for o in args.overrides if o.startswith("env.")]
+    with ThreadPoolExecutor(args.jobs) as pool:
+        runs = list(pool.map(
+            lambda s: train_and_score(args.algo, s, args.minutes, root, args.episodes,
+                                      args.overrides), args.seeds))
+    refs = {name: evaluate(name, root / f"ref_{name}", args.episodes, env_overrides)
+            ["utility_mean"] for name in REFERENCES}
+    lines = [f"{args.algo}, {args.minutes:g} min per run, overrides {args.overrides or 'none'}",
+             "", "| policy | seed | wall (min) | frames | updates | utility per slot | score |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for run in runs:
+        run["score"] = score(run["utility"], refs)
+        lines.append(f"| {args.algo} | {run['seed']} | {run['wall_minutes']:.1f} | "
+                     f"{run['frames']:,} | {run['updates']:,} | {run['utility']:+.1f} | "
+                     f"{run['score']:.3f} |")
+    for name, utility in refs.items():
+        lines.append(f"| {name} | | | | | {utility:+.1f} | {score(utility, refs):.3f} |")
+    text = "\n".join(lines)
+    print(text)
+    (root / "learning.md").write_text(text + "\n")
+    (root / "learning.json").write_text(json.dumps({"runs": runs, "references": refs}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
