@@ -75,7 +75,8 @@ def make_group_actor(
         body: the network before the head, mapping ``[*B, n_agents, observation_dim]`` to
             ``[*B, n_agents, action_dim]`` (e.g. a structured actor of
             :mod:`itdt_rl.modules.set_actors`); ``None``: a
-            :class:`~torchrl.modules.MultiAgentMLP` of ``num_cells``.
+            :class:`~torchrl.modules.MultiAgentMLP` of ``num_cells``. A body with a true
+            ``bounded_output`` attribute returns actions in [-1, 1] itself: no head.
 
     Returns:
         A module writing ``(group, "action")``, ``[*B, n_agents, action_dim]``.
@@ -106,7 +107,10 @@ def make_group_actor(
             num_cells=list(num_cells),
             activation_class=ACTIVATIONS[activation],
         )
-    out = nn.Tanh() if head == "tanh" else StraightThroughGumbelHead(gumbel_temperature)
+    if getattr(body, "bounded_output", False):  # the body's outputs are actions already
+        out = nn.Identity()
+    else:
+        out = nn.Tanh() if head == "tanh" else StraightThroughGumbelHead(gumbel_temperature)
     return TensorDictModule(
         nn.Sequential(body, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
     )

@@ -13,15 +13,18 @@ joint vector must learn that from scratch; :class:`PooledCritic` has it in its s
    ``scores / temperature`` backward, so the sensors' actors get a gradient. Where the
    scores need no gradient (the critic's own loss, its targets, the UAVs' actor loss)
    only the R chosen pairs are encoded: the same value at N times less cost;
-3. per UAV, ``Q_n = r_n + c_n``, the sum of two heads that follow the slot's order:
-   the offloading and the steps act on this slot's reward only, the flight (heading and
-   speed) on the next slots only. The reward head sees what the slot's reward depends on,
-   ``r_n = reward(pool_n, (A pool_n) * (B pool_n), x_n, y_n, f_n)`` (the products of two
-   projections of the pool give it the product of two sums over the UAV's tasks
-   directly: the makespan, a sum, is charged once per task, a count); the continuation
-   head sees the flight, ``c_n = continuation(sg(pool_n), x_n, y_n, f_n, a_n[0:2])``,
-   with the pool's gradient stopped (``sg``), so that the actors' gradient for the
-   offloading and the steps comes from the reward head alone.
+3. per UAV, ``Q_n = r_n + c / N``: a reward head per UAV and one continuation shared by
+   the UAVs, following the slot's order: the offloading and the steps act on this slot's
+   reward only, the flight (heading and speed) on the next slots only. The reward head
+   sees what the slot's reward depends on, ``r_n = reward(pool_n, (A pool_n) * (B
+   pool_n), x_n, y_n, f_n)`` (the products of two projections of the pool give it the
+   product of two sums over the UAV's tasks directly: the makespan, a sum, is charged
+   once per task, a count). The continuation sees every UAV's flight,
+   ``c = continuation(mean_n enc(sg(pool_n), x_n, y_n, f_n, a_n[0:2], q'_n))`` with
+   ``q'_n`` the position the flight leads to (eq. 2-5, known to the model) and the pool's
+   gradient stopped (``sg``): the actors' gradient for the offloading and the steps comes
+   from the reward heads alone, and a UAV's flight is judged by what it does to all UAVs'
+   future (where it flies changes which sensors the others get).
 
 It writes the N values ``[*, N]`` as ``"state_action_value"`` and the reward head's
 ``[*, N]`` as ``"reward_prediction"``; a loss regresses the values on the per-UAV reward
@@ -32,6 +35,7 @@ UAV observations are functions of those and are not read. It works for any R and
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
@@ -86,11 +90,16 @@ class PooledCritic(nn.Module):
         head_cells: Sequence[int] = (128, 128),
         activation_class: type[nn.Module] = nn.ReLU,
         temperature: float = 0.1,
+        speed_range: tuple[float, float] = (0.07, 0.15),
     ) -> None:
         super().__init__()
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature!r}")
+        low, high = speed_range
+        if not 0 <= low <= high:
+            raise ValueError(f"speed_range must be 0 <= low <= high, got {speed_range!r}")
         self.num_uavs, self.temperature = num_uavs, float(temperature)
+        self.speed_range = (float(low), float(high))
         # own, then the pair's scalars (d_n,r where present, the step weight), then
         # the UAV's own features: the scalars enter as broadcast products, not matmuls
         scalars = [1] * (uav_features - UAV_OWN + 1)
@@ -102,10 +111,29 @@ class PooledCritic(nn.Module):
             in_features=2 * width + UAV_OWN, out_features=1,
             num_cells=list(head_cells), activation_class=activation_class,
         )
+        self.flight_encoder = MLP(
+            in_features=width + UAV_OWN + 2 + 2, out_features=list(head_cells)[-1],
+            num_cells=list(head_cells)[:-1], activation_class=activation_class,
+            activate_last_layer=True,
+        )
         self.continuation_head = MLP(
-            in_features=width + UAV_OWN + 2, out_features=1,
+            in_features=list(head_cells)[-1], out_features=1,
             num_cells=list(head_cells), activation_class=activation_class,
         )
+
+    def next_position(self, uav_own: Tensor, motion: Tensor) -> Tensor:
+        """Eq. 2-5 in the observation's units: ``clip(q + v tau (cos, sin) / l, 0, 1)``.
+
+        Examples:
+            >>> critic = PooledCritic(1, 4, speed_range=(0.1, 0.1))
+            >>> critic.next_position(torch.tensor([[0.5, 0.95, 1.0]]), torch.tensor([[0.5, 0.0]]))
+            tensor([[0.5000, 1.0000]])
+        """
+        low, high = self.speed_range
+        motion = motion.clamp(-1.0, 1.0)
+        heading, step = motion[..., 0] * math.pi, low + (motion[..., 1] + 1.0) / 2 * (high - low)
+        moved = uav_own[..., :2] + step.unsqueeze(-1) * torch.stack([heading.cos(), heading.sin()], -1)
+        return moved.clamp(0.0, 1.0)
 
     def forward(
         self, sensor_observation: Tensor, sensor_action: Tensor, uav_action: Tensor
@@ -119,8 +147,10 @@ class PooledCritic(nn.Module):
         uav_own = uavs[..., 0, :, :UAV_OWN]  # every sensor holds the same UAV features
         products = self.products[0](pooled) * self.products[1](pooled)
         reward = self.reward_head(torch.cat([pooled, products, uav_own], -1)).squeeze(-1)
-        flight = torch.cat([pooled.detach(), uav_own, uav_action[..., :2]], -1)
-        return reward + self.continuation_head(flight).squeeze(-1), reward
+        motion = uav_action[..., :2]
+        flight = torch.cat([pooled.detach(), uav_own, motion, self.next_position(uav_own, motion)], -1)
+        continuation = self.continuation_head(self.flight_encoder(flight).mean(-2))  # [*, 1]
+        return reward + continuation / self.num_uavs, reward
 
     def _pool_all_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
         """Every (r, n) pair encoded: what the sensors' gradient needs."""
@@ -168,9 +198,10 @@ def make_pooled_critic(
         torch.Size([4, 2])
     """
     uav_features = (config.sensor_obs_dim - SENSOR_OWN) // config.num_uavs
+    speed = tuple(v * config.slot_length / config.area_size for v in config.uav_speed)
     return TensorDictModule(
         PooledCritic(config.num_uavs, uav_features, pair_cells, head_cells, activation_class,
-                     temperature),
+                     temperature, speed),
         in_keys=list(POOLED_CRITIC_IN_KEYS),
         out_keys=["state_action_value", "reward_prediction"],
     )

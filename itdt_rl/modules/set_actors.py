@@ -5,16 +5,20 @@
   function for every UAV (permutation-equivariant over UAVs) and works for any N.
 - :class:`PerSensorStepActor` (UAVs): every sensor slot's step weight comes from one
   network applied to (the slot's encoding, the UAV's pooled load), and the heading and
-  speed from the UAV's own features and that pooled load. The pooled load is the sum of
+  speed from the UAV's own features and that pooled load (the heading as the angle of a
+  direction vector, so that "fly toward the sensors" is easy to represent). The pooled load is the sum of
   the encodings of the sensors that offloaded to this UAV, so the step of one task can
   depend on how many others share the UAV's makespan (the bang-bang rule of the greedy
   reference needs exactly that), for any R.
 
-Both return raw outputs; :func:`~itdt_rl.modules.actors.make_group_actor` adds the head
-(tanh, or the straight-through Gumbel one-hot for the sensors).
+:class:`PerUAVScoreActor` returns raw scores, to which
+:func:`~itdt_rl.modules.actors.make_group_actor` adds the head (tanh, or the
+straight-through Gumbel one-hot); :class:`PerSensorStepActor` returns actions in [-1, 1]
+(``bounded_output``), so no head is added.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
@@ -125,14 +129,26 @@ class PerSensorStepActor(nn.Module):
         width = self.encoder.out_features
         self.step_encoder = PairEncoder([width, width], cells, activation_class)
         self.step_out = nn.Linear(cells[-1], 1)
-        self.motion_head = MLP(
-            in_features=UAV_OWN + width, out_features=2, num_cells=cells,
+        self.motion_head = MLP(  # a direction (x, y) and a speed, see _motion
+            in_features=UAV_OWN + width, out_features=3, num_cells=cells,
             activation_class=activation_class,
         )
 
+    #: The outputs are already actions in [-1, 1]: no tanh head after this body.
+    bounded_output = True
+
+    @staticmethod
+    def _motion(raw: Tensor) -> Tensor:
+        """``[heading, speed]`` actions from ``[u_x, u_y, s]``: the heading of the
+        direction (u_x, u_y), ``atan2(u_y, u_x) / pi``, so that flying toward a point
+        is a linear function of where it lies (no wrap-around at +-pi to learn), and
+        the speed ``tanh(s)``."""
+        heading = torch.atan2(raw[..., 1], raw[..., 0]) / math.pi
+        return torch.stack([heading, torch.tanh(raw[..., 2])], -1)
+
     def _heads(self, own: Tensor, load: Tensor, encoded: Tensor, load_at: Tensor) -> tuple:
-        steps = self.step_out(self.step_encoder(encoded, load_at)).squeeze(-1)
-        return self.motion_head(torch.cat([own, load], -1)), steps
+        steps = torch.tanh(self.step_out(self.step_encoder(encoded, load_at)).squeeze(-1))
+        return self._motion(self.motion_head(torch.cat([own, load], -1))), steps
 
     def forward(self, observation: Tensor) -> Tensor:
         own, slots = split_uav_observation(observation, self.num_sensors)  # [*, N, R, per]

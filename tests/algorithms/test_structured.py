@@ -5,6 +5,8 @@ never by calling the vectorized code under test a second time.
 """
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -50,6 +52,7 @@ def test_pooled_critic_matches_a_loop_over_pairs():
     obs, scores, uav_action = _sensor_observation(), torch.rand(R, N), torch.rand(N, 2 + R)
     values = critic(obs, scores, uav_action)
     chosen = scores.argmax(-1)
+    flight = _continuation(critic, obs, scores, uav_action)
     for n in range(N):
         block = slice(5 + 4 * n, 9 + 4 * n)
         pooled = sum(  # parts: own, d_n,r, w_n,r, then UAV n's x, y, f
@@ -61,9 +64,31 @@ def test_pooled_critic_matches_a_loop_over_pairs():
         products = _linear(critic.products[0], pooled) * _linear(critic.products[1], pooled)
         uav = obs[0, 5 + 4 * n: 8 + 4 * n]
         reward = _mlp(critic.reward_head, torch.cat([pooled, products, uav]))
-        flight = _mlp(critic.continuation_head, torch.cat([pooled, uav, uav_action[n, :2]]))
-        assert values[0][n].item() == pytest.approx((reward + flight).item(), abs=1e-5)
+        assert values[0][n].item() == pytest.approx((reward + flight / N).item(), abs=1e-5)
         assert values[1][n].item() == pytest.approx(reward.item(), abs=1e-5)
+
+
+def _continuation(critic, obs, scores, uav_action):
+    """c = continuation(mean_n enc(pool_n, x_n, y_n, f_n, a_n[0:2], q'_n)), by hand; the
+    speed range at the defaults is 70..150 m/s over l = 1000 m, i.e. 0.07..0.15 per slot."""
+    chosen = scores.argmax(-1)
+    codes = []
+    for n in range(N):
+        block = slice(5 + 4 * n, 9 + 4 * n)
+        pooled = sum((_pair(critic.pair_encoder, obs[r, :5], obs[r, block][3:],
+                            uav_action[n, 2 + r: 3 + r], obs[r, block][:3])
+                      for r in range(R) if chosen[r] == n), torch.zeros(6)) / (R / N)
+        x, y = obs[0, block][0].item(), obs[0, block][1].item()
+        theta, step = math.pi * uav_action[n, 0].item(), 0.07 + (uav_action[n, 1].item() + 1) / 2 * 0.08
+        moved = torch.tensor([min(max(x + step * math.cos(theta), 0), 1),
+                              min(max(y + step * math.sin(theta), 0), 1)])
+        codes.append(_mlp_last_active(critic.flight_encoder, torch.cat(
+            [pooled, obs[0, block][:3], uav_action[n, :2], moved])))
+    return _mlp(critic.continuation_head, torch.stack(codes).mean(0))
+
+
+def _mlp_last_active(mlp, x):
+    return torch.relu(_mlp(mlp, x))
 
 
 def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
@@ -124,11 +149,12 @@ def test_step_actor_matches_a_loop_over_slots():
             slots = obs[b, n, 3:].view(R, 7)
             encoded = [_pair(actor.encoder, own, slots[r]) for r in range(R)]
             load = sum(slots[r, 0] * encoded[r] for r in range(R)) / (R / N)
-            motion = _mlp(actor.motion_head, torch.cat([own, load]))
-            torch.testing.assert_close(out[b, n, :2], motion, atol=1e-5, rtol=1e-5)
+            ux, uy, speed = _mlp(actor.motion_head, torch.cat([own, load])).tolist()
+            heading = math.atan2(uy, ux) / math.pi  # the direction's angle, in [-1, 1]
+            assert out[b, n, :2].tolist() == pytest.approx([heading, math.tanh(speed)], abs=1e-5)
             for r in range(R):
                 step = _linear(actor.step_out, _pair(actor.step_encoder, encoded[r], load))
-                assert out[b, n, 2 + r].item() == pytest.approx(step.item(), abs=1e-5)
+                assert out[b, n, 2 + r].item() == pytest.approx(math.tanh(step.item()), abs=1e-5)
 
 
 def test_score_actor_matches_a_loop_over_uavs():
@@ -145,7 +171,8 @@ def test_score_actor_matches_a_loop_over_uavs():
 
 
 def _constant_heads(loss, constants):
-    """Critic i (and its target) outputs reward head rho_i and continuation kappa_i."""
+    """Critic i (and its target): reward heads rho_i, continuation kappa_i (so that each
+    UAV's value is rho_i + kappa_i / N)."""
     for params in (loss.qvalue_network_params, loss.target_qvalue_network_params):
         for i, (rho, kappa) in enumerate(constants):
             for head, c in (("reward_head", rho), ("continuation_head", kappa)):
@@ -159,7 +186,7 @@ def test_per_uav_heads_regress_on_the_reward_shares():
     algo = build_algorithm(cfg, ModelConfig(pair_cells=[4], critic_cells=[4]),
                            AlgoConfig.from_mapping({"objective": {"gamma": 0.5,
                                                                   "reward_scale": 0.1}}))
-    _constant_heads(algo.loss, [(0.5, 0.5), (1.0, 2.0)])  # Q = 1 and 3 per head
+    _constant_heads(algo.loss, [(0.5, 1.0), (1.0, 4.0)])  # Q = 0.5 + 1/2, 1 + 4/2 per head
     batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
     batch["next", "uav", "reward_share"] = torch.tensor([[10.0, -20.0]]).expand(8, 2).clone()
     value, info = algo.loss.value_loss(batch)
@@ -176,7 +203,7 @@ def test_shared_reward_regresses_the_sum_of_the_heads():
     algo = build_algorithm(cfg, ModelConfig(pair_cells=[4], critic_cells=[4]),
                            AlgoConfig.from_mapping({"objective": {
                                "gamma": 0.5, "reward_scale": 0.1, "reward": "shared"}}))
-    _constant_heads(algo.loss, [(0.5, 0.5), (1.0, 2.0)])  # sums over 2 heads: r^ 1, 2; Q 2, 6
+    _constant_heads(algo.loss, [(0.5, 1.0), (1.0, 4.0)])  # sums over 2 heads: r^ 1, 2; Q 2, 6
     batch = ITDTEnv(cfg, batch_size=[4], seed=0).rollout(2).reshape(-1)
     batch["next", "reward"] = torch.full((8, 1), -10.0)
     value, _ = algo.loss.value_loss(batch)
