@@ -3,16 +3,28 @@ from itdt_rl.modules.actors import StraightThroughGumbelHead, make_group_actor
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.critics import CentralCritic, make_central_critic, make_twin_critics
 from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
+from itdt_rl.modules.stochastic import (
+    CategoricalOffloading,
+    SamplingPolicy,
+    StochasticJointPolicy,
+    TanhGaussian,
+    make_stochastic_policy,
+)
 
 __all__ = [
+    "CategoricalOffloading",
     "CentralCritic",
     "ExplorationPolicy",
     "JointPolicy",
     "ModelConfig",
+    "SamplingPolicy",
+    "StochasticJointPolicy",
     "StraightThroughGumbelHead",
+    "TanhGaussian",
     "build_critics",
     "build_joint_policy",
     "make_central_critic",
     "make_group_actor",
+    "make_stochastic_policy",
     "make_twin_critics",
 ]

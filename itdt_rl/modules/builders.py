@@ -5,8 +5,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import torch
 from torch import nn
 
+from itdt_rl.composition import PARTS, TargetConfig, build_part, is_target, target_config
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.modules.actors import ACTIVATIONS, make_group_actor
@@ -15,12 +17,12 @@ from itdt_rl.modules.entities import SENSOR_OWN, UAV_OWN
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.modules.pooled_critic import make_pooled_critic
 from itdt_rl.modules.set_actors import PerSensorStepActor, PerUAVScoreActor
+from itdt_rl.utils.config import from_mapping
 
 #: The architectures each network may take: the paper's flat MLP, or a structured one.
 SENSOR_ACTORS = ("per_uav", "mlp")
 UAV_ACTORS = ("per_sensor", "mlp")
 CRITICS = ("pooled", "mlp")
-from itdt_rl.utils.config import from_mapping
 
 
 @dataclass
@@ -43,6 +45,14 @@ class ModelConfig:
         critic: ``"pooled"`` (sensor-UAV pairs pooled per UAV, one value per UAV,
             :class:`~itdt_rl.modules.pooled_critic.PooledCritic`) or ``"mlp"`` (the
             paper's flat MLP over the 2,825-long joint vector at N=5, R=40).
+
+            Each of ``sensor_actor``, ``uav_actor`` and ``critic`` may instead name any
+            class or factory by ``_target_`` with its arguments (see
+            :mod:`itdt_rl.composition`): an actor body ``factory(env_config, group,
+            **args)`` mapping ``[*B, n_agents, obs]`` to ``[*B, n_agents, action]`` (the
+            group's head is added), a critic ``factory(env_config, **args)`` returning a
+            TensorDictModule that writes ``"state_action_value"`` (``[*B, 1]``, or one
+            value per head).
         pair_cells: hidden sizes of the pooled critic's pair encoder.
         offloading_temperature: the softmax temperature through which the pooled
             critic passes gradient to the sensors' scores.
@@ -77,7 +87,11 @@ class ModelConfig:
     def __post_init__(self) -> None:
         for name, choices in (("sensor_actor", SENSOR_ACTORS), ("uav_actor", UAV_ACTORS),
                               ("critic", CRITICS)):
-            if getattr(self, name) not in choices:
+            value = getattr(self, name)
+            if is_target(value):
+                kind = PARTS["critic" if name == "critic" else "actor"]
+                setattr(self, name, target_config(value, f"model.{name}", kind))
+            elif value not in choices:
                 raise ValueError(
                     f"model.{name} must be one of {list(choices)}, got {getattr(self, name)!r}"
                 )
@@ -113,6 +127,22 @@ class ModelConfig:
         return from_mapping(cls, mapping, "model")
 
 
+def _target_body(config: TargetConfig, env_config: ITDTConfig, group: str) -> nn.Module:
+    """A user's actor body, checked on a dummy batch: ``[1, n, obs] -> [1, n, action]``."""
+    body = build_part(config, env_config, group)
+    n, obs, act = (
+        (env_config.num_sensors, env_config.sensor_obs_dim, env_config.sensor_action_dim)
+        if group == "sensor"
+        else (env_config.num_uavs, env_config.uav_obs_dim, env_config.uav_action_dim)
+    )
+    with torch.no_grad():
+        shape = tuple(body(torch.zeros(1, n, obs)).shape)
+    if shape != (1, n, act):
+        raise ValueError(f"model.{group}_actor._target_ must map [*B, {n}, {obs}] to "
+                         f"[*B, {n}, {act}], got {list(shape)} from {config.target!r}")
+    return body
+
+
 def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None) -> JointPolicy:
     """The joint policy of both groups for ``env_config``.
 
@@ -126,10 +156,14 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
     activation = ACTIVATIONS[model.activation]
     n, r = env_config.num_uavs, env_config.num_sensors
     sensor_body = uav_body = None
-    if model.sensor_actor == "per_uav":
+    if isinstance(model.sensor_actor, TargetConfig):
+        sensor_body = _target_body(model.sensor_actor, env_config, "sensor")
+    elif model.sensor_actor == "per_uav":
         uav_features = (env_config.sensor_obs_dim - SENSOR_OWN) // n
         sensor_body = PerUAVScoreActor(n, uav_features, model.sensor_actor_cells, activation)
-    if model.uav_actor == "per_sensor":
+    if isinstance(model.uav_actor, TargetConfig):
+        uav_body = _target_body(model.uav_actor, env_config, "uav")
+    elif model.uav_actor == "per_sensor":
         sensor_features = (env_config.uav_obs_dim - UAV_OWN) // r
         uav_body = PerSensorStepActor(r, n, sensor_features, model.actor_cells, activation)
     sensor = make_group_actor(
@@ -156,13 +190,18 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
 
 
 def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics: int) -> list[nn.Module]:
-    """``num_critics`` centralized critics for ``env_config``.
+    """``num_critics`` centralized critics for ``env_config``, independently initialized
+    (a ``_target_`` critic's factory is called once for each).
 
     Examples:
         >>> len(build_critics(ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([8], [8]), 2))
         2
     """
     model = model or ModelConfig()
+    if isinstance(model.critic, TargetConfig):
+        if not isinstance(num_critics, int) or num_critics < 1:
+            raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
+        return [build_part(model.critic, env_config) for _ in range(num_critics)]
     if model.critic == "mlp":
         return make_twin_critics(
             env_config, num_critics, num_cells=model.critic_cells, activation=model.activation

@@ -1,9 +1,17 @@
-"""Losses: multi-group TD3 and DDPG over a joint policy and centralized critics."""
+"""Losses: multi-group TD3, DDPG and soft actor-critic over a joint policy and centralized
+critics."""
 from itdt_rl.objectives.actor_critic import (
     LOSSES,
     MultiGroupActorCriticLoss,
     MultiGroupDDPGLoss,
     MultiGroupTD3Loss,
 )
+from itdt_rl.objectives.sac import MultiGroupSACLoss
 
-__all__ = ["LOSSES", "MultiGroupActorCriticLoss", "MultiGroupDDPGLoss", "MultiGroupTD3Loss"]
+__all__ = [
+    "LOSSES",
+    "MultiGroupActorCriticLoss",
+    "MultiGroupDDPGLoss",
+    "MultiGroupSACLoss",
+    "MultiGroupTD3Loss",
+]

@@ -1,4 +1,19 @@
-"""Replay: TorchRL's buffer and storage, with compact ITDT transitions."""
+"""Replay: TorchRL's buffer and storage, with compact ITDT transitions.
+
+The replay part of a run is :class:`ReplayConfig` (the library's buffer) or any factory
+named by ``_target_``, called as ``factory(env_config, **args)`` and returning a TorchRL
+``ReplayBuffer`` with a batch size (see :mod:`itdt_rl.composition`): read a ``replay``
+config with :func:`replay_config` and build it with :func:`build_replay`.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from torchrl.data import ReplayBuffer
+
+from itdt_rl.composition import PARTS, TargetConfig, build_part, is_target, target_config
+from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.replay.buffer import (
     RebuildObservations,
     ReplayConfig,
@@ -6,11 +21,58 @@ from itdt_rl.replay.buffer import (
     make_replay_buffer,
     replay_state_dict,
 )
+from itdt_rl.utils.config import to_container
+
+
+def compact_replay(env_config: ITDTConfig, *, capacity: int = 1_000_000,
+                   batch_size: int = 256) -> ReplayBuffer:
+    """The library's buffer as a replay factory: ``factory(env_config, **args)``.
+
+    Examples:
+        >>> compact_replay(ITDTConfig(num_uavs=1, num_sensors=2), capacity=10, batch_size=4).batch_size
+        4
+    """
+    return make_replay_buffer(ReplayConfig(capacity=capacity, batch_size=batch_size), env_config)
+
+
+def replay_config(mapping: Mapping[str, Any] | None) -> ReplayConfig | TargetConfig:
+    """The ``replay`` config: :class:`ReplayConfig`, or a part named by ``_target_``.
+
+    Examples:
+        >>> replay_config({"batch_size": 8}).batch_size
+        8
+        >>> replay_config({"_target_": "itdt_rl.replay.compact_replay", "size": 8})
+        Traceback (most recent call last):
+        ...
+        ValueError: replay.size is not an argument of itdt_rl.replay.compact_replay, got 8 (its arguments: ['capacity', 'batch_size'])
+    """
+    values = to_container(mapping) or {}
+    if is_target(values):
+        return target_config(values, "replay", PARTS["replay"])
+    return ReplayConfig.from_mapping(values)
+
+
+def build_replay(config: ReplayConfig | TargetConfig, env_config: ITDTConfig) -> ReplayBuffer:
+    """The replay buffer of a ``replay`` config (the arguments of
+    :func:`~itdt_rl.replay.buffer.make_replay_buffer`).
+
+    Examples:
+        >>> cfg = replay_config({"_target_": "itdt_rl.replay.compact_replay", "batch_size": 2})
+        >>> build_replay(cfg, ITDTConfig(num_uavs=1, num_sensors=2)).batch_size
+        2
+    """
+    if isinstance(config, TargetConfig):
+        return build_part(config, env_config)
+    return make_replay_buffer(config, env_config)
+
 
 __all__ = [
     "RebuildObservations",
     "ReplayConfig",
+    "build_replay",
+    "compact_replay",
     "load_replay_state_dict",
     "make_replay_buffer",
+    "replay_config",
     "replay_state_dict",
 ]

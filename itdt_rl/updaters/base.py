@@ -16,7 +16,12 @@ from itdt_rl.updaters.units import Unit, make_units
 
 class ActorCriticUpdater(abc.ABC):
     """One update step, read top to bottom: critic loss and step; every ``policy_delay``
-    steps an actor round (what the subclass defines) and a soft target update.
+    steps an actor round (what the subclass defines), a temperature step when the loss
+    has one, and a soft target update.
+
+    A loss with entropy temperatures (the soft actor-critic's) has ``alpha_loss(batch)``
+    and ``alpha_parameters()`` (and optionally ``alpha_lr``, default ``actor_lr``): the
+    updater then keeps an ``alpha_optimizer`` (Adam) and steps it after each actor round.
 
     Args:
         loss: the multi-group loss.
@@ -85,6 +90,11 @@ class ActorCriticUpdater(abc.ABC):
         self.actor_optimizers = {
             g: torch.optim.Adam(list(policy.actor(g).parameters()), lr=actor_lr) for g in GROUPS
         }
+        self.alpha_optimizer: torch.optim.Optimizer | None = None
+        if callable(getattr(loss, "alpha_loss", None)):
+            self.alpha_optimizer = torch.optim.Adam(
+                list(loss.alpha_parameters()), lr=getattr(loss, "alpha_lr", actor_lr)
+            )
         self.target_updater = SoftUpdate(loss, tau=tau)
         self.num_updates = 0
 
@@ -121,6 +131,11 @@ class ActorCriticUpdater(abc.ABC):
         }
         if self.num_updates % self.policy_delay == 0:
             metrics["loss_actor"] = self.update_actors(batch)
+            if self.alpha_optimizer is not None:
+                alpha_loss, alpha_info = self.loss.alpha_loss(batch)
+                self._step(self.alpha_optimizer, alpha_loss)
+                metrics["loss_alpha"] = alpha_loss.item()
+                metrics.update(alpha_info)
             self.target_updater.step()
         return metrics
 
@@ -130,14 +145,19 @@ class ActorCriticUpdater(abc.ABC):
 
     def state_dict(self) -> dict:
         """Optimizer states and the update counter (targets live in the loss)."""
-        return {
+        state = {
             "critic_optimizer": self.critic_optimizer.state_dict(),
             "actor_optimizers": {g: o.state_dict() for g, o in self.actor_optimizers.items()},
             "num_updates": self.num_updates,
         }
+        if self.alpha_optimizer is not None:
+            state["alpha_optimizer"] = self.alpha_optimizer.state_dict()
+        return state
 
     def load_state_dict(self, state: dict) -> None:
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         for g, o in self.actor_optimizers.items():
             o.load_state_dict(state["actor_optimizers"][g])
+        if self.alpha_optimizer is not None:
+            self.alpha_optimizer.load_state_dict(state["alpha_optimizer"])
         self.num_updates = int(state["num_updates"])

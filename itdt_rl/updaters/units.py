@@ -44,7 +44,14 @@ def make_units(
     Examples:
         >>> [str(u) for u in make_units({"sensor": 2, "uav": 1}, kind="agent", order=["uav", "sensor"])]
         ['uav[0]', 'sensor[0]', 'sensor[1]']
+        >>> make_units({"sensor": 2, "uav": 1}, order="sideways")
+        Traceback (most recent call last):
+        ...
+        ValueError: order must be a list of groups, e.g. ['sensor', 'uav'], got 'sideways'
     """
+    if isinstance(order, str):  # list("sideways") would be its letters
+        raise ValueError(  # noqa: TRY004 (a config error)
+            f"order must be a list of groups, e.g. ['sensor', 'uav'], got {order!r}")
     order = list(order)
     if sorted(order) != sorted(n_agents) or len(set(order)) != len(order):
         raise ValueError(f"order must name each of {sorted(n_agents)} once, got {order!r}")
