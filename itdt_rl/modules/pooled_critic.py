@@ -153,19 +153,34 @@ class PooledCritic(nn.Module):
         return reward + continuation / self.num_uavs, reward
 
     def _pool_all_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
-        """Every (r, n) pair encoded: what the sensors' gradient needs."""
-        uav_own, pair = split_uav_blocks(uavs)
-        steps = uav_action[..., 2:].transpose(-1, -2).unsqueeze(-1)  # [*, R, N, 1]
-        scalars = [pair[..., k: k + 1] for k in range(pair.shape[-1])] + [steps]
-        # Without parameter gradients (the actors' loss), the pairs are constants of the
-        # scores' gradient: no graph for the R x N x H encodings.
+        """Every (r, n) pair encoded: what the sensors' gradient needs.
+
+        The pairs are laid out ``[*, N, R, H]``, so that pooling them through the choice
+        is one batched matrix product (forward and backward) over the R sensors."""
+        uav_own, pair = split_uav_blocks(uavs)  # [*, 1, N, 3], [*, R, N, per - 3]
+        steps = uav_action[..., 2:].unsqueeze(-1)  # [*, N, R, 1]
+        scalars = [pair[..., k].transpose(-1, -2).unsqueeze(-1) for k in range(pair.shape[-1])]
+        scalars.append(steps)
+        own_n, uav_n = own.unsqueeze(-3), uav_own.transpose(-2, -3)  # [*, 1, R, 5], [*, N, 1, 3]
         needs_graph = any(p.requires_grad for p in self.pair_encoder.parameters()) or any(
             s.requires_grad for s in scalars)
-        with torch.set_grad_enabled(torch.is_grad_enabled() and needs_graph):
-            pairs = self.pair_encoder(own.unsqueeze(-2), *scalars, uav_own)  # [*, R, N, H]
+        if torch.is_grad_enabled() and needs_graph:
+            pairs = self.pair_encoder(own_n, *scalars, uav_n)  # [*, N, R, H]
+        else:  # the actors' loss: the pairs are constants of the scores' gradient
+            with torch.no_grad():
+                pairs = self._encode_in_place(own_n, scalars, uav_n)
         choice = straight_through_one_hot(sensor_action, self.temperature)  # [*, R, N]
         share = sensor_action.shape[-2] / self.num_uavs
-        return (choice.unsqueeze(-1) * pairs).sum(-3) / share
+        pooled = choice.transpose(-1, -2).unsqueeze(-2) @ pairs  # [*, N, 1, H]
+        return pooled.squeeze(-2) / share
+
+    def _encode_in_place(self, own, scalars, uav) -> Tensor:
+        """:attr:`pair_encoder` without a graph, with one big buffer updated in place."""
+        first = self.pair_encoder.first.parts
+        pairs = first[0](own) + first[-1](uav)  # the broadcast: one [*, N, R, H] buffer
+        for layer, x in zip(first[1:-1], scalars):
+            pairs.addcmul_(x, layer.weight[:, 0])
+        return self.pair_encoder.rest(pairs)
 
     def _pool_chosen_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
         """The same forward value from the R chosen pairs alone (no gradient to the

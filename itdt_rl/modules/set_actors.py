@@ -146,9 +146,11 @@ class PerSensorStepActor(nn.Module):
         heading = torch.atan2(raw[..., 1], raw[..., 0]) / math.pi
         return torch.stack([heading, torch.tanh(raw[..., 2])], -1)
 
-    def _heads(self, own: Tensor, load: Tensor, encoded: Tensor, load_at: Tensor) -> tuple:
-        steps = torch.tanh(self.step_out(self.step_encoder(encoded, load_at)).squeeze(-1))
-        return self._motion(self.motion_head(torch.cat([own, load], -1))), steps
+    def _steps(self, encoded: Tensor, load_term: Tensor) -> Tensor:
+        """``tanh(step(e_r, load))`` from the slot encodings and the load's part of the
+        step encoder's first layer (computed once per UAV, not once per slot)."""
+        first = self.step_encoder.first.parts[0](encoded) + load_term
+        return torch.tanh(self.step_out(self.step_encoder.rest(first)).squeeze(-1))
 
     def forward(self, observation: Tensor) -> Tensor:
         own, slots = split_uav_observation(observation, self.num_sensors)  # [*, N, R, per]
@@ -156,11 +158,12 @@ class PerSensorStepActor(nn.Module):
         own_slots = slots.sum(-3)  # [*, R, per]: each sensor's block at its own UAV
         encoded = self.encoder(alpha.transpose(-1, -2) @ own, own_slots)  # [*, R, H]
         load = alpha @ encoded / self.share  # [*, N, H]
-        motion, steps = self._heads(own, load, encoded, alpha.transpose(-1, -2) @ load)
+        load_term = self.step_encoder.first.parts[1](load)  # [*, N, H]
+        steps = self._steps(encoded, alpha.transpose(-1, -2) @ load_term)  # [*, R]
         empty = self.encoder(own, own.new_zeros(*own.shape[:-1], self.sensor_features))
-        _, empty_steps = self._heads(own, load, empty, load)  # [*, N]: every empty slot
-        empty_steps = empty_steps.unsqueeze(-1)
+        empty_steps = self._steps(empty, load_term).unsqueeze(-1)  # [*, N, 1]: empty slots
         all_steps = empty_steps + alpha * (steps.unsqueeze(-2) - empty_steps)  # [*, N, R]
+        motion = self._motion(self.motion_head(torch.cat([own, load], -1)))
         return torch.cat([motion, all_steps], -1)
 
     def forward_all_slots(self, observation: Tensor) -> Tensor:
@@ -168,5 +171,6 @@ class PerSensorStepActor(nn.Module):
         own, slots = split_uav_observation(observation, self.num_sensors)
         encoded = self.encoder(own.unsqueeze(-2), slots)  # [*, N, R, H]
         load = (slots[..., :1] * encoded).sum(-2) / self.share  # [*, N, H]
-        motion, steps = self._heads(own, load, encoded, load.unsqueeze(-2))
+        steps = self._steps(encoded, self.step_encoder.first.parts[1](load).unsqueeze(-2))
+        motion = self._motion(self.motion_head(torch.cat([own, load], -1)))
         return torch.cat([motion, steps], -1)
