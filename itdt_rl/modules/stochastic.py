@@ -3,8 +3,9 @@ a tanh-squashed Gaussian over each UAV's heading, speed and step weights.
 
 The stochastic policy is built around a deterministic :class:`~itdt_rl.modules.policy.JointPolicy`
 and shares its parameters: the sensors' categorical takes the sensor actor's scores (before
-its head) as logits, the UAVs' Gaussian takes the UAV actor's output (before its tanh) as
-its mean, with a learned log-std per action dimension (state-independent). So the
+its head) as logits, the UAVs' Gaussian takes the UAV actor's output before its tanh as
+its mean (for a body whose outputs are bounded actions already, ``bounded_output``, their
+atanh), with a learned log-std per action dimension (state-independent). So the
 deterministic joint policy *is* the stochastic policy's mode (argmax choice, tanh of the
 mean): it is what is evaluated, saved and exported, and it loads from a model config alone.
 
@@ -25,6 +26,8 @@ from itdt_rl.modules.policy import JointPolicy
 
 #: The range the UAVs' log-std is clamped to.
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+#: A bounded body's actions are clamped to +-(1 - BOUND_EPS) before their atanh.
+BOUND_EPS = 1e-4
 _MODES = (ExplorationType.DETERMINISTIC, ExplorationType.MODE, ExplorationType.MEAN,
           ExplorationType.MEDIAN)
 
@@ -107,6 +110,9 @@ class TanhGaussian(nn.Module):
         n_agents: one log-std row per agent (for one network per agent), or ``None``:
             one row that the group shares.
         log_std_init: the initial log-std.
+        bounded_input: the input is an action in [-1, 1] (a ``bounded_output`` body):
+            ``loc = atanh(clamp(x, -1 + BOUND_EPS, 1 - BOUND_EPS))``, so the mode is the
+            body's action.
 
     Examples:
         >>> head = TanhGaussian(3, log_std_init=-20.0)   # clamped to LOG_STD_MIN
@@ -116,12 +122,15 @@ class TanhGaussian(nn.Module):
     """
 
     def __init__(self, action_dim: int, n_agents: int | None = None,
-                 log_std_init: float = 0.0) -> None:
+                 log_std_init: float = 0.0, bounded_input: bool = False) -> None:
         super().__init__()
         shape = (action_dim,) if n_agents is None else (n_agents, action_dim)
         self.log_std = nn.Parameter(torch.full(shape, float(log_std_init)))
+        self.bounded_input = bool(bounded_input)
 
     def forward(self, loc: Tensor) -> tuple[Tensor, Tensor]:
+        if self.bounded_input:
+            loc = loc.clamp(-1.0 + BOUND_EPS, 1.0 - BOUND_EPS).atanh()
         log_std = self.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).expand_as(loc)
         u = loc + log_std.exp() * torch.randn_like(loc) if sampling() else loc
         return torch.tanh(u), tanh_normal_log_prob(u, loc, log_std)
@@ -150,13 +159,14 @@ class StochasticJointPolicy(JointPolicy):
         self.out_keys = [*self.out_keys, ("sensor", "log_prob"), ("uav", "log_prob")]
 
 
-def _body(policy: JointPolicy, group: str) -> nn.Module:
+def _body(policy: JointPolicy, group: str) -> tuple[nn.Module, bool]:
+    """A group actor's body, and whether its outputs are bounded actions (no tanh head)."""
     actor = policy.actor(group)
     module = getattr(actor, "module", None)
     if not isinstance(module, nn.Sequential) or len(module) != 2:
         raise ValueError(f"the {group} actor must be nn.Sequential(body, head) (as "
                          f"make_group_actor builds it) to be made stochastic")
-    return module[0]
+    return module[0], isinstance(module[1], nn.Identity)
 
 
 def make_stochastic_policy(
@@ -180,11 +190,11 @@ def make_stochastic_policy(
         True
     """
     config = policy.uav_observation.config
-    sensor_body, uav_body = _body(policy, "sensor"), _body(policy, "uav")
+    (sensor_body, _), (uav_body, bounded) = _body(policy, "sensor"), _body(policy, "uav")
     per_agent = None if getattr(uav_body, "share_params", True) else config.num_uavs
     heads = {
         "sensor": (sensor_body, CategoricalOffloading(gumbel_temperature)),
-        "uav": (uav_body, TanhGaussian(config.uav_action_dim, per_agent, log_std_init)),
+        "uav": (uav_body, TanhGaussian(config.uav_action_dim, per_agent, log_std_init, bounded)),
     }
     actors = {
         g: TensorDictModule(nn.Sequential(body, head), in_keys=[(g, "observation")],
