@@ -12,3 +12,5 @@ activation: relu
 share_params: true
 offloading_head: tanh
 gumbel_temperature: 1.0
+distance_prior: 0.0             # unused by the flat sensor actor
+centroid_prior: 0.0             # unused by the flat UAV actor

@@ -56,6 +56,13 @@ class ModelConfig:
         pair_cells: hidden sizes of the pooled critic's pair encoder.
         offloading_temperature: the softmax temperature through which the pooled
             critic passes gradient to the sensors' scores.
+        distance_prior: the initial weight of ``-d_n,r`` in the per-UAV scores of the
+            sensor actor (learnable; 0: none), so that a new policy offloads to the
+            nearest UAV, spreads the load over the UAVs, and learns from there (see
+            :class:`~itdt_rl.modules.set_actors.PerUAVScoreActor`).
+        centroid_prior: the initial weight of the direction toward the centroid of a
+            UAV's own sensors in the flight of the UAV actor (learnable; 0: none; see
+            :class:`~itdt_rl.modules.set_actors.PerSensorStepActor`).
         activation: hidden activation (``relu``, ``tanh``, ``elu``).
         share_params: one actor per group (True) or one per agent (False).
         offloading_head: ``"tanh"`` scores, or ``"gumbel"`` (straight-through
@@ -64,16 +71,16 @@ class ModelConfig:
 
     Examples:
         >>> ModelConfig(actor_cells=[64]).critic_cells
-        [128, 128]
+        [64, 64]
         >>> ModelConfig(offloading_head="softmax")
         Traceback (most recent call last):
         ...
         ValueError: model.offloading_head must be 'tanh' or 'gumbel', got 'softmax'
     """
 
-    actor_cells: list[int] = field(default_factory=lambda: [64, 64])
-    critic_cells: list[int] = field(default_factory=lambda: [128, 128])
-    sensor_actor_cells: list[int] = field(default_factory=lambda: [64])
+    actor_cells: list[int] = field(default_factory=lambda: [64])
+    critic_cells: list[int] = field(default_factory=lambda: [64, 64])
+    sensor_actor_cells: list[int] = field(default_factory=lambda: [32])
     activation: str = "relu"
     share_params: bool = True
     offloading_head: str = "tanh"
@@ -81,8 +88,10 @@ class ModelConfig:
     sensor_actor: str = "per_uav"
     uav_actor: str = "per_sensor"
     critic: str = "pooled"
-    pair_cells: list[int] = field(default_factory=lambda: [128])
-    offloading_temperature: float = 0.1
+    pair_cells: list[int] = field(default_factory=lambda: [64])
+    offloading_temperature: float = 1.0
+    distance_prior: float = 4.0
+    centroid_prior: float = 5.0
 
     def __post_init__(self) -> None:
         for name, choices in (("sensor_actor", SENSOR_ACTORS), ("uav_actor", UAV_ACTORS),
@@ -108,6 +117,10 @@ class ModelConfig:
             raise ValueError(
                 f"model.offloading_head must be 'tanh' or 'gumbel', got {self.offloading_head!r}"
             )
+        for name in ("distance_prior", "centroid_prior"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise ValueError(f"model.{name} must be non-negative, got {value!r}")
         for name in ("gumbel_temperature", "offloading_temperature"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -160,12 +173,14 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
         sensor_body = _target_body(model.sensor_actor, env_config, "sensor")
     elif model.sensor_actor == "per_uav":
         uav_features = (env_config.sensor_obs_dim - SENSOR_OWN) // n
-        sensor_body = PerUAVScoreActor(n, uav_features, model.sensor_actor_cells, activation)
+        sensor_body = PerUAVScoreActor(n, uav_features, model.sensor_actor_cells, activation,
+                                       distance_prior=model.distance_prior)
     if isinstance(model.uav_actor, TargetConfig):
         uav_body = _target_body(model.uav_actor, env_config, "uav")
     elif model.uav_actor == "per_sensor":
         sensor_features = (env_config.uav_obs_dim - UAV_OWN) // r
-        uav_body = PerSensorStepActor(r, n, sensor_features, model.actor_cells, activation)
+        uav_body = PerSensorStepActor(r, n, sensor_features, model.actor_cells, activation,
+                                      centroid_prior=model.centroid_prior)
     sensor = make_group_actor(
         "sensor",
         n_agents=r,

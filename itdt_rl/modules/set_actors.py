@@ -44,6 +44,11 @@ class PerUAVScoreActor(nn.Module):
             distance features, else 3).
         num_cells: hidden sizes of g.
         activation_class: the hidden activation.
+        distance_prior: the initial ``beta`` of a learnable term ``-beta d_n,r`` added to
+            every score (0: none). With it a new policy offloads each task to (about)
+            its nearest UAV, which spreads the load over the UAVs; without it every
+            sensor starts from nearly the same preference, herds onto one UAV, and the
+            critic's congestion signal then moves the herd as a whole.
 
     Examples:
         >>> actor = PerUAVScoreActor(num_uavs=2, uav_features=4, num_cells=[8])
@@ -61,9 +66,14 @@ class PerUAVScoreActor(nn.Module):
         uav_features: int,
         num_cells: Sequence[int] = (64, 64),
         activation_class: type[nn.Module] = nn.ReLU,
+        distance_prior: float = 0.0,
     ) -> None:
         super().__init__()
         self.num_uavs = num_uavs
+        has_distance = uav_features > UAV_OWN
+        if distance_prior and not has_distance:
+            raise ValueError("distance_prior needs the distance features (distance_features=true)")
+        self.distance_weight = nn.Parameter(torch.tensor(-float(distance_prior)))
         parts = [SENSOR_OWN, uav_features, UAV_OWN] + [1] * (uav_features - UAV_OWN)
         self.encoder = PairEncoder(parts, num_cells, activation_class)
         self.out = nn.Linear(self.encoder.out_features, 1)
@@ -74,7 +84,10 @@ class PerUAVScoreActor(nn.Module):
         context = uavs.mean(-2, keepdim=True)
         pair_parts = [pair[..., k: k + 1] for k in range(pair.shape[-1])]
         hidden = self.encoder(own.unsqueeze(-2), context, uav_own, *pair_parts)
-        return self.out(hidden).squeeze(-1)
+        scores = self.out(hidden).squeeze(-1)
+        if pair.shape[-1]:  # + w d_n,r: a learnable lean toward the nearest UAV
+            scores = scores + self.distance_weight * pair[..., 0]
+        return scores
 
 
 class PerSensorStepActor(nn.Module):
@@ -97,6 +110,12 @@ class PerSensorStepActor(nn.Module):
             distance features, else 6); its first entry is alpha_n,r.
         num_cells: hidden sizes of the slot encoder and of both heads.
         activation_class: the hidden activation.
+        centroid_prior: the initial ``beta`` of a learnable term ``beta (c_n - q_n)``
+            added to the flight direction, ``c_n`` the centroid of the UAV's own sensors
+            (0: none). With it a new policy flies each UAV toward its sensors, which
+            keeps the UAVs apart (Lloyd's iteration, with the nearest-UAV offloading of
+            :class:`PerUAVScoreActor`'s ``distance_prior``); without it every UAV starts
+            with nearly the same heading and they gather at one edge.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -120,10 +139,12 @@ class PerSensorStepActor(nn.Module):
         sensor_features: int,
         num_cells: Sequence[int] = (64, 64),
         activation_class: type[nn.Module] = nn.ReLU,
+        centroid_prior: float = 0.0,
     ) -> None:
         super().__init__()
         cells = list(num_cells)
         self.num_sensors, self.sensor_features = num_sensors, sensor_features
+        self.centroid_weight = nn.Parameter(torch.tensor(float(centroid_prior)))
         self.share = num_sensors / num_uavs
         self.encoder = PairEncoder([UAV_OWN, sensor_features], cells, activation_class)
         width = self.encoder.out_features
@@ -163,8 +184,17 @@ class PerSensorStepActor(nn.Module):
         empty = self.encoder(own, own.new_zeros(*own.shape[:-1], self.sensor_features))
         empty_steps = self._steps(empty, load_term).unsqueeze(-1)  # [*, N, 1]: empty slots
         all_steps = empty_steps + alpha * (steps.unsqueeze(-2) - empty_steps)  # [*, N, R]
-        motion = self._motion(self.motion_head(torch.cat([own, load], -1)))
+        motion = self._motion(self._direction(own, slots, alpha) + self.motion_head(
+            torch.cat([own, load], -1)))
         return torch.cat([motion, all_steps], -1)
+
+    def _direction(self, own: Tensor, slots: Tensor, alpha: Tensor) -> Tensor:
+        """``beta (centroid - q_n, 0)``: the learnable lean of the direction toward the
+        centroid of the UAV's own sensors (zero for a UAV without one), ``[*, N, 3]``."""
+        count = alpha.sum(-1, keepdim=True)  # [*, N, 1]
+        centroid = (alpha.unsqueeze(-1) * slots[..., 3:5]).sum(-2) / count.clamp_min(1.0)
+        toward = torch.where(count > 0, centroid - own[..., :2], torch.zeros_like(centroid))
+        return nn.functional.pad(self.centroid_weight * toward, (0, 1))
 
     def forward_all_slots(self, observation: Tensor) -> Tensor:
         """The same function on all N x R slots (the reference :meth:`forward` matches)."""
@@ -172,5 +202,6 @@ class PerSensorStepActor(nn.Module):
         encoded = self.encoder(own.unsqueeze(-2), slots)  # [*, N, R, H]
         load = (slots[..., :1] * encoded).sum(-2) / self.share  # [*, N, H]
         steps = self._steps(encoded, self.step_encoder.first.parts[1](load).unsqueeze(-2))
-        motion = self._motion(self.motion_head(torch.cat([own, load], -1)))
+        motion = self._motion(self._direction(own, slots, slots[..., 0]) + self.motion_head(
+            torch.cat([own, load], -1)))
         return torch.cat([motion, steps], -1)

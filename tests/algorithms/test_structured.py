@@ -241,3 +241,31 @@ def test_structured_defaults_run_a_sequential_update():
         moved = any(not torch.equal(a, b) for a, b in zip(params, algo.policy.actor(group).parameters()))
         assert moved, group
     assert isinstance(batch, TensorDict)
+
+
+def test_distance_prior_scores_the_nearest_uav_highest():
+    actor = PerUAVScoreActor(N, 4, num_cells=[6], distance_prior=4.0)
+    with torch.no_grad():
+        actor.out.weight.zero_()
+        actor.out.bias.fill_(0.3)
+    obs = _sensor_observation(3)
+    d = obs[:, 5:].view(R, N, 4)[..., 3]  # d_n,r / d_max
+    torch.testing.assert_close(actor(obs), 0.3 - 4.0 * d)  # the learned part is 0.3 here
+    assert torch.equal(actor(obs).argmax(-1), d.argmin(-1))
+
+
+def test_centroid_prior_heads_for_the_centroid_of_the_uavs_own_sensors():
+    cfg = ITDTConfig(num_uavs=N, num_sensors=R)
+    td = ITDTEnv(cfg, batch_size=[1], seed=0).reset()
+    td["uav", "position"] = torch.tensor([[[100.0, 100.0], [900.0, 900.0]]])
+    td["sensor", "position"] = torch.tensor([[[300.0, 100.0], [300.0, 500.0], [0.0, 0.0]]])
+    td["sensor", "action"] = torch.tensor([[[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])  # 0, 0, 1
+    obs = UAVObservation(cfg)(td)["uav", "observation"]
+    actor = PerSensorStepActor(R, N, 7, num_cells=[6], centroid_prior=5.0)
+    with torch.no_grad():
+        actor.motion_head[-1].weight.zero_()
+        actor.motion_head[-1].bias.zero_()
+    heading = actor(obs)[0, :, 0]
+    # UAV 0: centroid (300, 300) - (100, 100) points at 45 degrees: 0.25 pi;
+    # UAV 1: its sensor at (0, 0) from (900, 900): -135 degrees, -0.75 pi
+    torch.testing.assert_close(heading, torch.tensor([0.25, -0.75]))
