@@ -172,6 +172,29 @@ def _parameter_default(factory: Callable, name: str) -> Any:
     return inspect.Parameter.empty if parameter is None else parameter.default
 
 
+def _forwarded(cls: type, named: list[str], leading: int) -> tuple[list[str], bool]:
+    """The keyword arguments of a class whose ``__init__`` forwards ``**kwargs`` up its
+    bases: those of every ``__init__`` (past its ``leading`` positional ones) up to the
+    first without ``**kwargs`` (then the class takes no others), or any (``True``) if
+    every one forwards them."""
+    kind = inspect.Parameter
+    names = list(named)
+    inits = [vars(k)["__init__"] for k in cls.__mro__ if "__init__" in vars(k)]
+    for init in inits[1:]:
+        if init is object.__init__:
+            break
+        try:
+            params = list(inspect.signature(init).parameters.values())[1:]  # not self
+        except (TypeError, ValueError):
+            return names, True
+        positional = [p for p in params if p.kind is kind.POSITIONAL_OR_KEYWORD][:leading]
+        names += [p.name for p in params if p.kind in (kind.POSITIONAL_OR_KEYWORD,
+                  kind.KEYWORD_ONLY) and p not in positional and p.name not in names]
+        if not any(p.kind is kind.VAR_KEYWORD for p in params):
+            return names, False
+    return names, True
+
+
 def check_arguments(factory: Callable, leading: tuple[str, ...], args: Mapping[str, Any],
                     section: str, target: str) -> None:
     """Checks that ``factory(*leading, **args)`` binds to the factory's signature.
@@ -204,6 +227,8 @@ def check_arguments(factory: Callable, leading: tuple[str, ...], args: Mapping[s
     taken = {p.name for p in positional[: len(leading)]}
     named = [p.name for p in params if p.kind in (kind.POSITIONAL_OR_KEYWORD, kind.KEYWORD_ONLY)
              and p.name not in taken]
+    if var_keyword and inspect.isclass(factory):  # **kwargs forwarded to a base __init__
+        named, var_keyword = _forwarded(factory, named, len(leading))
     for key, value in args.items():
         if key in taken:
             raise ValueError(f"{section}.{key} is passed by the library (as one of "

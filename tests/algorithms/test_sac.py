@@ -165,7 +165,7 @@ def test_actor_loss_is_alpha_log_pi_of_the_live_agents_minus_the_min_q(unit):
     live = None if unit == "both" else {
         "sensor": torch.full((R,), unit == "sensor"), "uav": torch.full((N,), unit == "uav")}
     torch.manual_seed(3)
-    actor, info = loss.actor_loss(batch, live=live)
+    actor, _info = loss.actor_loss(batch, live=live)
 
     choice, one_hot, uav_action, s_logp, u_logp = hand_sample(8, 3)
     x = joint_input(batch, choice, one_hot, uav_action)
