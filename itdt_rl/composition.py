@@ -31,6 +31,7 @@ a :class:`ValueError` naming the key.
 from __future__ import annotations
 
 import inspect
+import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields, make_dataclass
 from typing import Any
@@ -148,16 +149,21 @@ def locate(path: str, key: str) -> Callable:
         >>> locate("my_missing_module.Thing", "algo.objective._target_")
         Traceback (most recent call last):
         ...
-        ValueError: algo.objective._target_ does not import, got 'my_missing_module.Thing': ...
+        ValueError: algo.objective._target_ does not import, got 'my_missing_module.Thing': ModuleNotFoundError: No module named 'my_missing_module'
     """
     if not isinstance(path, str) or not path:
         raise ValueError(
             f"{key} must be the dotted path of a class or function, got {path!r}")
+    hydra_log = logging.getLogger("hydra.utils")  # get_object logs what it raises
+    was_disabled, hydra_log.disabled = hydra_log.disabled, True
     try:
         obj = hydra.utils.get_object(path)
     except Exception as error:  # any import failure is a config error
-        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise ValueError(f"{key} does not import, got {path!r}: {reason}") from error
+        cause = error.__cause__ or error
+        raise ValueError(f"{key} does not import, got {path!r}: {type(cause).__name__}: "
+                         f"{cause}") from error
+    finally:
+        hydra_log.disabled = was_disabled
     if not callable(obj):
         raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
             f"{key} must name a class or function, got {path!r} ({type(obj).__name__})")
