@@ -302,3 +302,43 @@ def test_a_bad_part_fails_on_building_naming_its_key(model, algo, shown, user_co
     with pytest.raises(ValueError) as error:
         build_algorithm(env, model, algo)
     assert shown in str(error.value), str(error.value)
+
+
+# ----------------------------------------------------------------------------- SAC parts
+def test_sac_yaml_equals_its_dataclass():
+    from itdt_rl.algorithms import SACObjectiveConfig
+
+    yaml = OmegaConf.to_container(OmegaConf.load(CONF / "algo/objective/sac.yaml"))
+    assert yaml == asdict(SACObjectiveConfig())
+
+
+def test_an_interrupted_hasac_run_resumes_exactly(tmp_path, monkeypatch):
+    """Temperatures, log-stds and their optimizer state are checkpointed with the rest."""
+    from itdt_rl.training.checkpoint import load_checkpoint
+    from itdt_rl.training.trainer import Trainer
+
+    from .test_training import RESUME, Interrupted, assert_same
+
+    cfg = {**RESUME, "algo": {"name": "hasac", "objective": {"kind": "sac"},
+                              "updater": {"policy_delay": 1},
+                              "exploration": {"_target_": "itdt_rl.modules.SamplingPolicy",
+                                              "warmup_frames": 10}}}
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    train(cfg, run_dir=whole)
+    update = Trainer._update
+
+    def crash_in_iteration_6(self):
+        if self.iteration == 6:
+            raise Interrupted("killed during the updates of iteration 6")
+        return update(self)
+
+    monkeypatch.setattr(Trainer, "_update", crash_in_iteration_6)
+    with pytest.raises(Interrupted):
+        train(cfg, run_dir=parts)
+    monkeypatch.undo()
+    train({"resume": str(parts)})
+    final = [load_checkpoint(d) for d in (whole, parts)]
+    for state in final:
+        state.pop("elapsed")
+    assert "log_alpha.uav" in final[0]["loss"] and "alpha_optimizer" in final[0]["updater"]
+    assert_same(final[0], final[1])

@@ -388,3 +388,4 @@ def test_short_hasac_run_clearly_beats_its_untrained_policy(tmp_path):
     # about 375 untrained and 2,350 trained on these seeded episodes
     assert summary["eval_return"] > untrained["return"] + 1000.0
     assert summary["eval_fidelity"] > untrained["fidelity"] + 20.0
+
