@@ -6,6 +6,7 @@ from collections.abc import Sequence
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
+from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import MultiAgentMLP
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
@@ -15,8 +16,9 @@ class StraightThroughGumbelHead(nn.Module):
     """Turns offloading scores into a one-hot choice, with straight-through gradients.
 
     Forward: ``2 * one_hot(argmax(scores + g)) - 1`` in {-1, 1} (g: Gumbel noise, only
-    while ``self.training`` and ``sample`` are on); backward: the gradient of
-    ``2 * softmax((scores + g) / temperature) - 1``. The environment's argmax of the
+    in training mode and unless TorchRL's exploration type asks for a deterministic
+    action, e.g. under ``set_exploration_type(ExplorationType.DETERMINISTIC)``);
+    backward: the gradient of ``2 * softmax((scores + g) / temperature) - 1``. The environment's argmax of the
     output is the sampled choice, so the critic sees exactly the decision taken.
 
     Args:
@@ -35,7 +37,8 @@ class StraightThroughGumbelHead(nn.Module):
         self.temperature = temperature
 
     def forward(self, scores: torch.Tensor) -> torch.Tensor:
-        if self.training:
+        mode = exploration_type()
+        if self.training and (mode is None or mode == ExplorationType.RANDOM):
             uniform = torch.rand_like(scores).clamp_(1e-10, 1.0 - 1e-10)
             scores = scores - torch.log(-torch.log(uniform))
         soft = torch.softmax(scores / self.temperature, dim=-1)

@@ -83,14 +83,14 @@ class ModelConfig:
     sensor_actor_cells: list[int] = field(default_factory=lambda: [32])
     activation: str = "relu"
     share_params: bool = True
-    offloading_head: str = "tanh"
+    offloading_head: str = "gumbel"
     gumbel_temperature: float = 1.0
     sensor_actor: str = "per_uav"
     uav_actor: str = "per_sensor"
     critic: str = "pooled"
     pair_cells: list[int] = field(default_factory=lambda: [64])
     offloading_temperature: float = 1.0
-    distance_prior: float = 4.0
+    distance_prior: float = 20.0
     centroid_prior: float = 5.0
 
     def __post_init__(self) -> None:
@@ -161,8 +161,8 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
 
     Examples:
         >>> policy = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
-        >>> type(policy.sensor_actor.module[1]).__name__
-        'Tanh'
+        >>> type(policy.sensor_actor.module[1]).__name__  # the default offloading head
+        'StraightThroughGumbelHead'
     """
     model = model or ModelConfig()
     common = dict(share_params=model.share_params, activation=model.activation)

@@ -169,10 +169,22 @@ class PooledCritic(nn.Module):
         else:  # the actors' loss: the pairs are constants of the scores' gradient
             with torch.no_grad():
                 pairs = self._encode_in_place(own_n, scalars, uav_n)
-        choice = straight_through_one_hot(sensor_action, self.temperature)  # [*, R, N]
+        choice = self._choice(sensor_action)  # [*, R, N]
         share = sensor_action.shape[-2] / self.num_uavs
         pooled = choice.transpose(-1, -2).unsqueeze(-2) @ pairs  # [*, N, 1, H]
         return pooled.squeeze(-2) / share
+
+    def _choice(self, sensor_action: Tensor) -> Tensor:
+        """The offloading as a one-hot ``[*, R, N]`` with a gradient to the scores.
+
+        Scores that already are a +-1 one-hot (a straight-through Gumbel head's output,
+        which carries its own softmax gradient) give ``(a + 1) / 2`` directly; a second
+        softmax would saturate on them. Other scores go through
+        :func:`~itdt_rl.modules.entities.straight_through_one_hot`."""
+        if bool(((sensor_action == 1.0).sum(-1) == 1).all()) and bool(
+                (sensor_action.abs() == 1.0).all()):
+            return (sensor_action + 1.0) / 2.0
+        return straight_through_one_hot(sensor_action, self.temperature)
 
     def _encode_in_place(self, own, scalars, uav) -> Tensor:
         """:attr:`pair_encoder` without a graph, with one big buffer updated in place."""

@@ -110,9 +110,9 @@ class PerSensorStepActor(nn.Module):
             distance features, else 6); its first entry is alpha_n,r.
         num_cells: hidden sizes of the slot encoder and of both heads.
         activation_class: the hidden activation.
-        centroid_prior: the initial ``beta`` of a learnable term ``beta (c_n - q_n)``
-            added to the flight direction, ``c_n`` the centroid of the UAV's own sensors
-            (0: none). With it a new policy flies each UAV toward its sensors, which
+        centroid_prior: the initial ``beta`` of a learnable term ``beta u_n`` added to the
+            flight direction, ``u_n`` the unit vector from the UAV toward the centroid of
+            its own sensors (0: none). With it a new policy flies each UAV toward its sensors, which
             keeps the UAVs apart (Lloyd's iteration, with the nearest-UAV offloading of
             :class:`PerUAVScoreActor`'s ``distance_prior``); without it every UAV starts
             with nearly the same heading and they gather at one edge.
@@ -189,11 +189,13 @@ class PerSensorStepActor(nn.Module):
         return torch.cat([motion, all_steps], -1)
 
     def _direction(self, own: Tensor, slots: Tensor, alpha: Tensor) -> Tensor:
-        """``beta (centroid - q_n, 0)``: the learnable lean of the direction toward the
-        centroid of the UAV's own sensors (zero for a UAV without one), ``[*, N, 3]``."""
+        """``beta u_n``, ``u_n`` the unit vector toward the centroid of the UAV's own
+        sensors (zero for a UAV without one, or on it): the learnable lean of the
+        direction, ``[*, N, 3]`` (no speed part)."""
         count = alpha.sum(-1, keepdim=True)  # [*, N, 1]
         centroid = (alpha.unsqueeze(-1) * slots[..., 3:5]).sum(-2) / count.clamp_min(1.0)
         toward = torch.where(count > 0, centroid - own[..., :2], torch.zeros_like(centroid))
+        toward = toward / toward.norm(dim=-1, keepdim=True).clamp_min(1e-3)
         return nn.functional.pad(self.centroid_weight * toward, (0, 1))
 
     def forward_all_slots(self, observation: Tensor) -> Tensor:

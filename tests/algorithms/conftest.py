@@ -31,7 +31,7 @@ OBS_DIM = R * SENSOR_OBS + N * UAV_OBS  # 87: the observation part of the critic
 ACT_DIM = R * SENSOR_ACT + N * UAV_ACT  # 16: the action part
 HIDDEN_BIAS = 10.0  # keeps the single hidden ReLU unit of a linear critic active
 #: The paper's flat networks, whose parameters the helpers below set by hand.
-FLAT = {"sensor_actor": "mlp", "uav_actor": "mlp", "critic": "mlp"}
+FLAT = {"sensor_actor": "mlp", "uav_actor": "mlp", "critic": "mlp", "offloading_head": "tanh"}
 
 #: Tiny training overrides (Hydra syntax), shared by the config and training tests.
 TINY_OVERRIDES = [

@@ -269,3 +269,21 @@ def test_centroid_prior_heads_for_the_centroid_of_the_uavs_own_sensors():
     # UAV 0: centroid (300, 300) - (100, 100) points at 45 degrees: 0.25 pi;
     # UAV 1: its sensor at (0, 0) from (900, 900): -135 degrees, -0.75 pi
     torch.testing.assert_close(heading, torch.tensor([0.25, -0.75]))
+
+
+def test_pooled_critic_passes_a_one_hot_gradient_straight_through():
+    """A +-1 one-hot offloading (the Gumbel head's output) enters as (a + 1) / 2: the
+    gradient of sum(Q) to a_{r,n} is half the marginal value of p_{r,n}."""
+    torch.manual_seed(4)
+    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5])
+    obs, uav_action = _sensor_observation(2), torch.rand(N, 2 + R)
+    one_hot = torch.tensor([[1.0, -1.0], [-1.0, 1.0], [1.0, -1.0]], requires_grad=True)
+    critic(obs, one_hot, uav_action)[0].sum().backward()
+    for r in range(R):
+        for n in range(N):
+            def total(eps):
+                choice = (one_hot.detach() + 1.0) / 2.0
+                choice[r, n] += eps
+                return _total_with_choice(critic, obs, choice, uav_action)
+            marginal = (total(1e-3) - total(-1e-3)) / 2e-3
+            assert one_hot.grad[r, n].item() == pytest.approx(marginal / 2, abs=2e-3)
