@@ -8,7 +8,8 @@ from typing import Any
 from itdt_rl.algorithms import AlgoConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.builders import ModelConfig
-from itdt_rl.replay.buffer import ReplayConfig
+from itdt_rl.replay import ReplayConfig, replay_config
+from itdt_rl.composition import TargetConfig
 from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 
 
@@ -86,7 +87,7 @@ class RunConfig:
     env: ITDTConfig
     algo: AlgoConfig
     model: ModelConfig
-    replay: ReplayConfig
+    replay: ReplayConfig | TargetConfig
     train: TrainConfig
     seed: int = 0
 
@@ -100,7 +101,7 @@ class RunConfig:
             env=ITDTConfig.from_mapping(cfg.get("env") or {}),
             algo=AlgoConfig.from_mapping(cfg.get("algo") or {}),
             model=ModelConfig.from_mapping(cfg.get("model") or {}),
-            replay=ReplayConfig.from_mapping(cfg.get("replay") or {}),
+            replay=replay_config(cfg.get("replay") or {}),
             train=from_mapping(TrainConfig, cfg.get("train"), "train"),
             seed=seed,
         )

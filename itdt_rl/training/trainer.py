@@ -17,7 +17,7 @@ from tqdm.auto import tqdm
 from itdt_rl.algorithms import build_algorithm
 from itdt_rl.envs import ITDTEnv
 from itdt_rl.metrics import evaluate_policy, rollout_metrics
-from itdt_rl.replay import load_replay_state_dict, make_replay_buffer, replay_state_dict
+from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.logs import make_logger, truncate_scalars
@@ -84,7 +84,7 @@ class Trainer:
         self.total_iterations = math.ceil(t.total_frames / self.frames_per_iteration)
         self.env = ITDTEnv(run.env, batch_size=[t.num_envs], seed=run.seed)
         self.algo = build_algorithm(run.env, run.model, run.algo)
-        self.replay = make_replay_buffer(run.replay, run.env)
+        self.replay = build_replay(run.replay, run.env)
         self.iteration, self.frames, self.elapsed = 0, 0, 0.0
         self.best_eval: float | None = None
         self.last_eval: dict[str, float] = {}
