@@ -9,4 +9,4 @@ eval_seed: 12345
 checkpoint_every: 10
 threads: 2
 progress: true
-max_minutes: null         # a wall-clock budget in minutes (the iteration crossing it is the last)
+max_minutes: 25           # a wall-clock budget in minutes (the iteration crossing it is the last); null: none

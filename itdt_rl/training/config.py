@@ -33,8 +33,10 @@ class TrainConfig:
         threads: torch intra-op threads.
         progress: show a tqdm progress bar.
         max_minutes: a wall-clock budget (minutes of training, summed over resumes): the
-            iteration that crosses it is the last (evaluated and checkpointed).
-            ``None``: only ``total_frames`` ends the run.
+            iteration that crosses it is the last (evaluated and checkpointed). The
+            default, 25, makes ``python -m itdt_rl.train`` end within half an hour on
+            two cores; ``None``: only ``total_frames`` ends the run (the sweeps of
+            ``conf/experiment/`` set that).
 
     Examples:
         >>> TrainConfig(num_envs=0)
@@ -53,7 +55,7 @@ class TrainConfig:
     checkpoint_every: int = 10
     threads: int = 2
     progress: bool = True
-    max_minutes: float | None = None
+    max_minutes: float | None = 25.0
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
