@@ -215,3 +215,14 @@ def test_bad_value_fails_before_any_work_naming_key_and_value(override, key, sho
     message = str(error.value)
     assert key in message and re.search(re.escape(shown) + r"(?![\w.])", message), message
     assert not run_dir.exists()  # nothing written: no config, no checkpoint, no CSV
+
+
+@pytest.mark.parametrize("algo", ["su_hatd3", "maddpg"])
+def test_paper_literal_preset_restores_the_flat_learner(algo):
+    """The paper's networks (flat MLPs, tanh scores) and its one shared reward."""
+    cfg = composed(f"algo={algo}", "+preset=paper_literal")
+    run = RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))
+    assert (run.model.sensor_actor, run.model.uav_actor, run.model.critic) == ("mlp",) * 3
+    assert run.model.offloading_head == "tanh" and run.model.critic_cells == [256, 256]
+    assert (run.algo.objective.reward, run.algo.objective.gamma) == ("shared", 0.99)
+    assert run.algo.name == algo

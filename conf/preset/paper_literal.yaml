@@ -2,7 +2,7 @@
 # The paper-literal learner (Li et al., Section V): flat MLP actors over the concatenated
 # observations, flat centralized critics over the joint observation-action vector (2,825
 # long at N=5, R=40), one shared reward, the paper's gamma. Combine with any algorithm:
-#   python -m itdt_rl.train +experiment=paper_literal algo=matd3
+#   python -m itdt_rl.train +preset=paper_literal algo=matd3
 # docs/learning.md compares it with the structured defaults.
 defaults:
   - override /model: paper
