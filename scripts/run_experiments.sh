@@ -25,8 +25,8 @@ references() {  # references NAME: the reference policies of +experiment=NAME_re
     "hydra.sweep.dir=$ROOT/$1_references"
 }
 
-# Fig. 4a-c, Fig. 6a-c and Fig. 10 train; Fig. 5 reuses the runs of Fig. 4a.
-for name in fig4a fig4b fig4c fig6a fig6b fig6c fig10; do
+# Fig. 4a-c (4a with HASAC/MASAC), Fig. 6a-c and Fig. 10 train; Fig. 5 reuses the runs of Fig. 4a.
+for name in fig4a fig4a_sac fig4b fig4c fig6a fig6b fig6c fig10; do
   train_sweep "$name"
 done
 for name in fig4a fig6a fig6b fig6c; do
@@ -34,8 +34,8 @@ for name in fig4a fig6a fig6b fig6c; do
 done
 
 mkdir -p "$RESULTS"
-"$PYTHON" -m itdt_rl.plot "$ROOT/fig4a" "$ROOT/fig4a_references" --out "$RESULTS" \
-  --figure fig4a --figure fig5
+"$PYTHON" -m itdt_rl.plot "$ROOT/fig4a" "$ROOT/fig4a_sac" "$ROOT/fig4a_references" \
+  --out "$RESULTS" --figure fig4a --figure fig5
 "$PYTHON" -m itdt_rl.plot "$ROOT/fig4b" --out "$RESULTS" --figure fig4b
 "$PYTHON" -m itdt_rl.plot "$ROOT/fig4c" --out "$RESULTS" --figure fig4c
 for name in fig6a fig6b fig6c; do

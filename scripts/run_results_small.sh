@@ -28,6 +28,7 @@ refs() {  # refs NAME [overrides...]
 }
 
 train fig4a 48000 seed=0,1
+train fig4a_sac 48000 seed=0,1
 refs fig4a
 train fig4b 48000 seed=0
 train fig4c 32000 seed=0
@@ -40,8 +41,8 @@ refs fig6c "env.uav_frequency=[250,250],[500,500],[1000,1000],[2000,2000]"
 train fig10 16000 seed=0
 
 mkdir -p "$RESULTS"
-"$PYTHON" -m itdt_rl.plot "$ROOT/fig4a" "$ROOT/fig4a_references" --out "$RESULTS" \
-  --figure fig4a --figure fig5
+"$PYTHON" -m itdt_rl.plot "$ROOT/fig4a" "$ROOT/fig4a_sac" "$ROOT/fig4a_references" \
+  --out "$RESULTS" --figure fig4a --figure fig5
 "$PYTHON" -m itdt_rl.plot "$ROOT/fig4b" --out "$RESULTS" --figure fig4b
 "$PYTHON" -m itdt_rl.plot "$ROOT/fig4c" --out "$RESULTS" --figure fig4c
 for name in fig6a fig6b fig6c; do
