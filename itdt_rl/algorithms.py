@@ -234,6 +234,7 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
             shuffle=u.shuffle,
             teammates=u.teammates,
             max_grad_norm=u.max_grad_norm,
+            sensor_actor_lr=u.sensor_actor_lr,
         )
     e = algo.exploration
     if isinstance(e, TargetConfig):

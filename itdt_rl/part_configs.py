@@ -147,6 +147,7 @@ class UpdaterConfig:
         actor_lr: actors' Adam learning rate.
         critic_lr: critics' Adam learning rate.
         max_grad_norm: gradient norm clip (``None``: none).
+        sensor_actor_lr: the sensor actors' own learning rate (``None``: ``actor_lr``).
 
     Examples:
         >>> UpdaterConfig(kind="simultaneous", teammates="buffer").policy_delay
@@ -167,6 +168,7 @@ class UpdaterConfig:
     actor_lr: float = 1e-4
     critic_lr: float = 1e-3
     max_grad_norm: float | None = None
+    sensor_actor_lr: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in UPDATERS:
@@ -195,6 +197,8 @@ class UpdaterConfig:
             raise ValueError(f"algo.updater.tau must be in (0, 1], got {self.tau!r}")
         if self.max_grad_norm is not None:
             _check(self, "algo.updater", positive=("max_grad_norm",))
+        if self.sensor_actor_lr is not None:
+            _check(self, "algo.updater", positive=("sensor_actor_lr",))
 
 
 @dataclass

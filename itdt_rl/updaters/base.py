@@ -28,6 +28,7 @@ class ActorCriticUpdater(abc.ABC):
 
     Keyword Args:
         actor_lr: learning rate of every actor's Adam optimizer (one per group).
+        sensor_actor_lr: the sensor group's own rate (``None``: ``actor_lr``).
         critic_lr: learning rate of the critics' Adam optimizer.
         policy_delay: an actor round every ``policy_delay`` critic updates.
         tau: the soft target update rate (TorchRL's :class:`~torchrl.objectives.SoftUpdate`).
@@ -52,6 +53,7 @@ class ActorCriticUpdater(abc.ABC):
         loss: MultiGroupActorCriticLoss,
         *,
         actor_lr: float = 1e-4,
+        sensor_actor_lr: float | None = None,
         critic_lr: float = 1e-3,
         policy_delay: int = 2,
         tau: float = 0.005,
@@ -61,7 +63,11 @@ class ActorCriticUpdater(abc.ABC):
         teammates: Literal["policy", "buffer"] = "policy",
         max_grad_norm: float | None = None,
     ) -> None:
-        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr)):
+        lrs = {g: actor_lr for g in GROUPS}
+        if sensor_actor_lr is not None:
+            lrs["sensor"] = sensor_actor_lr
+        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr),
+                            ("sensor_actor_lr", lrs["sensor"])):
             if not value > 0:
                 raise ValueError(f"{name} must be positive, got {value!r}")
         if not isinstance(policy_delay, int) or policy_delay < 1:
@@ -88,7 +94,7 @@ class ActorCriticUpdater(abc.ABC):
             list(loss.qvalue_network_params.values(True, True)), lr=critic_lr
         )
         self.actor_optimizers = {
-            g: torch.optim.Adam(list(policy.actor(g).parameters()), lr=actor_lr) for g in GROUPS
+            g: torch.optim.Adam(list(policy.actor(g).parameters()), lr=lrs[g]) for g in GROUPS
         }
         self.alpha_optimizer: torch.optim.Optimizer | None = None
         if callable(getattr(loss, "alpha_loss", None)):
