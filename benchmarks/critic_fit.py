@@ -9,10 +9,16 @@ value against the realized (scaled) reward, and the R^2 of each sensor's predict
 marginal value of its UAV against the true effect of moving it (one random sensor per
 transition, moved to a random other UAV and the slot re-evaluated exactly).
 
+It also asks whether a UAV actor can represent the greedy reference's bang-bang steps
+(w = 1 where phi1 F^max / S^max exceeds phi2 k_n / f_n, else 0: the step depends on the
+task and on how many tasks share its UAV): each UAV actor is fitted by regression to the
+greedy steps of the same transitions, and scored by the share of held-out tasks whose
+step it gets on the right side of 1/2.
+
 Usage::
 
     python benchmarks/critic_fit.py                       # flat vs pooled, 1500 updates
-    python benchmarks/critic_fit.py --updates 3000 --critics pooled
+    python benchmarks/critic_fit.py --updates 3000 --critics pooled --actors
 """
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ import torch
 
 from itdt_rl.algorithms import AlgoConfig, build_algorithm
 from itdt_rl.baselines import make_baseline
+from itdt_rl.baselines.policies import greedy_weights
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.physics import evaluate_slot
 from itdt_rl.modules import ModelConfig
@@ -108,12 +115,42 @@ def fit(name: str, config: ITDTConfig, train, test, updates: int, scale: float) 
             "move R2": r2(q(moved) - pred, scale * effect)}
 
 
+def fit_steps(name: str, config: ITDTConfig, train, test, updates: int) -> dict:
+    """Regresses the UAV actor's step actions on the greedy ones (+-1) of the assigned
+    tasks; the held-out share of tasks on the right side."""
+    torch.manual_seed(0)
+    actor = build_algorithm(config, ModelConfig(**MODELS[name]), AlgoConfig.from_mapping(
+        {"objective": {"reward": "per_uav" if name == "pooled" else "shared"}})).policy.uav_actor
+    optimizer = torch.optim.Adam(actor.parameters(), lr=1e-3)
+
+    def targets(td):  # the greedy step of each task under the transition's own offloading
+        index = td["sensor", "action"].argmax(-1)
+        alpha = torch.nn.functional.one_hot(index, config.num_uavs).transpose(-1, -2).bool()
+        wanted = 2.0 * greedy_weights(td, index, config) - 1.0  # [B, R]
+        return alpha, wanted.unsqueeze(-2).expand(alpha.shape)
+
+    train_alpha, train_wanted = targets(train)
+    for _ in range(updates):
+        i = torch.randint(len(train), (256,))
+        steps = actor(train[i].select(("uav", "observation")).clone())["uav", "action"][..., 2:]
+        loss = ((steps - train_wanted[i]).square() * train_alpha[i]).sum() / train_alpha[i].sum()
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+    alpha, wanted = targets(test)
+    with torch.no_grad():
+        steps = actor(test.select(("uav", "observation")).clone())["uav", "action"][..., 2:]
+    right = ((steps > 0) == (wanted > 0))[alpha].float().mean().item()
+    return {"actor": name, "right side": right}
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=1500)
     parser.add_argument("--critics", nargs="+", default=["mlp", "pooled"], choices=sorted(MODELS))
     parser.add_argument("--noise", type=float, default=0.5)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--actors", action="store_true", help="also fit the UAV step heads")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     keep_freed_memory()
@@ -125,6 +162,11 @@ def main(argv=None) -> None:
     for name in args.critics:
         row = fit(name, config, train, test, args.updates, 0.01)
         print(f"| {row['critic']} | {row['updates/s']:.1f} | {row['value R2']:.3f} | {row['move R2']:.3f} |")
+    if args.actors:
+        print("\n| UAV actor | held-out tasks whose greedy step it gets right |\n| --- | --- |")
+        for name in args.critics:
+            row = fit_steps(name, config, train, test, args.updates)
+            print(f"| {'per_sensor' if name == 'pooled' else 'mlp'} | {row['right side']:.3f} |")
 
 
 if __name__ == "__main__":

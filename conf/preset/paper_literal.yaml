@@ -13,3 +13,5 @@ algo:
   updater:
     actor_lr: 1.0e-4
     critic_lr: 1.0e-3
+train:
+  eval_policy: online       # the actors' last iterate, as the paper evaluates

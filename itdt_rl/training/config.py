@@ -37,6 +37,10 @@ class TrainConfig:
             default, 25, makes ``python -m itdt_rl.train`` end within half an hour on
             two cores; ``None``: only ``total_frames`` ends the run (the sweeps of
             ``conf/experiment/`` set that).
+        eval_policy: the policy that the run evaluates and saves (the one
+            ``python -m itdt_rl.evaluate policy=<run dir>`` scores): ``"target"``, the
+            Polyak average of the actors (the target actors, tau per actor update),
+            or ``"online"``, the actors' last iterate.
 
     Examples:
         >>> TrainConfig(num_envs=0)
@@ -56,6 +60,7 @@ class TrainConfig:
     threads: int = 2
     progress: bool = True
     max_minutes: float | None = 25.0
+    eval_policy: str = "target"
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
@@ -65,6 +70,9 @@ class TrainConfig:
             or not self.max_minutes > 0
         ):
             raise ValueError(f"train.max_minutes must be positive or null, got {self.max_minutes!r}")
+        if self.eval_policy not in ("target", "online"):
+            raise ValueError(
+                f"train.eval_policy must be 'target' or 'online', got {self.eval_policy!r}")
         if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:
             raise ValueError(
                 "train.updates_per_iteration must be a non-negative integer, got "

@@ -1,6 +1,7 @@
 """The training loop: collect whole episodes, update, evaluate, log, checkpoint."""
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -131,6 +132,10 @@ class Trainer:
         truncate_scalars(self.run_dir, self.iteration)
         logger.info("resumed %s at iteration %d", self.run_dir, self.iteration)
 
+    def _delivered_state_dict(self) -> dict:
+        with self.delivered_policy() as policy:
+            return {k: v.detach().clone() for k, v in policy.state_dict().items()}
+
     def save_checkpoint(self) -> Path:
         """Writes ``checkpoints/last.pt`` atomically and returns its path.
 
@@ -149,7 +154,7 @@ class Trainer:
             "elapsed": self.elapsed,
             "best_eval": self.best_eval,
             "last_eval": self.last_eval,
-            "policy": self.algo.policy.state_dict(),
+            "policy": self._delivered_state_dict(),
             "loss": self.algo.loss.state_dict(),
             "updater": self.algo.updater.state_dict(),
             "exploration_frames": int(self.algo.exploration.frames),
@@ -172,11 +177,40 @@ class Trainer:
                 sums.setdefault(key, []).append(value)
         return {key: sum(v) / len(v) for key, v in sums.items()}
 
+    @contextlib.contextmanager
+    def delivered_policy(self):
+        """The policy that the run evaluates and saves: the actors themselves
+        (``train.eval_policy=online``) or their Polyak average, the target actors that
+        the loss keeps (``target``; a loss without target actors delivers its actors).
+
+        Examples:
+            >>> import tempfile
+            >>> run = RunConfig.from_mapping({
+            ...     "env": {"num_uavs": 1, "num_sensors": 2, "episode_length": 3},
+            ...     "train": {"num_envs": 2, "total_frames": 6, "eval_policy": "target"}})
+            >>> trainer = Trainer(run, tempfile.mkdtemp())
+            >>> target = trainer.algo.loss.target_actor_network_params
+            >>> with torch.no_grad():
+            ...     _ = target["sensor_actor", "module", "0", "distance_weight"].fill_(-3.0)
+            >>> with trainer.delivered_policy() as policy:
+            ...     print(policy.sensor_actor.module[0].distance_weight.item())
+            -3.0
+            >>> trainer.algo.policy.sensor_actor.module[0].distance_weight.item()  # the online
+            -20.0
+        """
+        target = getattr(self.algo.loss, "target_actor_network_params", None)
+        if self.run.train.eval_policy == "target" and target is not None:
+            with target.to_module(self.algo.policy):
+                yield self.algo.policy
+        else:
+            yield self.algo.policy
+
     def _evaluate(self) -> dict[str, float]:
         t = self.run.train
-        metrics, _ = evaluate_policy(
-            self.algo.policy, self.run.env, episodes=t.eval_episodes, seed=t.eval_seed
-        )
+        with self.delivered_policy() as policy:
+            metrics, _ = evaluate_policy(
+                policy, self.run.env, episodes=t.eval_episodes, seed=t.eval_seed
+            )
         if self.best_eval is None or metrics["return"] > self.best_eval:
             self.best_eval = metrics["return"]
         return {f"eval_{k}": v for k, v in metrics.items()}
