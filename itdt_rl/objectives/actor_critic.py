@@ -214,12 +214,24 @@ class MultiGroupActorCriticLoss(LossModule):
             next_values = self._match_heads(
                 next_values.get(self.tensor_keys.state_action_value), heads
             )
-            # the critic whose total is lowest (TD3's min; per head for a one-wide reward)
-            lowest = next_values.sum(-1, keepdim=True).argmin(0, keepdim=True)
-            next_value = next_values.gather(0, lowest.expand(1, *next_values.shape[1:]))[0]
+            next_value = self._lowest_total(next_values)
             terminated = tensordict.get(("next", self.tensor_keys.terminated))
             scaled = self.reward_scale * reward
             target = scaled + self.gamma * (~terminated) * next_value
+        return self._regression(tensordict, scaled, target)
+
+    @staticmethod
+    def _lowest_total(values: torch.Tensor) -> torch.Tensor:
+        """The heads ``[*batch, K]`` of the critic whose total is lowest (TD3's min; per
+        head when K is 1), from every critic's ``[num_qvalue_nets, *batch, K]``."""
+        lowest = values.sum(-1, keepdim=True).argmin(0, keepdim=True)
+        return values.gather(0, lowest.expand(1, *values.shape[1:]))[0]
+
+    def _regression(
+        self, tensordict: TensorDictBase, scaled: torch.Tensor, target: torch.Tensor
+    ) -> tuple[torch.Tensor, dict]:
+        """Every critic regressed on ``target`` (its reward head, if any, on ``scaled``)."""
+        heads = target.shape[-1]
         out = self._critics(tensordict, self.qvalue_network_params)
         pred = self._match_heads(out.get(self.tensor_keys.state_action_value), heads)
         if self._splits_reward:  # the reward head on the reward, the rest on gamma Q'

@@ -125,6 +125,8 @@ class MultiGroupSACLoss(LossModule):
     _critics = MultiGroupActorCriticLoss._critics
     _match_heads = staticmethod(MultiGroupActorCriticLoss._match_heads)
     _splits_reward = MultiGroupActorCriticLoss._splits_reward
+    _lowest_total = staticmethod(MultiGroupActorCriticLoss._lowest_total)
+    _regression = MultiGroupActorCriticLoss._regression
 
     def __init__(
         self,
@@ -236,21 +238,11 @@ class MultiGroupSACLoss(LossModule):
             next_values = self._match_heads(
                 next_values.get(self.tensor_keys.state_action_value), heads
             )
-            lowest = next_values.sum(-1, keepdim=True).argmin(0, keepdim=True)
-            next_value = next_values.gather(0, lowest.expand(1, *next_values.shape[1:]))[0]
-            soft_value = next_value - self._entropy_term(next_td, heads)
+            soft_value = self._lowest_total(next_values) - self._entropy_term(next_td, heads)
             terminated = tensordict.get(("next", self.tensor_keys.terminated))
             scaled = self.reward_scale * reward
             target = scaled + self.gamma * (~terminated) * soft_value
-        out = self._critics(tensordict, self.qvalue_network_params)
-        pred = self._match_heads(out.get(self.tensor_keys.state_action_value), heads)
-        if self._splits_reward:
-            reward_pred = self._match_heads(out.get(self.tensor_keys.reward_prediction), heads)
-            error = (reward_pred - scaled).square() + (pred - reward_pred - target + scaled).square()
-        else:
-            error = (pred - target).square()
-        loss = error.sum(-1).mean(-1).sum(0)
-        return loss, {"pred_value": pred.detach().sum(-1), "target_value": target.sum(-1)}
+        return self._regression(tensordict, scaled, target)
 
     def actor_loss(
         self,

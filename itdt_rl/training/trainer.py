@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tensordict import TensorDict
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
@@ -199,6 +200,9 @@ class Trainer:
             -20.0
         """
         target = getattr(self.algo.loss, "target_actor_network_params", None)
+        if target is not None:  # a loss without target actors (SAC) has none of its keys
+            own = TensorDict.from_module(self.algo.policy).keys(True, True)
+            target = target if set(target.keys(True, True)) == set(own) else None
         if self.run.train.eval_policy == "target" and target is not None:
             with target.to_module(self.algo.policy):
                 yield self.algo.policy
