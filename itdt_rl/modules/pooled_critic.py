@@ -64,9 +64,17 @@ class PooledCritic(nn.Module):
         num_uavs: N.
         uav_features: the length of one UAV block of the sensor observation.
         pair_cells: hidden sizes of the pair encoder.
-        head_cells: hidden sizes of the per-UAV value head.
+        head_cells: hidden sizes of the reward heads, the flight encoder and the
+            continuation head.
         activation_class: the hidden activation.
-        temperature: the softmax temperature of the offloading's backward pass.
+        temperature: the softmax temperature of the offloading's backward pass (for
+            scores that are not already a one-hot).
+        speed_range: ``(v_min, v_max) tau / l``, the distance a flight covers in one slot
+            in the observation's units (for the flight's next position).
+
+    The sensor observations must be laid out as the environment builds them: every
+    sensor's block of UAV n holds the same ``x_n, y_n, f_n`` (read from the first
+    sensor's copy).
 
     Examples:
         >>> critic = PooledCritic(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8])
