@@ -109,7 +109,7 @@ def _round_trip(state: dict) -> dict:
     f = io.BytesIO()
     torch.save(state, f)
     f.seek(0)
-    return torch.load(f, weights_only=False)
+    return torch.load(f, weights_only=True)
 
 
 @pytest.mark.parametrize("count", [0, 7, 12])  # empty, partly filled, wrapped around
