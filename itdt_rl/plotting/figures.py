@@ -87,11 +87,13 @@ FIGURES: dict[str, FigureSpec] = {
 }
 
 #: Algorithms, then reference policies, in the order of legends and bars.
-ORDER = ("su_hatd3", "haddpg", "matd3", "maddpg", "random", "greedy", "optimum", "upper_bound")
+ORDER = ("su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac", "random", "greedy",
+         "optimum", "upper_bound")
 NAMES = {"su_hatd3": "SU-HATD3", "haddpg": "HADDPG", "matd3": "MATD3", "maddpg": "MADDPG",
-         "upper_bound": "upper bound", "optimum": "optimum (per slot)"}
-COLORS = {"su_hatd3": "C3", "haddpg": "C0", "matd3": "C2", "maddpg": "C1",
-          "random": "0.55", "greedy": "C4", "optimum": "C5", "upper_bound": "0.2"}
+         "hasac": "HASAC", "masac": "MASAC", "upper_bound": "upper bound",
+         "optimum": "optimum (per slot)"}
+COLORS = {"su_hatd3": "C3", "haddpg": "C0", "matd3": "C2", "maddpg": "C1", "hasac": "C6",
+          "masac": "C8", "random": "0.55", "greedy": "C4", "optimum": "C5", "upper_bound": "0.2"}
 AXES = {
     "return": "evaluation return (sum of rewards per episode)",
     "utility": "system utility per slot (eq. 13)",
