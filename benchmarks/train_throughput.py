@@ -22,6 +22,7 @@ from omegaconf import OmegaConf
 
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
+from itdt_rl.utils.performance import keep_freed_memory
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 #: The algorithms of conf/algo/ (one yaml each), as the CLI's ``algo=<name>`` sees them.
@@ -94,6 +95,7 @@ def main() -> None:
                         help="further Hydra overrides of the run config, e.g. env.num_uavs=2")
     args = parser.parse_args()
     torch.manual_seed(0)
+    keep_freed_memory()  # as the training entry point does
     rows = [measure(a, args.iterations, args.num_envs, args.updates, args.threads,
                     tuple(args.override)) for a in args.algos]
     run = rows[0]["run"]
