@@ -34,14 +34,7 @@ def split_sensor_observation(observation: Tensor, num_uavs: int) -> tuple[Tensor
         >>> own.tolist(), per_uav.tolist()
         ([[0.0, 1.0, 2.0, 3.0, 4.0]], [[[5.0, 6.0, 7.0, 8.0], [9.0, 10.0, 11.0, 12.0]]])
     """
-    rest = observation.shape[-1] - SENSOR_OWN
-    if rest <= 0 or rest % num_uavs:
-        raise ValueError(
-            f"a sensor observation of length {observation.shape[-1]} does not hold "
-            f"{SENSOR_OWN} own features and {num_uavs} equal UAV blocks"
-        )
-    own = observation[..., :SENSOR_OWN]
-    return own, observation[..., SENSOR_OWN:].unflatten(-1, (num_uavs, rest // num_uavs))
+    return _split(observation, SENSOR_OWN, num_uavs, "a sensor", "UAV")
 
 
 def split_uav_observation(observation: Tensor, num_sensors: int) -> tuple[Tensor, Tensor]:
@@ -52,14 +45,18 @@ def split_uav_observation(observation: Tensor, num_sensors: int) -> tuple[Tensor
         >>> own.tolist(), per_sensor.tolist()
         ([[0.0, 1.0, 2.0]], [[[3.0, 4.0], [5.0, 6.0]]])
     """
-    rest = observation.shape[-1] - UAV_OWN
-    if rest <= 0 or rest % num_sensors:
+    return _split(observation, UAV_OWN, num_sensors, "a UAV", "sensor")
+
+
+def _split(observation: Tensor, own: int, blocks: int, whose: str, block: str) -> tuple:
+    """``(observation[..., :own], the rest as [*, blocks, per])``, or a ValueError."""
+    rest = observation.shape[-1] - own
+    if rest <= 0 or rest % blocks:
         raise ValueError(
-            f"a UAV observation of length {observation.shape[-1]} does not hold "
-            f"{UAV_OWN} own features and {num_sensors} equal sensor blocks"
+            f"{whose} observation of length {observation.shape[-1]} does not hold "
+            f"{own} own features and {blocks} equal {block} blocks"
         )
-    own = observation[..., :UAV_OWN]
-    return own, observation[..., UAV_OWN:].unflatten(-1, (num_sensors, rest // num_sensors))
+    return observation[..., :own], observation[..., own:].unflatten(-1, (blocks, rest // blocks))
 
 
 def split_uav_blocks(per_uav: Tensor) -> tuple[Tensor, Tensor]:

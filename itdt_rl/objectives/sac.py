@@ -91,7 +91,7 @@ class MultiGroupSACLoss(LossModule):
     """
 
     @dataclass
-    class _AcceptedKeys:
+    class _AcceptedKeys(MultiGroupActorCriticLoss._AcceptedKeys):
         """Keys the loss reads and writes, changed through :meth:`set_keys`.
 
         Attributes:
@@ -103,11 +103,6 @@ class MultiGroupSACLoss(LossModule):
             log_prob: the per-agent log-probabilities under each group.
         """
 
-        reward: NestedKey = "reward"
-        done: NestedKey = "done"
-        terminated: NestedKey = "terminated"
-        state_action_value: NestedKey = "state_action_value"
-        reward_prediction: NestedKey = "reward_prediction"
         log_prob: str = "log_prob"
 
     default_keys = _AcceptedKeys
