@@ -70,8 +70,9 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
         raise FileExistsError(
             f"{str(run_dir)!r} already holds a run; pass resume={str(run_dir)!r} to continue it"
         )
+    trainer = Trainer(run, run_dir)  # builds every part first: a bad factory fails here
     (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(run_config_dict(run), sort_keys=False))
-    return Trainer(run, run_dir).train()
+    return trainer.train()
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")

@@ -305,6 +305,18 @@ def test_a_bad_part_fails_on_building_naming_its_key(model, algo, shown, user_co
 
 
 # ----------------------------------------------------------------------------- SAC parts
+def test_a_factory_of_the_wrong_kind_fails_before_the_run_directory_is_written(user_conf,
+                                                                              tmp_path):
+    run_dir = tmp_path / "run"
+    config = {"env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 5},
+              "model": {"critic": {"_target_": "my_test_parts.not_a_critic"}},
+              "algo": {"objective": {"reward": "shared"}},
+              "train": {"num_envs": 2, "total_frames": 10, "progress": False}}
+    with pytest.raises(ValueError, match="model.critic._target_ must build"):
+        train(config, run_dir=run_dir)
+    assert list(run_dir.iterdir()) == []  # no config.yaml, no logs, no checkpoint
+
+
 def test_sac_yaml_equals_its_dataclass():
     from itdt_rl.algorithms import SACObjectiveConfig
 
