@@ -327,9 +327,8 @@ def test_sac_yaml_equals_its_dataclass():
 def test_an_interrupted_hasac_run_resumes_exactly(tmp_path, monkeypatch):
     """Temperatures, log-stds and their optimizer state are checkpointed with the rest."""
     from itdt_rl.training.checkpoint import load_checkpoint
-    from itdt_rl.training.trainer import Trainer
 
-    from .test_training import RESUME, Interrupted, assert_same
+    from .test_training import RESUME, assert_same, interrupted_run
 
     cfg = {**RESUME, "algo": {"name": "hasac", "objective": {"kind": "sac"},
                               "updater": {"policy_delay": 1},
@@ -337,17 +336,7 @@ def test_an_interrupted_hasac_run_resumes_exactly(tmp_path, monkeypatch):
                                               "warmup_frames": 10}}}
     whole, parts = tmp_path / "whole", tmp_path / "parts"
     train(cfg, run_dir=whole)
-    update = Trainer._update
-
-    def crash_in_iteration_6(self):
-        if self.iteration == 6:
-            raise Interrupted("killed during the updates of iteration 6")
-        return update(self)
-
-    monkeypatch.setattr(Trainer, "_update", crash_in_iteration_6)
-    with pytest.raises(Interrupted):
-        train(cfg, run_dir=parts)
-    monkeypatch.undo()
+    interrupted_run(monkeypatch, cfg, parts)
     train({"resume": str(parts)})
     final = [load_checkpoint(d) for d in (whole, parts)]
     for state in final:

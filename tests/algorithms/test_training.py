@@ -61,6 +61,22 @@ class Interrupted(Exception):
     pass
 
 
+def interrupted_run(monkeypatch, config, run_dir, iteration: int = 6) -> None:
+    """Trains ``config`` into ``run_dir`` and kills it during the updates of ``iteration``
+    (its last checkpoint is the one before, and it has written that iteration's rows)."""
+    update = Trainer._update
+
+    def crash(self):
+        if self.iteration == iteration:
+            raise Interrupted(f"killed during the updates of iteration {iteration}")
+        return update(self)
+
+    monkeypatch.setattr(Trainer, "_update", crash)
+    with pytest.raises(Interrupted):
+        train(config, run_dir=run_dir)
+    monkeypatch.undo()
+
+
 RESUME = {
     "seed": 3,
     "env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 5},
@@ -102,17 +118,7 @@ def test_interrupted_and_resumed_run_writes_the_same_rows(tmp_path, monkeypatch)
 
     # The same config, killed in the middle of iteration 6: its last checkpoint is the
     # one of iteration 4, and iteration 5 has already written its CSV rows.
-    update = Trainer._update
-
-    def crash_in_iteration_6(self):
-        if self.iteration == 6:
-            raise Interrupted("killed during the updates of iteration 6")
-        return update(self)
-
-    monkeypatch.setattr(Trainer, "_update", crash_in_iteration_6)
-    with pytest.raises(Interrupted):
-        train(RESUME, run_dir=parts)
-    monkeypatch.undo()
+    interrupted_run(monkeypatch, RESUME, parts)
     assert load_checkpoint(parts)["iteration"] == 4
     assert read_scalars(parts)["return"][0] == [1, 2, 3, 4, 5]  # rows past the checkpoint
     resumed = train({"resume": str(parts)})
