@@ -37,8 +37,9 @@ from itdt_rl.replay.buffer import RebuildObservations
 from itdt_rl.utils.performance import keep_freed_memory
 
 MODELS = {
-    "mlp": dict(sensor_actor="mlp", uav_actor="mlp", critic="mlp", critic_cells=[256, 256]),
-    "pooled": dict(pair_cells=[64], critic_cells=[64, 64]),
+    "mlp": {"sensor_actor": "mlp", "uav_actor": "mlp", "critic": "mlp",
+            "critic_cells": [256, 256], "offloading_head": "tanh"},
+    "pooled": {"pair_cells": [64], "critic_cells": [64, 64]},
 }
 
 
@@ -77,9 +78,10 @@ def moved_effect(config: ITDTConfig, batch, generator) -> tuple[torch.Tensor, to
     other = (index + torch.randint(1, n, (b,), generator=generator)) % n
     scores[torch.arange(b), sensor] = -1.0
     scores[torch.arange(b), sensor, other] = 1.0
-    state = dict(sensor_position=batch["sensor", "position"], uav_position=batch["uav", "position"],
-                 frequency=batch["uav", "frequency"], data_size=batch["sensor", "data_size"],
-                 s_max=batch["sensor", "s_max"], f_max=batch["sensor", "f_max"])
+    state = {"sensor_position": batch["sensor", "position"],
+             "uav_position": batch["uav", "position"], "frequency": batch["uav", "frequency"],
+             "data_size": batch["sensor", "data_size"], "s_max": batch["sensor", "s_max"],
+             "f_max": batch["sensor", "f_max"]}
     before = evaluate_slot(batch["sensor", "action"], batch["uav", "action"], config=config, **state)
     after = evaluate_slot(scores, batch["uav", "action"], config=config, **state)
     return scores, (after.reward - before.reward).squeeze(-1)

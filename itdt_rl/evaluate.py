@@ -235,8 +235,7 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episod
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if plot_trajectories:
         from itdt_rl.plotting.trajectories import plot_trajectories as draw
-        from itdt_rl.plotting.trajectories import policy_label
-        from itdt_rl.plotting.trajectories import rollout_trajectories
+        from itdt_rl.plotting.trajectories import policy_label, rollout_trajectories
 
         sensors, path = rollout_trajectories(rollout, 0)
         label = policy_label(policy, checkpoint)

@@ -6,10 +6,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from itdt_rl.algorithms import AlgoConfig
+from itdt_rl.composition import TargetConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.builders import ModelConfig
 from itdt_rl.replay import ReplayConfig, replay_config
-from itdt_rl.composition import TargetConfig
 from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 
 

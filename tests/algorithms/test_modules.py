@@ -20,8 +20,8 @@ from itdt_rl.modules import (
 from itdt_rl.modules.critics import critic_input_dim
 
 from .conftest import (
-    FLAT,
     ACT_DIM,
+    FLAT,
     OBS_DIM,
     SENSOR_OBS,
     UAV_OBS,

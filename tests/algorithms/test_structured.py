@@ -104,7 +104,7 @@ def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
     for r in range(R):
         g = torch.zeros(N)
         for n in range(N):
-            def total(eps):
+            def total(eps, r=r, n=n):
                 choice = torch.nn.functional.one_hot(scores.detach().argmax(-1), N).float()
                 choice[r, n] += eps
                 return _total_with_choice(critic, obs, choice, uav_action)
@@ -140,7 +140,7 @@ def _env_uav_observation(seed=0):
 
 def test_step_actor_matches_a_loop_over_slots():
     torch.manual_seed(2)
-    cfg, obs = _env_uav_observation()
+    _, obs = _env_uav_observation()
     actor = PerSensorStepActor(R, N, 7, num_cells=[6])
     out = actor(obs)
     for b in range(obs.shape[0]):
@@ -281,7 +281,7 @@ def test_pooled_critic_passes_a_one_hot_gradient_straight_through():
     critic(obs, one_hot, uav_action)[0].sum().backward()
     for r in range(R):
         for n in range(N):
-            def total(eps):
+            def total(eps, r=r, n=n):
                 choice = (one_hot.detach() + 1.0) / 2.0
                 choice[r, n] += eps
                 return _total_with_choice(critic, obs, choice, uav_action)

@@ -33,6 +33,6 @@ def test_the_checkpoint_holds_the_delivered_policy(mode, tmp_path):
     target = loss.target_actor_network_params.flatten_keys(".")
     expected = target if mode == "target" else online
     other = online if mode == "target" else target
-    assert all(torch.equal(saved[k], expected[k]) for k in expected.keys())
+    assert all(torch.equal(saved[k], expected[k]) for k in expected.keys(True, True))
     # after 6 actor updates with tau = 0.005 the two differ, so the check means something
-    assert any(not torch.equal(saved[k], other[k]) for k in other.keys())
+    assert any(not torch.equal(saved[k], other[k]) for k in other.keys(True, True))
