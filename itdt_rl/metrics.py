@@ -94,7 +94,10 @@ def evaluate_policy(
 
     The same ``seed`` always gives the same episodes, so evaluations over a run (and
     across algorithms) score the same situations. Modules are put in eval mode (no
-    Gumbel sampling) for the rollout and restored after.
+    Gumbel sampling) for the rollout and restored after. The environment steps on the
+    CPU; a policy whose parameters are elsewhere (``train.device=cuda``) gets each step's
+    data on its device and its actions back on the CPU (TorchRL's
+    ``rollout(auto_cast_to_device=True)``), so the rollout is on the CPU.
 
     Returns:
         The metrics and the rollout ``[episodes, T]``.
@@ -108,12 +111,15 @@ def evaluate_policy(
         torch.Size([2, 5])
     """
     env = ITDTEnv(config, batch_size=[episodes], seed=seed)
+    first = next(policy.parameters(), None) if isinstance(policy, torch.nn.Module) else None
+    cast = first is not None and first.device != env.device
     was_training = getattr(policy, "training", False)
     if hasattr(policy, "eval"):
         policy.eval()
     try:
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = env.rollout(config.episode_length, policy, break_when_any_done=False)
+            rollout = env.rollout(config.episode_length, policy, break_when_any_done=False,
+                                  auto_cast_to_device=cast)
     finally:
         if was_training:
             policy.train()

@@ -11,3 +11,4 @@ threads: 2
 progress: true
 max_minutes: 25           # a wall-clock budget in minutes (the iteration crossing it is the last); null: none
 eval_policy: target       # what a run evaluates and saves: target (the actors' Polyak average) | online
+device: cpu               # cpu | cuda | cuda:1 ...: the networks, the replay storage and the updates

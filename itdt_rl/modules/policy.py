@@ -111,9 +111,11 @@ class JointPolicy(TensorDictModuleBase):
         if perturb is not None:
             action = perturb(group, action)
         if live_mask is not None and not dead and not bool(live_mask.all()):
-            action = torch.where(live_mask.unsqueeze(-1), action, action.detach())
+            live_here = live_mask.to(action.device).unsqueeze(-1)  # the masks are CPU tensors
+            action = torch.where(live_here, action, action.detach())
         if buffer_mask is not None and bool(buffer_mask.any()):
-            action = torch.where(buffer_mask.unsqueeze(-1), buffer.get(key), action)
+            replayed = buffer_mask.to(action.device).unsqueeze(-1)
+            action = torch.where(replayed, buffer.get(key), action)
         tensordict.set(key, action)
 
 

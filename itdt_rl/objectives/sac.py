@@ -262,7 +262,7 @@ class MultiGroupSACLoss(LossModule):
                 continue
             log_prob = self._log_prob(actor_td, group)
             if mask is not None:
-                log_prob = log_prob * mask.to(log_prob.dtype)
+                log_prob = log_prob * mask.to(log_prob)  # its dtype and device
             entropy = entropy + self.alpha(group) * log_prob.sum(-1)
         return (entropy - q).mean(), {"state_action_value_actor": q.detach()}
 

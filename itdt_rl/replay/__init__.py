@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import torch
 from torchrl.data import ReplayBuffer
 
 from itdt_rl.composition import PARTS, TargetConfig, build_part, is_target, target_config
@@ -52,18 +53,34 @@ def replay_config(mapping: Mapping[str, Any] | None) -> ReplayConfig | TargetCon
     return ReplayConfig.from_mapping(values)
 
 
-def build_replay(config: ReplayConfig | TargetConfig, env_config: ITDTConfig) -> ReplayBuffer:
-    """The replay buffer of a ``replay`` config (the arguments of
+def build_replay(config: ReplayConfig | TargetConfig, env_config: ITDTConfig, *,
+                 device: torch.device | str = "cpu") -> ReplayBuffer:
+    """The replay buffer of a ``replay`` config, its storage on ``device`` (the
+    trainer's ``train.device``; the arguments of
     :func:`~itdt_rl.replay.buffer.make_replay_buffer`).
+
+    A ``_target_`` factory builds its own storage, which must be on ``device``.
+
+    Raises:
+        ValueError: a ``_target_`` factory built its storage on another kind of device.
 
     Examples:
         >>> cfg = replay_config({"_target_": "itdt_rl.replay.compact_replay", "batch_size": 2})
         >>> build_replay(cfg, ITDTConfig(num_uavs=1, num_sensors=2)).batch_size
         2
+        >>> build_replay(replay_config({}), ITDTConfig(), device="cpu").storage.device
+        device(type='cpu')
     """
-    if isinstance(config, TargetConfig):
-        return build_part(config, env_config)
-    return make_replay_buffer(config, env_config)
+    if not isinstance(config, TargetConfig):
+        return make_replay_buffer(config, env_config, device=device)
+    buffer = build_part(config, env_config)
+    where = getattr(buffer.storage, "device", None)
+    if where not in (None, "auto") and torch.device(where).type != torch.device(device).type:
+        raise ValueError(
+            f"replay: {config.target} stores on {str(where)!r} but train.device is "
+            f"{str(device)!r}; build its storage on train.device"
+        )
+    return buffer
 
 
 __all__ = [

@@ -95,9 +95,11 @@ class RebuildObservations(Transform):
         return tensordict
 
 
-def make_replay_buffer(config: ReplayConfig, env_config: ITDTConfig) -> ReplayBuffer:
-    """TorchRL's replay buffer over a :class:`~torchrl.data.LazyTensorStorage`, uniform
-    sampling, storing compact transitions.
+def make_replay_buffer(config: ReplayConfig, env_config: ITDTConfig, *,
+                       device: torch.device | str = "cpu") -> ReplayBuffer:
+    """TorchRL's replay buffer over a :class:`~torchrl.data.LazyTensorStorage` on
+    ``device`` (the trainer's ``train.device``), uniform sampling, storing compact
+    transitions.
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -108,7 +110,7 @@ def make_replay_buffer(config: ReplayConfig, env_config: ITDTConfig) -> ReplayBu
         (12, torch.Size([5, 2, 24]))
     """
     return ReplayBuffer(
-        storage=LazyTensorStorage(config.capacity),
+        storage=LazyTensorStorage(config.capacity, device=device),
         sampler=RandomSampler(),
         batch_size=config.batch_size,
         transform=RebuildObservations(env_config),
@@ -190,6 +192,9 @@ def load_replay_state_dict(buffer: ReplayBuffer, state: dict) -> None:
     n = state["len"]
     if n:
         data = TensorDict(dict(state["data"]), batch_size=[n]).unflatten_keys(KEY_SEPARATOR)
+        device = getattr(buffer.storage, "device", None)  # a checkpoint loads onto the CPU
+        if device not in (None, "auto"):
+            data = data.to(device)
         for key in ("sensor", "uav", ("next", "sensor"), ("next", "uav")):
             if key in data.keys(True):  # the groups' agent dimension, as the env wrote it
                 data.get(key).auto_batch_size_()

@@ -13,6 +13,7 @@ pickled object of any other class (or a callable) is refused, and nothing in it 
 """
 from __future__ import annotations
 
+import copy
 import os
 import pickle
 import random
@@ -99,8 +100,29 @@ def set_rng_state(state: dict) -> None:
     random.setstate((int(version), tuple(int(x) for x in internal), gauss_next))
 
 
+def on_cpu(obj: Any) -> Any:
+    """``obj`` with every tensor in its dicts, lists and tuples on the CPU (a CPU tensor
+    is kept as is, not copied).
+
+    Examples:
+        >>> on_cpu({"w": [torch.ones(1)], "n": (1, "a")})
+        {'w': [tensor([1.])], 'n': (1, 'a')}
+    """
+    if isinstance(obj, torch.Tensor):
+        return obj.cpu()
+    if isinstance(obj, dict):
+        out = copy.copy(obj)  # keeps the class and attributes of a state_dict's OrderedDict
+        out.update((key, on_cpu(value)) for key, value in obj.items())
+        return out
+    if type(obj) in (list, tuple):
+        return type(obj)(on_cpu(value) for value in obj)
+    return obj
+
+
 def save_atomic(obj: dict, path: Path) -> None:
-    """``torch.save`` to a temporary file, then an atomic rename: never a torn file.
+    """``torch.save`` to a temporary file, then an atomic rename: never a torn file. Its
+    tensors are saved on the CPU (:func:`on_cpu`), so that a run trained on a GPU loads
+    on any machine.
 
     Examples:
         >>> import tempfile
@@ -111,7 +133,7 @@ def save_atomic(obj: dict, path: Path) -> None:
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(obj, tmp)
+    torch.save(on_cpu(obj), tmp)
     os.replace(tmp, path)
 
 

@@ -5,6 +5,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import torch
+
 from itdt_rl.algorithms import AlgoConfig
 from itdt_rl.composition import TargetConfig
 from itdt_rl.envs.config import ITDTConfig
@@ -41,12 +43,20 @@ class TrainConfig:
             ``python -m itdt_rl.evaluate policy=<run dir>`` scores): ``"target"``, the
             Polyak average of the actors (the target actors, tau per actor update),
             or ``"online"``, the actors' last iterate.
+        device: where the networks (policy, critics, their target copies), the replay
+            storage and the gradient updates live: ``"cpu"`` or a CUDA device
+            (``"cuda"``, ``"cuda:1"``); the environments always step on the CPU. Checked
+            when the config is read: a CUDA device needs ``torch.cuda.is_available()``.
 
     Examples:
         >>> TrainConfig(num_envs=0)
         Traceback (most recent call last):
         ...
         ValueError: train.num_envs must be a positive integer, got 0
+        >>> TrainConfig(device="gpu")
+        Traceback (most recent call last):
+        ...
+        ValueError: train.device must be 'cpu' or a cuda device such as 'cuda' or 'cuda:1', got 'gpu'
     """
 
     num_envs: int = 64
@@ -61,6 +71,7 @@ class TrainConfig:
     progress: bool = True
     max_minutes: float | None = 25.0
     eval_policy: str = "target"
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
@@ -78,6 +89,23 @@ class TrainConfig:
                 "train.updates_per_iteration must be a non-negative integer, got "
                 f"{self.updates_per_iteration!r}"
             )
+        self._check_device()
+
+    def _check_device(self) -> None:
+        try:
+            device = torch.device(self.device) if isinstance(self.device, str) else None
+        except RuntimeError:  # torch's "Invalid device string" and "Expected one of cpu, ..."
+            device = None
+        if device is None or device.type not in ("cpu", "cuda"):
+            raise ValueError("train.device must be 'cpu' or a cuda device such as 'cuda' or "
+                             f"'cuda:1', got {self.device!r}")
+        if device.type == "cuda":
+            if not torch.cuda.is_available():
+                raise ValueError(
+                    f"train.device={self.device!r} but torch.cuda.is_available() is False")
+            if device.index is not None and device.index >= torch.cuda.device_count():
+                raise ValueError(f"train.device={self.device!r} but this machine has "
+                                 f"{torch.cuda.device_count()} cuda device(s)")
 
 
 @dataclass

@@ -44,6 +44,15 @@ def run_config_dict(run: RunConfig) -> dict:
     }
 
 
+def _without_device(config: dict) -> dict:
+    """A run config less ``train.device``: where a run trains is not what it trains (and
+    checkpoints from before the option have none)."""
+    train = config.get("train")
+    if not isinstance(train, dict):
+        return config
+    return {**config, "train": {k: v for k, v in train.items() if k != "device"}}
+
+
 class Trainer:
     """Trains one algorithm on the ITDT environment, logging into ``run_dir``.
 
@@ -53,6 +62,10 @@ class Trainer:
     (once the warm-up frames are collected) makes ``train.updates_per_iteration``
     updates. It logs a CSV row per metric, evaluates the deterministic policy on seeded
     episodes, and checkpoints models, optimizers, replay buffer, RNG states and counters.
+
+    The networks, the replay storage and the updates are on ``train.device``; the
+    environments step on the CPU, and the collector moves each step's data between the
+    two (its ``policy_device``, ``env_device`` and ``storing_device``).
 
     Args:
         run: the validated run config.
@@ -84,9 +97,11 @@ class Trainer:
         random.seed(run.seed)
         self.frames_per_iteration = t.num_envs * run.env.episode_length * t.episodes_per_iteration
         self.total_iterations = math.ceil(t.total_frames / self.frames_per_iteration)
+        self.device = torch.device(t.device)
         self.env = ITDTEnv(run.env, batch_size=[t.num_envs], seed=run.seed)
-        self.algo = build_algorithm(run.env, run.model, run.algo)
-        self.replay = build_replay(run.replay, run.env)
+        with self.device:  # every parameter and buffer is created there
+            self.algo = build_algorithm(run.env, run.model, run.algo)
+        self.replay = build_replay(run.replay, run.env, device=self.device)
         self.iteration, self.frames, self.elapsed = 0, 0, 0.0
         self.best_eval: float | None = None
         self.last_eval: dict[str, float] = {}
@@ -99,7 +114,7 @@ class Trainer:
         path = ckpt.checkpoint_path(self.run_dir)
         state = ckpt.load_checkpoint(path)  # tensors and plain data only: no code runs
         saved = state["config"]
-        if saved != run_config_dict(self.run):
+        if _without_device(saved) != _without_device(run_config_dict(self.run)):
             raise ValueError(
                 f"the config of {str(self.run_dir)!r} differs from the checkpoint's; resume "
                 "a run with the config it was started with"
@@ -233,6 +248,15 @@ class Trainer:
                 frames_per_batch=self.frames_per_iteration,
                 total_frames=-1,
                 auto_register_policy_transforms=False,
+                policy_device=self.device,
+                env_device=self.env.device,
+                storing_device=self.device,
+            )
+        if collector.policy is not self.algo.exploration:
+            collector.shutdown()
+            raise ValueError(  # TorchRL collects with a copy: it would never see the updates
+                "the exploration policy has parameters or buffers off train.device="
+                f"{self.run.train.device!r}; create them on the default device"
             )
         bar = tqdm(
             total=self.total_iterations, initial=self.iteration, disable=not t.progress,
