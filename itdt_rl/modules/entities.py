@@ -75,7 +75,8 @@ def split_uav_blocks(per_uav: Tensor) -> tuple[Tensor, Tensor]:
 
 class FactorizedLinear(nn.Module):
     """``W [x_1, ..., x_k] + b`` for parts that broadcast against each other, computed as
-    ``sum_i W_i x_i + b`` on each part's own shape.
+    ``sum_i W_i x_i + b`` on each part's own shape (parts of one shape: one matmul of
+    their concatenation).
 
     Args:
         in_features: the feature length of each part.
@@ -106,6 +107,9 @@ class FactorizedLinear(nn.Module):
     def forward(self, *parts: Tensor) -> Tensor:
         if len(parts) != len(self.parts):
             raise ValueError(f"expected {len(self.parts)} parts, got {len(parts)}")
+        if len({x.shape[:-1] for x in parts}) == 1:  # nothing to broadcast: one matmul
+            weight = torch.cat([layer.weight for layer in self.parts], -1)
+            return nn.functional.linear(torch.cat(parts, -1), weight, self.parts[0].bias)
         out = self.parts[0](parts[0])
         for layer, x in zip(self.parts[1:], parts[1:]):
             if layer.in_features == 1:  # a fused broadcast x * w: a matmul over K=1 is slow

@@ -205,13 +205,15 @@ class PooledCritic(nn.Module):
     def _pool_chosen_pairs(self, own, uavs, sensor_action, uav_action) -> Tensor:
         """The same forward value from the R chosen pairs alone (no gradient to the
         scores is needed): N times fewer rows."""
-        choice = nn.functional.one_hot(sensor_action.argmax(-1), self.num_uavs)
-        choice = choice.to(sensor_action.dtype)  # [*, R, N]
-        uav = (choice.unsqueeze(-1) * uavs).sum(-2)  # [*, R, per]
-        steps = (choice * uav_action[..., 2:].transpose(-1, -2)).sum(-1, keepdim=True)
+        chosen = sensor_action.argmax(-1, keepdim=True)  # [*, R, 1]
+        uav = uavs.gather(-2, chosen.unsqueeze(-1).expand(*chosen.shape, uavs.shape[-1]))
+        uav = uav.squeeze(-2)  # [*, R, per]: the chosen UAV's block
+        steps = uav_action[..., 2:].transpose(-1, -2).gather(-1, chosen)  # [*, R, 1]
         scalars = [uav[..., k: k + 1] for k in range(UAV_OWN, uav.shape[-1])] + [steps]
         pairs = self.pair_encoder(own, *scalars, uav[..., :UAV_OWN])  # [*, R, H]
-        return choice.transpose(-1, -2) @ pairs / (sensor_action.shape[-2] / self.num_uavs)
+        pooled = pairs.new_zeros(*pairs.shape[:-2], self.num_uavs, pairs.shape[-1])
+        pooled = pooled.scatter_add(-2, chosen.expand_as(pairs), pairs)  # [*, N, H]
+        return pooled / (sensor_action.shape[-2] / self.num_uavs)
 
 
 def make_pooled_critic(
