@@ -147,7 +147,9 @@ class UpdaterConfig:
         actor_lr: actors' Adam learning rate.
         critic_lr: critics' Adam learning rate.
         max_grad_norm: gradient norm clip (``None``: none).
-        sensor_actor_lr: the sensor actors' own learning rate (``None``: ``actor_lr``).
+        sensor_actor_lr: the sensor actors' own learning rate (``None``: ``actor_lr``);
+            3x the actors' rate by default: the offloading must move away from the
+            distance prior faster than the flight and steps change.
 
     Examples:
         >>> UpdaterConfig(kind="simultaneous", teammates="buffer").policy_delay
@@ -168,7 +170,7 @@ class UpdaterConfig:
     actor_lr: float = 1e-4
     critic_lr: float = 1e-3
     max_grad_norm: float | None = None
-    sensor_actor_lr: float | None = None
+    sensor_actor_lr: float | None = 3e-4
 
     def __post_init__(self) -> None:
         if self.kind not in UPDATERS:

@@ -27,8 +27,8 @@ refs() {  # refs NAME [overrides...]
     "${REFS[@]}" "hydra.sweep.dir=$ROOT/${name}_references" "$@"
 }
 
-train fig4a 48000 seed=0,1
-train fig4a_sac 48000 seed=0,1
+train fig4a 48000 seed=0,1,2
+train fig4a_sac 48000 seed=0,1,2
 refs fig4a
 train fig4b 48000 seed=0
 train fig4c 32000 seed=0

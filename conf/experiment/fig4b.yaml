@@ -1,7 +1,7 @@
 # @package _global_
 # Fig. 4b: SU-HATD3's convergence under the learning rates 0.05, 0.005 and 0.0005.
 # The paper does not say which learning rate it swept: here the actor and the critic share
-# the swept value (critic_lr follows actor_lr). To sweep the actor's alone, keep the
+# the swept value (critic_lr and the sensors' sensor_actor_lr follow actor_lr). To sweep the actor's alone, keep the
 # critic at its default with the override algo.updater.critic_lr=0.001.
 #   python -m itdt_rl.train -m +experiment=fig4b
 #   python -m itdt_rl.plot multirun/fig4b/<date>/<time>
@@ -15,6 +15,7 @@ env:
 algo:
   updater:
     critic_lr: ${algo.updater.actor_lr}
+    sensor_actor_lr: ${algo.updater.actor_lr}
   exploration:
     annealing_frames: ${train.total_frames}
 train:

@@ -13,5 +13,6 @@ algo:
   updater:
     actor_lr: 1.0e-4
     critic_lr: 1.0e-3
+    sensor_actor_lr: null   # one actor rate for every group
 train:
   eval_policy: online       # the actors' last iterate, as the paper evaluates

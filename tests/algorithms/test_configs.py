@@ -225,4 +225,18 @@ def test_paper_literal_preset_restores_the_flat_learner(algo):
     assert (run.model.sensor_actor, run.model.uav_actor, run.model.critic) == ("mlp",) * 3
     assert run.model.offloading_head == "tanh" and run.model.critic_cells == [256, 256]
     assert (run.algo.objective.reward, run.algo.objective.gamma) == ("shared", 0.99)
+    assert run.algo.updater.sensor_actor_lr is None  # one actor rate, the paper's 1e-4
     assert run.algo.name == algo
+
+
+@pytest.mark.parametrize("algo", ["su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac"])
+def test_every_algorithm_gives_the_sensors_their_own_faster_rate(algo):
+    run = RunConfig.from_mapping(OmegaConf.to_container(composed(f"algo={algo}"), resolve=True))
+    assert (run.algo.updater.actor_lr, run.algo.updater.sensor_actor_lr) == (1e-4, 3e-4)
+
+
+def test_fig4b_sweeps_every_learning_rate_together():
+    cfg = composed("+experiment=fig4b", "algo.updater.actor_lr=0.005")
+    run = RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))
+    u = run.algo.updater
+    assert (u.actor_lr, u.critic_lr, u.sensor_actor_lr) == (0.005, 0.005, 0.005)

@@ -1,4 +1,5 @@
-"""Training end to end: it learns, an interrupted run resumes exactly, multirun sweeps."""
+"""Training end to end: it learns (past greedy on a small scenario), an interrupted run
+resumes exactly, multirun sweeps."""
 from __future__ import annotations
 
 import json
@@ -11,6 +12,7 @@ import pytest
 import torch
 from tensordict import TensorDictBase
 
+from itdt_rl.baselines import GreedyPolicy
 from itdt_rl.metrics import evaluate_policy
 from itdt_rl.train import train
 from itdt_rl.training.checkpoint import load_checkpoint
@@ -29,7 +31,8 @@ LEARN = {
     "algo": {
         "name": "su_hatd3",
         "objective": {"gamma": 0.5, "reward_scale": 0.01},
-        "updater": {"actor_lr": 5e-4, "critic_lr": 3e-3, "policy_delay": 1},
+        "updater": {"actor_lr": 5e-4, "critic_lr": 3e-3, "policy_delay": 1,
+                    "sensor_actor_lr": None},
         "exploration": {"warmup_frames": 200, "annealing_frames": 2000, "sigma_init": 0.3,
                         "sigma_end": 0.05},
     },
@@ -40,18 +43,23 @@ LEARN = {
 }
 
 
-def test_short_run_clearly_beats_the_untrained_policy(tmp_path):
+def test_short_run_beats_greedy_and_the_untrained_policy(tmp_path):
     run = RunConfig.from_mapping(LEARN)
     trainer = Trainer(run, tmp_path)
     t = run.train
     untrained, _ = evaluate_policy(trainer.algo.policy, run.env, episodes=t.eval_episodes,
                                    seed=t.eval_seed)
+    greedy, _ = evaluate_policy(GreedyPolicy(run.env), run.env, episodes=t.eval_episodes,
+                                seed=t.eval_seed)
     summary = trainer.train()
     trained = summary["eval_return"]
-    # Balancing 6 sensors over 2 UAVs at full fidelity scores about 3,500 on these
-    # episodes; the untrained policy scores a few hundred at most.
-    print(f"untrained eval return {untrained['return']:.1f}, trained {trained:.1f}")
+    # On these 16 episodes greedy (nearest UAV, bang-bang steps, fly to the centroid)
+    # scores about 2,980 and the untrained policy about 1,080; balancing 6 sensors over
+    # 2 UAVs at full fidelity would score about 3,500.
+    print(f"untrained {untrained['return']:.1f}, greedy {greedy['return']:.1f}, "
+          f"trained {trained:.1f}")
     assert summary["frames"] == 3000 and summary["updates"] == 29 * 25  # from iteration 2
+    assert trained > greedy["return"]
     assert trained > untrained["return"] + 1000.0
     assert summary["eval_fidelity"] > untrained["fidelity"] + 20.0
 
