@@ -10,7 +10,7 @@ N=5, R=40).
 
 Usage::
 
-    python benchmarks/learning.py                              # SU-HATD3, seeds 0 1 2, 25 min
+    python benchmarks/learning.py                              # SU-HATD3, seeds 0 1 2, 27 min
     python benchmarks/learning.py --minutes 10 --seeds 0 --algo matd3
     python benchmarks/learning.py --minutes 5 -- model=paper algo.objective.reward=shared
 """
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--algo", default="su_hatd3")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--minutes", type=float, default=25.0,
+    parser.add_argument("--minutes", type=float, default=27.0,
                         help="training budget per run (train.max_minutes; the default run's)")
     parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--episodes", type=int, default=16)

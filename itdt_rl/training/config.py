@@ -34,10 +34,11 @@ class TrainConfig:
         checkpoint_every: a checkpoint every this many iterations (and at the end).
         threads: torch intra-op threads.
         progress: show a tqdm progress bar.
-        max_minutes: a wall-clock budget (minutes of training, summed over resumes): the
+        max_minutes: a wall-clock budget (minutes of the training loop, collection,
+            updates, evaluations and checkpoints included, summed over resumes): the
             iteration that crosses it is the last (evaluated and checkpointed). The
-            default, 25, makes ``python -m itdt_rl.train`` end within half an hour on
-            two cores; ``None``: only ``total_frames`` ends the run (the sweeps of
+            default, 27, makes ``python -m itdt_rl.train`` end within half an hour;
+            ``None``: only ``total_frames`` ends the run (the sweeps of
             ``conf/experiment/`` set that).
         eval_policy: the policy that the run evaluates and saves (the one
             ``python -m itdt_rl.evaluate policy=<run dir>`` scores): ``"target"``, the
@@ -66,10 +67,10 @@ class TrainConfig:
     eval_every: int = 10
     eval_episodes: int = 16
     eval_seed: int = 12345
-    checkpoint_every: int = 10
+    checkpoint_every: int = 25
     threads: int = 2
     progress: bool = True
-    max_minutes: float | None = 25.0
+    max_minutes: float | None = 27.0
     eval_policy: str = "target"
     device: str = "cpu"
 

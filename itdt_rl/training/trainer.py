@@ -281,13 +281,16 @@ class Trainer:
                 if self.iteration % t.eval_every == 0 or last:
                     self.last_eval = self._evaluate()
                     metrics.update(self.last_eval)
-                seconds = time.perf_counter() - start
-                self.elapsed += seconds
-                metrics["frames_per_s"] = data.numel() / seconds
+                metrics["frames_per_s"] = data.numel() / (time.perf_counter() - start)
                 for name, value in metrics.items():
                     self.logger.log_scalar(name, value, step=self.iteration)
                 if self.iteration % t.checkpoint_every == 0 or last:
+                    # the budget is wall clock: the writing counts (a replay of a million
+                    # frames is gigabytes), in the checkpoint's elapsed time and after it
+                    self.elapsed += time.perf_counter() - start
+                    start = time.perf_counter()
                     self.save_checkpoint()
+                self.elapsed += time.perf_counter() - start
                 bar.update(1)
                 bar.set_postfix(ret=f"{metrics['return']:.0f}", fps=f"{metrics['frames_per_s']:.0f}")
                 if out_of_time:
