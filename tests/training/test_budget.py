@@ -1,7 +1,6 @@
 """``train.max_minutes`` is a wall-clock budget: checkpoint writing counts toward it."""
 from __future__ import annotations
 
-
 from itdt_rl.training import trainer as trainer_module
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
