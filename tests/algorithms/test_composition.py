@@ -44,7 +44,7 @@ def by_hand(env, model, algo):
     updater = UPDATERS[u.kind](loss, actor_lr=u.actor_lr, critic_lr=u.critic_lr,
                                policy_delay=u.policy_delay, tau=u.tau, unit=u.unit, order=u.order,
                                shuffle=u.shuffle, teammates=u.teammates,
-                               max_grad_norm=u.max_grad_norm)
+                               max_grad_norm=u.max_grad_norm, sensor_actor_lr=u.sensor_actor_lr)
     explore = ExplorationPolicy(policy, sigma_init=e.sigma_init, sigma_end=e.sigma_end,
                                 annealing_frames=e.annealing_frames, warmup_frames=e.warmup_frames)
     return loss, updater, explore
