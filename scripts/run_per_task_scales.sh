@@ -2,30 +2,15 @@
 # The scale figures (Fig. 4c, 6a, 6b, 6c) under the other reading of eq. 12,
 # env.delay=per_task (each task is charged only its own delay, not its UAV's makespan):
 # the references and SU-HATD3, at the budgets of scripts/run_results_small.sh (about
-# 25 minutes with both cores). docs/results.md sets them beside the default makespan
+# 10 minutes with both cores). docs/results.md sets them beside the default makespan
 # reading, to show which reading reproduces the paper's trends.
 #   bash scripts/run_per_task_scales.sh
 set -euo pipefail
 
 ROOT=${ROOT:-multirun/results_small/per_task}
 RESULTS=${RESULTS:-docs/results/per_task}
-PYTHON=${PYTHON:-python}
-LAUNCH=(hydra/launcher=joblib hydra.launcher.n_jobs=${JOBS:-2})
-COMMON=(train.num_envs=32 train.updates_per_iteration=16 train.eval_every=3
-        train.eval_episodes=8 train.threads=1 algo.exploration.warmup_frames=3200
-        replay.capacity=200000 env.delay=per_task)
-REFS=(episodes=8 env.delay=per_task)
-
-train() {  # train NAME FRAMES [overrides...]
-  local name=$1 frames=$2; shift 2
-  "$PYTHON" -m itdt_rl.train -m "+experiment=$name" "${LAUNCH[@]}" "${COMMON[@]}" \
-    "hydra.sweep.dir=$ROOT/$name" "train.total_frames=$frames" "$@"
-}
-refs() {  # refs NAME [overrides...]
-  local name=$1; shift
-  "$PYTHON" -m itdt_rl.evaluate -m "+experiment=${name}_references" "${LAUNCH[@]}" \
-    "${REFS[@]}" "hydra.sweep.dir=$ROOT/${name}_references" "$@"
-}
+EXTRA=(env.delay=per_task)
+source "$(dirname "$0")/small_budget.sh"  # PYTHON, train and refs
 
 refs fig6a env.num_uavs=3,5,7,10
 refs fig6b env.num_sensors=20,40,60,80

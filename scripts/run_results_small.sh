@@ -1,31 +1,14 @@
 #!/usr/bin/env bash
 # The reduced-budget version of scripts/run_experiments.sh that produced docs/results/
 # on the 2-core development machine (about 65 minutes with both cores). Every figure of
-# the paper with the paper's grids, 1-2 seeds, and budgets of 16k-48k frames per run instead
+# the paper with the paper's grids, 1-3 seeds, and budgets of 16k-48k frames per run instead
 # of the paper's ~1e6; docs/results.md says what that means for each claim.
 #   bash scripts/run_results_small.sh
 set -euo pipefail
 
 ROOT=${ROOT:-multirun/results_small}
 RESULTS=${RESULTS:-docs/results}
-PYTHON=${PYTHON:-python}
-LAUNCH=(hydra/launcher=joblib hydra.launcher.n_jobs=${JOBS:-2})
-# 32 envs x 50 slots = 1,600 frames and 16 updates of batch 256 per iteration.
-COMMON=(train.num_envs=32 train.updates_per_iteration=16 train.eval_every=3
-        train.eval_episodes=8 train.threads=1 algo.exploration.warmup_frames=3200
-        replay.capacity=200000)
-REFS=(episodes=8)  # exact: every slot's optimum and bound solved to optimality
-
-train() {  # train NAME FRAMES [overrides...]
-  local name=$1 frames=$2; shift 2
-  "$PYTHON" -m itdt_rl.train -m "+experiment=$name" "${LAUNCH[@]}" "${COMMON[@]}" \
-    "hydra.sweep.dir=$ROOT/$name" "train.total_frames=$frames" "$@"
-}
-refs() {  # refs NAME [overrides...]
-  local name=$1; shift
-  "$PYTHON" -m itdt_rl.evaluate -m "+experiment=${name}_references" "${LAUNCH[@]}" \
-    "${REFS[@]}" "hydra.sweep.dir=$ROOT/${name}_references" "$@"
-}
+source "$(dirname "$0")/small_budget.sh"  # PYTHON, train and refs
 
 train fig4a 48000 seed=0,1,2
 train fig4a_sac 48000 seed=0,1,2
