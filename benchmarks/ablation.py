@@ -30,7 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning import REFERENCES, evaluate, score, train_and_score
+from learning import reference_utilities, score, train_and_score
 
 from itdt_rl.plotting.aggregate import mean_ci
 
@@ -72,8 +72,7 @@ def references(out: Path, episodes: int) -> dict[str, float]:
     cache = out / "references.json"
     if cache.exists():
         return json.loads(cache.read_text())
-    refs = {name: evaluate(name, out / f"ref_{name}", episodes, [])["utility_mean"]
-            for name in REFERENCES}
+    refs = reference_utilities(out, episodes, [])
     cache.write_text(json.dumps(refs, indent=2))
     return refs
 

@@ -39,6 +39,12 @@ def evaluate(policy: str, out: Path, episodes: int, overrides: list[str]) -> dic
     return json.loads((out / "summary.json").read_text())
 
 
+def reference_utilities(root: Path, episodes: int, overrides: list[str]) -> dict[str, float]:
+    """The references' utility per slot on the evaluation episodes, scored into ``root``."""
+    return {name: evaluate(name, root / f"ref_{name}", episodes, overrides)["utility_mean"]
+            for name in REFERENCES}
+
+
 def train_and_score(algo: str, seed: int, minutes: float, root: Path, episodes: int,
                     overrides: list[str]) -> dict:
     """One training run with a wall-clock budget, then its evaluation."""
@@ -83,8 +89,7 @@ def main(argv: list[str] | None = None) -> None:
         runs = list(pool.map(
             lambda s: train_and_score(args.algo, s, args.minutes, root, args.episodes,
                                       args.overrides), args.seeds))
-    refs = {name: evaluate(name, root / f"ref_{name}", args.episodes, env_overrides)
-            ["utility_mean"] for name in REFERENCES}
+    refs = reference_utilities(root, args.episodes, env_overrides)
     lines = [f"{args.algo}, {args.minutes:g} min per run, overrides {args.overrides or 'none'}",
              "", "| policy | seed | wall (min) | frames | updates | utility per slot | score |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
