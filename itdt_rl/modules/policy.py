@@ -111,7 +111,7 @@ class JointPolicy(TensorDictModuleBase):
         if perturb is not None:
             action = perturb(group, action)
         if live_mask is not None and not dead and not bool(live_mask.all()):
-            live_here = live_mask.to(action.device).unsqueeze(-1)  # the masks are CPU tensors
+            live_here = live_mask.to(action.device).unsqueeze(-1)  # masks stay on the CPU: no sync for .all()
             action = torch.where(live_here, action, action.detach())
         if buffer_mask is not None and bool(buffer_mask.any()):
             replayed = buffer_mask.to(action.device).unsqueeze(-1)
