@@ -137,6 +137,12 @@ def save_atomic(obj: dict, path: Path) -> None:
     os.replace(tmp, path)
 
 
+#: How every file ``torch.save`` writes begins: a zip archive (torch >= 1.6), or the pickled
+#: magic number of torch's legacy format.
+_ZIP_HEAD = b"PK\x03\x04"
+_LEGACY_TORCH_HEAD = b"\x80\x02\x8a\n"
+
+
 def _load_failure(path: Path, error: Exception) -> str:
     """Why ``torch.load(path, weights_only=True)`` failed, in one line."""
     text = str(error)
@@ -150,6 +156,10 @@ def _load_failure(path: Path, error: Exception) -> str:
                 f"refused without running it{old}")
     if path.stat().st_size == 0:
         return "the file is empty"
+    with path.open("rb") as file:
+        head = file.read(len(_LEGACY_TORCH_HEAD))
+    if not head.startswith((_ZIP_HEAD, _LEGACY_TORCH_HEAD)):
+        return f"it is not a torch file (it starts with {head[:4]!r}, not a zip archive)"
     if isinstance(error, pickle.UnpicklingError):
         detail = re.search(r"Unsupported operand \d+", text)
         return ("it is not a torch file of tensors and plain data"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import random
 import shutil
 import signal
 import subprocess
@@ -125,13 +126,15 @@ def test_truncated_checkpoint_is_refused(run_dir, tmp_path):
 
 
 @pytest.mark.parametrize("content, match", [
-    (os.urandom(2000), "not a torch file"),
+    (random.Random(0).randbytes(2000), "not a torch file"),
+    (b"t" * 2000, "not a torch file"),  # a valid pickle opcode first: no UnpicklingError
+    (b"PK\x03\x04" + bytes(2000), "truncated or corrupted"),
     (b"", "the file is empty"),
     ({"foo": 1}, r"not an itdt_rl training checkpoint.*: its format is None .*\['foo'\]"),
     (torch.ones(3), "holds a Tensor, not a dict"),
     ({"format": "itdt_rl-checkpoint", "version": 99}, "version 99"),
     ({"format": "itdt_rl-checkpoint", "version": 1, "policy": {}}, "incomplete .* lacks"),
-], ids=["random_bytes", "empty", "foreign_dict", "tensor", "newer_version", "incomplete"])
+], ids=["random_bytes", "text", "broken_zip", "empty", "foreign_dict", "tensor", "newer_version", "incomplete"])
 def test_foreign_checkpoint_is_refused(run_dir, tmp_path, content, match):
     path = checkpoint_path(run_dir)
     if isinstance(content, bytes):
