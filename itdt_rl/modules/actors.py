@@ -9,6 +9,8 @@ from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import MultiAgentMLP
 
+from itdt_rl.modules.entities import one_hot_choice, softmax_over_choices
+
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 
 
@@ -41,9 +43,8 @@ class StraightThroughGumbelHead(nn.Module):
         if self.training and (mode is None or mode == ExplorationType.RANDOM):
             uniform = torch.rand_like(scores).clamp_(1e-10, 1.0 - 1e-10)
             scores = scores - torch.log(-torch.log(uniform))
-        soft = torch.softmax(scores / self.temperature, dim=-1)
-        hard = torch.nn.functional.one_hot(scores.argmax(-1), scores.shape[-1]).to(soft.dtype)
-        return 2.0 * (hard - soft.detach() + soft) - 1.0
+        soft = softmax_over_choices(scores / self.temperature)
+        return 2.0 * (one_hot_choice(scores) - soft.detach() + soft) - 1.0
 
 
 def make_group_actor(

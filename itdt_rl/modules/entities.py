@@ -152,6 +152,35 @@ class PairEncoder(nn.Module):
         return self.rest(self.first(*parts))
 
 
+def softmax_over_choices(scores: Tensor) -> Tensor:
+    """``torch.softmax(scores, -1)`` for a short last dimension (the N UAVs a sensor
+    chooses from), computed over the transposed view: on the CPU a softmax over a
+    dimension of a few entries runs one short row at a time, over a strided dimension
+    it is vectorized across the rows (about 3x faster, forward and backward, at
+    ``[256, 40, 5]``).
+
+    Examples:
+        >>> scores = torch.tensor([[0.0, 1.0, 2.0], [5.0, 5.0, 5.0]])
+        >>> softmax_over_choices(scores)   # each row: exp(s_k) / sum_j exp(s_j)
+        tensor([[0.0900, 0.2447, 0.6652],
+                [0.3333, 0.3333, 0.3333]])
+    """
+    if scores.dim() < 2:
+        return torch.softmax(scores, -1)
+    return torch.softmax(scores.transpose(-1, -2), -2).transpose(-1, -2)
+
+
+def one_hot_choice(scores: Tensor) -> Tensor:
+    """The one-hot of ``argmax(scores, -1)`` in the scores' dtype (ties: the lowest index).
+
+    Examples:
+        >>> one_hot_choice(torch.tensor([[0.2, 0.9, -0.1], [1.0, 1.0, 0.0]]))
+        tensor([[0., 1., 0.],
+                [1., 0., 0.]])
+    """
+    return nn.functional.one_hot(scores.argmax(-1), scores.shape[-1]).to(scores.dtype)
+
+
 def straight_through_one_hot(scores: Tensor, temperature: float) -> Tensor:
     """The one-hot of ``argmax(scores)`` forward, the gradient of
     ``softmax(scores / temperature)`` backward (ties: the lowest index, as the
@@ -170,6 +199,5 @@ def straight_through_one_hot(scores: Tensor, temperature: float) -> Tensor:
     """
     if not temperature > 0:
         raise ValueError(f"temperature must be positive, got {temperature!r}")
-    soft = torch.softmax(scores / temperature, dim=-1)
-    hard = nn.functional.one_hot(scores.argmax(-1), scores.shape[-1]).to(soft.dtype)
-    return hard - soft.detach() + soft
+    soft = softmax_over_choices(scores / temperature)
+    return one_hot_choice(scores) - soft.detach() + soft

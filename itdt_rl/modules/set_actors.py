@@ -175,7 +175,9 @@ class PerSensorStepActor(nn.Module):
 
     def forward(self, observation: Tensor) -> Tensor:
         own, slots = split_uav_observation(observation, self.num_sensors)  # [*, N, R, per]
-        alpha = slots[..., 0]  # [*, N, R], one 1 per sensor
+        # [*, N, R], one 1 per sensor; contiguous, as batched matmuls over a strided
+        # operand fall back to one copy per batch entry
+        alpha = slots[..., 0].contiguous()
         own_slots = slots.sum(-3)  # [*, R, per]: each sensor's block at its own UAV
         encoded = self.encoder(alpha.transpose(-1, -2) @ own, own_slots)  # [*, R, H]
         load = alpha @ encoded / self.share  # [*, N, H]

@@ -22,6 +22,7 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import Tensor, nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from itdt_rl.modules.entities import one_hot_choice, softmax_over_choices
 from itdt_rl.modules.policy import JointPolicy
 
 #: The range the UAVs' log-std is clamped to.
@@ -80,9 +81,8 @@ class CategoricalOffloading(nn.Module):
         if sampling():
             uniform = torch.rand_like(logits).clamp_(1e-10, 1.0 - 1e-10)
             logits = logits - torch.log(-torch.log(uniform))
-        soft = torch.softmax(logits / self.temperature, -1)
-        hard = nn.functional.one_hot(logits.argmax(-1), logits.shape[-1]).to(soft.dtype)
-        choice = hard - soft.detach() + soft
+        soft = softmax_over_choices(logits / self.temperature)
+        choice = one_hot_choice(logits) - soft.detach() + soft
         return 2.0 * choice - 1.0, (choice * log_p).sum(-1)
 
 
