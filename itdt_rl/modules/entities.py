@@ -112,10 +112,15 @@ class FactorizedLinear(nn.Module):
             return nn.functional.linear(torch.cat(parts, -1), weight, self.parts[0].bias)
         out = self.parts[0](parts[0])
         for layer, x in zip(self.parts[1:], parts[1:]):
+            # ``out`` is this call's own buffer: once it has the full broadcast shape the
+            # parts are added into it in place (no new buffer per part; autograd-safe, as
+            # neither addition needs it for its gradient)
+            in_place = out.shape == torch.broadcast_shapes(out.shape, x.shape[:-1] + out.shape[-1:])
             if layer.in_features == 1:  # a fused broadcast x * w: a matmul over K=1 is slow
-                out = torch.addcmul(out, x, layer.weight[:, 0])
+                w = layer.weight[:, 0]
+                out = out.addcmul_(x, w) if in_place else torch.addcmul(out, x, w)
             else:
-                out = out + layer(x)
+                out = out.add_(layer(x)) if in_place else out + layer(x)
         return out
 
 
