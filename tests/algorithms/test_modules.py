@@ -118,6 +118,25 @@ def test_gumbel_head_passes_the_softmax_gradient():
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in actor.parameters())
 
 
+def test_gumbel_head_gradient_is_per_row_in_a_batch():
+    """[batch, sensors, UAVs] scores (the softmax runs over the last dimension of a
+    strided view): each row's gradient is its own row's softmax formula."""
+    temperature = 1.0
+    rows = [[0.1, 0.7, -0.2], [2.0, 2.0, -1.0], [-0.5, 0.0, 0.5], [3.0, -3.0, 0.0]]
+    w = [[1.0, -2.0, 0.5], [0.0, 1.0, 1.0], [1.0, 1.0, -1.0], [-1.0, 0.5, 2.0]]
+    expected = []
+    for s, wr in zip(rows, w):
+        e = [math.exp(x / temperature) for x in s]
+        p = [x / sum(e) for x in e]
+        wp = sum(wi * pi for wi, pi in zip(wr, p))
+        expected.append([2.0 / temperature * pj * (wj - wp) for pj, wj in zip(p, wr)])
+    scores = torch.tensor(rows).view(2, 2, 3).requires_grad_()
+    out = StraightThroughGumbelHead(temperature).eval()(scores)
+    assert out.tolist() == [[[-1, 1, -1], [1, -1, -1]], [[-1, -1, 1], [1, -1, -1]]]
+    (out * torch.tensor(w).view(2, 2, 3)).sum().backward()
+    torch.testing.assert_close(scores.grad, torch.tensor(expected).view(2, 2, 3))
+
+
 def test_gumbel_head_samples_choices_with_softmax_probabilities():
     """Gumbel-max: P(choice = i) = softmax(s)_i (whatever the temperature of the backward)."""
     s = [0.0, 1.0, -1.0]
