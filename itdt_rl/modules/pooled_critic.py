@@ -49,7 +49,6 @@ from itdt_rl.modules.entities import (
     UAV_OWN,
     PairEncoder,
     split_sensor_observation,
-    one_hot_choice,
     split_uav_blocks,
     straight_through_one_hot,
 )
@@ -213,7 +212,8 @@ class PooledCritic(nn.Module):
         scalars = [uav[..., k: k + 1] for k in range(UAV_OWN, uav.shape[-1])] + [steps]
         pairs = self.pair_encoder(own, *scalars, uav[..., :UAV_OWN])  # [*, R, H]
         # the sum per UAV as a matmul with the one-hot (5x faster than a scatter_add)
-        pooled = one_hot_choice(sensor_action).transpose(-1, -2) @ pairs  # [*, N, H]
+        choice = nn.functional.one_hot(chosen.squeeze(-1), self.num_uavs).to(pairs.dtype)
+        pooled = choice.transpose(-1, -2) @ pairs  # [*, N, H]
         return pooled / (sensor_action.shape[-2] / self.num_uavs)
 
 
