@@ -15,7 +15,7 @@ from itdt_rl.algorithms import AlgoConfig, build_algorithm
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.modules import ModelConfig
-from itdt_rl.modules.entities import straight_through_one_hot
+from itdt_rl.modules.entities import FactorizedLinear, straight_through_one_hot
 from itdt_rl.modules.pooled_critic import PooledCritic
 from itdt_rl.modules.set_actors import PerSensorStepActor, PerUAVScoreActor
 
@@ -124,6 +124,30 @@ def _total_with_choice(critic, obs, choice, uav_action):
     products = critic.products[0](pooled) * critic.products[1](pooled)
     reward = critic.reward_head(torch.cat([pooled, products, uavs[0, :, :3]], -1))
     return reward.sum().item()  # the continuation head's pool is detached: no gradient
+
+
+def test_factorized_linear_gradients_match_the_joint_linear():
+    """Broadcast parts, some added in place into the layer's buffer: the value and every
+    gradient (parts and weights) are those of one linear map of the expanded concatenation."""
+    torch.manual_seed(0)
+    layer = FactorizedLinear([3, 2, 1, 1], 4)
+    shapes = [(5, 1, 3), (1, 6, 2), (5, 6, 1), (5, 1, 1)]
+    parts = [torch.randn(*s, requires_grad=True) for s in shapes]
+    weight = torch.cat([p.weight for p in layer.parts], -1).detach().requires_grad_()
+    bias = layer.parts[0].bias.detach().clone().requires_grad_()
+    joint = torch.cat([x.expand(5, 6, x.shape[-1]) for x in parts], -1)
+    target = torch.randn(5, 6, 4)
+    (torch.nn.functional.linear(joint, weight, bias) * target).sum().backward()
+    expected = [x.grad.clone() for x in parts] + [weight.grad, bias.grad]
+    for x in parts:
+        x.grad = None
+    out = layer(*parts)
+    torch.testing.assert_close(out, torch.nn.functional.linear(joint, weight, bias))
+    (out * target).sum().backward()
+    got = [x.grad for x in parts]
+    got += [torch.cat([p.weight.grad for p in layer.parts], -1), layer.parts[0].bias.grad]
+    for g, e in zip(got, expected):
+        torch.testing.assert_close(g, e)
 
 
 def test_straight_through_one_hot_is_the_decision_forward():
