@@ -1,0 +1,121 @@
+"""Trains and scores the runs behind docs/results.md, one per-seed record at a time.
+
+Each (figure, algorithm, seed, overrides) is one training run at a stated frame budget,
+then ``python -m itdt_rl.evaluate`` on the 16 seeded scoring episodes (seed 12345), then
+a small policy file (``itdt_rl.export``); the run's replay-holding checkpoint is
+deleted. Its record (training counters, the scoring summary, the evaluation curve) is
+written to ``docs/results/<figure>/runs/<name>.json``. A record that exists is skipped,
+so the campaign adds up across sessions and a later session only runs what is missing.
+
+Usage::
+
+    python scripts/results_runs.py fig4a --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4
+    python scripts/results_runs.py fig4a --algos hasac masac --seeds 0 1 2
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The release budget in frames: the 27-minute default run's 250 iterations on one core.
+FRAMES = 800_000
+
+
+def _run(args: list[str], log: Path) -> None:
+    with log.open("w") as out:
+        subprocess.run([sys.executable, *args], check=True, stdout=out, stderr=subprocess.STDOUT,
+                       cwd=ROOT)
+
+
+def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
+    path = run_dir / "csv" / "scalars" / f"{name}.csv"
+    rows = [r.split(",") for r in path.read_text().splitlines() if r]
+    return [(int(s), float(v)) for s, v in rows]
+
+
+def _commit() -> str:
+    return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                          cwd=ROOT).stdout.strip()
+
+
+def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str],
+            name: str, work: Path, out: Path) -> dict:
+    record_path = out / f"{name}.json"
+    if record_path.exists():
+        return json.loads(record_path.read_text())
+    run_dir = work / name
+    if run_dir.exists():
+        shutil.rmtree(run_dir)  # an interrupted run of an earlier session: start it again
+    start = time.perf_counter()
+    _run(["-m", "itdt_rl.train", f"algo={algo}", f"seed={seed}", "train.threads=1",
+          "train.progress=false", "train.max_minutes=null", f"train.total_frames={frames}",
+          "train.checkpoint_every=100000", f"hydra.run.dir={run_dir}", *overrides],
+         work / f"{name}.train.log")
+    wall = time.perf_counter() - start
+    env_overrides = [o for o in overrides if o.startswith("env.")]
+    _run(["-m", "itdt_rl.evaluate", f"policy={run_dir}", "episodes=16", "seed=12345",
+          "plot_trajectories=false", f"hydra.run.dir={run_dir}/score", *env_overrides],
+         work / f"{name}.eval.log")
+    policy_file = out / f"{name}.policy.pt"
+    _run(["-m", "itdt_rl.export", str(run_dir), str(policy_file)], work / f"{name}.export.log")
+    trained = json.loads((run_dir / "summary.json").read_text())
+    scored = json.loads((run_dir / "score" / "summary.json").read_text())
+    fps = dict(_scalars(run_dir, "frames_per_s"))
+    frames_at = dict(_scalars(run_dir, "frames"))
+    seconds, elapsed = {}, 0.0
+    for step in sorted(fps):
+        elapsed += (frames_at[step] - frames_at.get(step - 1, 0.0)) / fps[step]
+        seconds[step] = elapsed
+    curve = [{"iteration": s, "frames": int(frames_at[s]), "train_seconds": round(seconds[s], 2),
+              "utility": v} for s, v in _scalars(run_dir, "eval_utility")]
+    record = {
+        "figure": figure, "name": name, "algo": algo, "seed": seed, "overrides": overrides,
+        "commit": _commit(), "budget_frames": frames, "iterations": trained["iterations"],
+        "frames": trained["frames"], "updates": trained["updates"],
+        "wall_minutes": round(wall / 60, 2),
+        "score": {k: v for k, v in scored.items() if k.endswith(("_mean", "_std", "_ci95"))},
+        "curve": curve,
+    }
+    record_path.write_text(json.dumps(record, indent=1) + "\n")
+    (run_dir / "checkpoints" / "last.pt").unlink(missing_ok=True)  # the replay: gigabytes
+    return record
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("figure")
+    parser.add_argument("--algos", nargs="+", default=["su_hatd3"])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--frames", type=int, default=FRAMES)
+    parser.add_argument("--tag", default="", help="appended to each record's name")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--work", type=Path, default=ROOT / "outputs" / "results")
+    parser.add_argument("overrides", nargs="*", help="train overrides, after --")
+    args = parser.parse_args(argv)
+    out = ROOT / "docs" / "results" / args.figure / "runs"
+    out.mkdir(parents=True, exist_ok=True)
+    work = args.work / args.figure
+    work.mkdir(parents=True, exist_ok=True)
+    # seed-major order: a campaign cut short still has the same seeds of every algorithm
+    jobs = [(a, s) for s in args.seeds for a in args.algos]
+
+    def one(job):
+        algo, seed = job
+        name = f"{algo}_seed{seed}{args.tag}"
+        record = run_one(args.figure, algo, seed, args.frames, args.overrides, name, work, out)
+        print(f"{name}: {record['score']['utility_mean']:+.1f} per slot", flush=True)
+        return record
+
+    with ThreadPoolExecutor(args.jobs) as pool:
+        list(pool.map(one, jobs))
+
+
+if __name__ == "__main__":
+    main()
