@@ -7,10 +7,18 @@ deleted. Its record (training counters, the scoring summary, the evaluation curv
 written to ``docs/results/<figure>/runs/<name>.json``. A record that exists is skipped,
 so the campaign adds up across sessions and a later session only runs what is missing.
 
+With ``--references``, the named reference policies (random, greedy, optimum,
+upper_bound) are scored instead, on the same 16 episodes and at the environment of the
+``env.*`` overrides, one record per policy in ``docs/results/<figure>/references/``
+(``<policy><tag>.json``: the evaluate summary's ``_mean/_std/_ci95`` as ``score``, its
+wall time, the solver's statistics); one at a time, as an exact optimum is the costly one.
+
 Usage::
 
     python scripts/results_runs.py fig4a --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4
     python scripts/results_runs.py fig4a --algos hasac masac --seeds 0 1 2
+    python scripts/results_runs.py fig6a --algos su_hatd3 --seeds 0 --tag _N3 -- env.num_uavs=3
+    python scripts/results_runs.py fig6a --references random greedy optimum --tag _N3 -- env.num_uavs=3
 """
 from __future__ import annotations
 
@@ -88,6 +96,28 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
     return record
 
 
+def reference_one(figure: str, policy: str, overrides: list[str], name: str, work: Path,
+                  out: Path) -> dict:
+    """Scores the reference ``policy`` on the 16 scoring episodes; its record, skipped if it exists."""
+    record_path = out / f"{name}.json"
+    if record_path.exists():
+        return json.loads(record_path.read_text())
+    run_dir = work / name
+    _run(["-m", "itdt_rl.evaluate", f"policy={policy}", "episodes=16", "seed=12345",
+          "plot_trajectories=false", f"hydra.run.dir={run_dir}", *overrides],
+         work / f"{name}.eval.log")
+    scored = json.loads((run_dir / "summary.json").read_text())
+    record = {
+        "figure": figure, "name": name, "policy": policy, "overrides": overrides,
+        "commit": _commit(), "episodes": scored["episodes"], "seed": scored["seed"],
+        "env": scored["env"], "wall_seconds": round(scored["wall_time_s"], 1),
+        "solver": scored.get("solver"),
+        "score": {k: v for k, v in scored.items() if k.endswith(("_mean", "_std", "_ci95"))},
+    }
+    record_path.write_text(json.dumps(record, indent=1) + "\n")
+    return record
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("figure")
@@ -97,8 +127,24 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tag", default="", help="appended to each record's name")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--work", type=Path, default=ROOT / "outputs" / "results")
+    parser.add_argument("--references", nargs="+", default=None, metavar="POLICY",
+                        help="score these reference policies instead of training")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     args = parser.parse_args(argv)
+    if args.references:
+        bad = [o for o in args.overrides if not o.startswith("env.")]
+        if bad:
+            parser.error(f"a reference takes env.* overrides only, got {bad}")
+        out = ROOT / "docs" / "results" / args.figure / "references"
+        out.mkdir(parents=True, exist_ok=True)
+        work = args.work / args.figure / "references"
+        work.mkdir(parents=True, exist_ok=True)
+        for policy in args.references:  # one at a time
+            name = f"{policy}{args.tag}"
+            record = reference_one(args.figure, policy, args.overrides, name, work, out)
+            print(f"{name}: {record['score']['utility_mean']:+.1f} per slot "
+                  f"({record['wall_seconds']:.0f} s)", flush=True)
+        return
     out = ROOT / "docs" / "results" / args.figure / "runs"
     out.mkdir(parents=True, exist_ok=True)
     work = args.work / args.figure

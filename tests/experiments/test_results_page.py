@@ -1,0 +1,165 @@
+"""scripts/results_page.py: the results page's statistics against numbers worked out by hand."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+from scipy import stats
+
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
+
+
+def load(name: str):
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+page = load("results_page")
+
+RANDOM, GREEDY, OPTIMUM = -800.0, 400.0, 1200.0
+
+
+def record(algo, seed, utility, *, curve=(), overrides=(), fidelity=50.0, delay=8.0):
+    return {"figure": "fig4a", "name": f"{algo}_seed{seed}", "algo": algo, "seed": seed,
+            "overrides": list(overrides), "commit": "abcdef0123456789", "budget_frames": 800000,
+            "iterations": 250, "frames": 800000, "updates": 15680, "wall_minutes": 30.0,
+            "score": {"utility_mean": utility, "return_mean": 50 * utility,
+                      "fidelity_mean": fidelity, "delay_mean": delay},
+            "curve": [{"iteration": 10 * (i + 1), "frames": f, "train_seconds": s, "utility": u}
+                      for i, (f, s, u) in enumerate(curve)]}
+
+
+def reference(policy, utility, *, overrides=(), std=10.0):
+    return {"figure": "fig4a", "name": policy, "policy": policy, "overrides": list(overrides),
+            "commit": "abcdef0", "episodes": 16, "seed": 12345, "env": {}, "wall_seconds": 1.0,
+            "solver": None, "score": {"utility_mean": utility, "utility_std": std,
+                                      "utility_ci95": std * stats.t.ppf(0.975, 15) / 4}}
+
+
+def write(folder: Path, records):
+    folder.mkdir(parents=True, exist_ok=True)
+    for r in records:
+        (folder / f"{r['name']}.json").write_text(json.dumps(r))
+
+
+REFS = {p: reference(p, v) for p, v in (("random", RANDOM), ("greedy", GREEDY),
+                                        ("optimum", OPTIMUM))}
+# the same curve for every run: -500 at 160k frames (2 min), 300 at 320k, 450 at 480k, 600 at 640k
+CURVE = [(160_000, 120.0, -500.0), (320_000, 240.0, 300.0), (480_000, 360.0, 450.0),
+         (640_000, 480.0, 600.0)]
+
+
+def test_headline_mean_ci_score_percentages_and_welch_by_hand():
+    runs = [record("su_hatd3", s, u, curve=CURVE, fidelity=f)
+            for s, (u, f) in enumerate([(100.0, 50.0), (200.0, 52.0), (300.0, 54.0)])]
+    runs += [record("maddpg", s, u, curve=CURVE, fidelity=40.0 + s)
+             for s, u in enumerate([0.0, 50.0, 100.0])]
+    runs += [record("haddpg", 0, 150.0, curve=CURVE)]
+    h = page.headline(runs, REFS)
+    su = h["algos"]["su_hatd3"]
+    # mean 200, sample std 100, t_{0.975,2} = 4.302653: 4.302653 * 100 / sqrt(3) = 248.414
+    assert su["utility"]["mean"] == pytest.approx(200.0)
+    assert su["utility"]["ci95"] == pytest.approx(248.414, abs=1e-3)
+    assert su["score"] == pytest.approx((200 + 800) / (1200 + 800))  # 0.5
+    assert su["fidelity"]["mean"] == pytest.approx(52.0)
+    c = h["comparisons"]["maddpg"]
+    # above random: 1000 against 850, (1000 - 850) / 850 = 17.647%; utility: (200 - 50) / 50
+    assert c["percent_above_random"] == pytest.approx(100 * 150 / 850)
+    assert c["percent_utility"] == pytest.approx(300.0)
+    lo, hi = c["percent_above_random_ci95"]
+    assert lo <= 100 * 150 / 850 <= hi
+    # Welch by its formula: t = 150 / sqrt(100^2/3 + 50^2/3), Welch-Satterthwaite df
+    va, vb = 100.0 ** 2 / 3, 50.0 ** 2 / 3
+    t = 150 / math.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va ** 2 / 2 + vb ** 2 / 2)
+    assert c["welch_p"] == pytest.approx(2 * stats.t.sf(t, df), rel=1e-9)
+    assert c["verdict"] == "not significant at n=3/3"  # p = 0.104
+    assert h["comparisons"]["haddpg"]["verdict"] == "n too small (n=3/1)"  # n = 1: no crash
+
+
+def test_convergence_to_greedy_and_to_95_percent_of_final_from_random():
+    rec = record("su_hatd3", 0, 610.0, curve=CURVE)
+    c = page.convergence(rec, RANDOM, GREEDY)
+    # greedy 400: first at 450 (480k frames, 6 min); 95% of 610 above -800: -800 + 0.95 * 1410
+    # = 539.5, first at 600 (640k frames, 8 min)
+    assert (c["greedy_frames"], c["greedy_minutes"]) == (480_000, 6.0)
+    assert c["final95_level"] == pytest.approx(539.5)
+    assert (c["final95_frames"], c["final95_minutes"]) == (640_000, 8.0)
+    never = page.convergence(record("matd3", 0, 300.0, curve=CURVE[:2]), RANDOM, GREEDY)
+    assert never["greedy_frames"] is None and never["greedy_minutes"] is None
+
+
+def test_bootstrap_percent_is_the_percentile_interval_of_the_resampled_ratio():
+    # a's resampled mean is 2, 3 or 4 (probability 1/4, 1/2, 1/4), b's always 1:
+    # the percentages 100, 200, 300; the 2.5% and 97.5% quantiles are 100 and 300
+    assert page.bootstrap_percent([2.0, 4.0], [1.0, 1.0]) == (100.0, 300.0)
+    assert page.bootstrap_percent([2.0, 4.0], [1.0, 1.0]) == page.bootstrap_percent(
+        [2.0, 4.0], [1.0, 1.0])  # seeded
+
+
+def test_verdicts_follow_the_stated_rule():
+    assert page.verdict(1.0, 0.049, (5, 5)) == "reproduced"
+    assert page.verdict(-1.0, 0.049, (5, 5)) == "refuted"
+    assert page.verdict(1.0, 0.05, (5, 5)) == "not significant at n=5/5"
+    assert page.verdict(-1.0, 0.01, (5, 5), higher_is_claimed=False) == "reproduced"  # a delay
+    assert page.verdict(1.0, None, (2, 1)) == "n too small (n=2/1)"
+
+
+def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_path):
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    write(results / "fig4a" / "runs",
+          [record("su_hatd3", s, u, curve=CURVE) for s, u in enumerate([100.0, 200.0, 300.0])]
+          + [record("maddpg", s, u, curve=CURVE) for s, u in enumerate([0.0, 50.0, 100.0])])
+    # Fig. 6a: references only, at N=3 and N=5 (16 episodes, std 10: Welch p << 0.05)
+    write(results / "fig6a" / "references",
+          [dict(reference(p, v + d, overrides=[f"env.num_uavs={n}"]), name=f"{p}_N{n}")
+           for n, d in ((3, 0.0), (10, 100.0)) for p, v in (("random", RANDOM),
+                                                            ("greedy", GREEDY),
+                                                            ("optimum", OPTIMUM))])
+    doc = tmp_path / "results.md"
+    doc.write_text("# page\n<!-- results:summary -->\nold\n<!-- /results:summary -->\n"
+                   "text\n<!-- results:fig4a -->\n<!-- /results:fig4a -->\n"
+                   "<!-- results:fig6a -->\n<!-- /results:fig6a -->\n")
+    assert page.main(["--results", str(results), "--page", str(doc)]) == 0
+    text = doc.read_text()
+    assert "old" not in text and text.startswith("# page\n<!-- results:summary -->\n| claim |")
+    assert ("| Fig. 4a: SU-HATD3 beats MADDPG | +39.0% | +17.6% [" in text)
+    assert "| Fig. 4a: SU-HATD3 beats MATD3 | +12.56% | not yet run |" in text
+    assert "| SU-HATD3 | 3 | +200 +- 248 | +100, +200, +300 | 0.50 | 800k / 15,680 / 30 |" in text
+    assert "| num_uavs=3 | -800 | +400 | +1,200 |" in text
+    assert "| rises along the grid? | reproduced | reproduced | reproduced |" in text
+    assert "references only: random: reproduced" in text
+    assert "| Fig. 4b: learning rate 0.005 is the best" in text and "~270 core-minutes" in text
+    summary = json.loads((results / "fig4a" / "summary.json").read_text())
+    assert summary["algos"]["maddpg"]["utility"]["mean"] == pytest.approx(50.0)
+    assert (results / "fig4a" / "summary.csv").read_text().startswith("algo,seed,frames")
+    assert page.main(["--results", str(results), "--page", str(doc), "--check"]) == 0
+    doc.write_text(text.replace("+200 +- 248", "+1"))
+    assert page.main(["--results", str(results), "--page", str(doc), "--check"]) == 1
+
+
+def test_grid_orders_points_numerically_and_splits_the_readings():
+    runs = [record("su_hatd3", s, u + d, overrides=[f"env.num_uavs={n}", *extra])
+            for n, d in ((10, 100.0), (3, 0.0)) for s, u in enumerate([1.0, 2.0, 3.0])
+            for extra in ([], ["env.delay=per_task"])]
+    g = page.grid(runs, [], page.point_label)
+    assert [e["point"] for e in g["points"]] == ["num_uavs=3", "num_uavs=10"]
+    learned, _ = page.columns_of(g)
+    assert learned == [("su_hatd3", (), "makespan"), ("su_hatd3", (), "per_task")]
+    assert page.series_of(g, learned[1]) == [(2.0, 1.0, 3), (102.0, 1.0, 3)]
+
+
+def test_the_scripts_docstring_examples_run():
+    import doctest
+    runs = load("results_runs")
+    for module in (page, runs):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+        assert result.failed == 0, module.__name__
