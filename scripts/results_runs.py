@@ -7,15 +7,21 @@ deleted. Its record (training counters, the scoring summary, the evaluation curv
 written to ``docs/results/<figure>/runs/<name>.json``. A record that exists is skipped,
 so the campaign adds up across sessions and a later session only runs what is missing.
 
+``--at COMMIT`` trains and scores with the library as it was at that commit (a git
+worktree under ``--work``), so that the runs of one figure, made across sessions while
+the library changes, all come from one learner: every record names its commit, and a
+figure's records must share it.
+
 Usage::
 
-    python scripts/results_runs.py fig4a --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4
-    python scripts/results_runs.py fig4a --algos hasac masac --seeds 0 1 2
+    python scripts/results_runs.py fig4a --at 23fa7f8 --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4
+    python scripts/results_runs.py fig4a --at 23fa7f8 --algos hasac masac --seeds 0 1 2
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -28,10 +34,27 @@ ROOT = Path(__file__).resolve().parents[1]
 FRAMES = 800_000
 
 
+#: Where the library that trains and scores lives (``--at``: a worktree of that commit).
+CODE = ROOT
+
+
 def _run(args: list[str], log: Path) -> None:
     with log.open("w") as out:
         subprocess.run([sys.executable, *args], check=True, stdout=out, stderr=subprocess.STDOUT,
-                       cwd=ROOT)
+                       cwd=CODE, env={**os.environ, "PYTHONPATH": str(CODE)})
+
+
+def checkout(commit: str, work: Path) -> Path:
+    """A worktree of ``commit`` under ``work`` (made once), to train and score with."""
+    full = subprocess.run(["git", "rev-parse", "--verify", f"{commit}^{{commit}}"], cwd=ROOT,
+                          capture_output=True, text=True)
+    if full.returncode != 0:
+        raise SystemExit(f"--at {commit!r}: not a commit of this repository")
+    path = work / f"code-{full.stdout.strip()[:12]}"
+    if not path.exists():
+        subprocess.run(["git", "worktree", "add", "--detach", str(path), full.stdout.strip()],
+                       cwd=ROOT, check=True, capture_output=True)
+    return path
 
 
 def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
@@ -42,7 +65,7 @@ def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
 
 def _commit() -> str:
     return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                          cwd=ROOT).stdout.strip()
+                          cwd=CODE).stdout.strip()
 
 
 def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str],
@@ -96,11 +119,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--frames", type=int, default=FRAMES)
     parser.add_argument("--tag", default="", help="appended to each record's name")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--at", default=None,
+                        help="train with the library at this commit (default: the working tree)")
     parser.add_argument("--work", type=Path, default=ROOT / "outputs" / "results")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     args = parser.parse_args(argv)
+    global CODE
+    if args.at is not None:
+        CODE = checkout(args.at, args.work)
     out = ROOT / "docs" / "results" / args.figure / "runs"
     out.mkdir(parents=True, exist_ok=True)
+    commits = {json.loads(p.read_text())["commit"] for p in out.glob("*.json")}
+    if commits and commits != {_commit()}:
+        raise SystemExit(f"{out} holds records of commit(s) {sorted(commits)}, this code is "
+                         f"{_commit()}: pass --at with theirs, or write to another figure name")
     work = args.work / args.figure
     work.mkdir(parents=True, exist_ok=True)
     # seed-major order: a campaign cut short still has the same seeds of every algorithm
