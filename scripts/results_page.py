@@ -826,6 +826,20 @@ def fig10_summary(results: Path) -> list[str]:
             s["verdict"]]
 
 
+#: The grid point of Fig. 6a and 6b that is Fig. 4a's (N=5, R=40).
+SHARED_POINT = {"fig6a": "env.num_uavs=5", "fig6b": "env.num_sensors=40"}
+
+
+def at_point(record: dict, override: str) -> dict:
+    """A Fig. 4a record placed at a grid point of another figure (its overrides + one).
+
+    Examples:
+        >>> at_point({"overrides": ["env.delay=per_task"]}, "env.num_uavs=5")["overrides"]
+        ['env.num_uavs=5', 'env.delay=per_task']
+    """
+    return {**record, "overrides": [override, *record.get("overrides", [])]}
+
+
 def build(results: Path) -> dict[str, str]:
     """Computes every figure's statistics from ``results`` (``docs/results``), writes
     their summary files, and returns the page's blocks (the summary table included)."""
@@ -833,7 +847,8 @@ def build(results: Path) -> dict[str, str]:
     summary: list[list[str]] = []
     fig4a_refs = load_records(results / "fig4a" / "references")
     refs0 = references_by_point(fig4a_refs).get((), {})
-    runs = load_records(results / "fig4a" / "runs")
+    fig4a_runs = load_records(results / "fig4a" / "runs")
+    runs = [r for r in fig4a_runs if not r.get("overrides")]  # the headline: the defaults
     if runs and all(p in refs0 for p in REFERENCES):
         h = headline(runs, refs0)
         blocks.update(fig4a_tables(h))
@@ -851,6 +866,11 @@ def build(results: Path) -> dict[str, str]:
     for name in ("fig4b", "fig4c", "fig6a", "fig6b", "fig6c"):
         refs = fig4a_refs if name == "fig4b" else load_records(results / name / "references")
         runs = load_records(results / name / "runs")
+        if name in SHARED_POINT:  # N=5, R=40 is Fig. 4a's point: its runs and references
+            algos = {r["algo"] for r in runs}
+            refs = refs + [at_point(r, SHARED_POINT[name]) for r in fig4a_refs]
+            runs = runs + [at_point(r, SHARED_POINT[name]) for r in fig4a_runs
+                           if r["algo"] in algos]
         g = grid(runs, refs, point_label)
         if name == "fig4b":
             summary.append(fig4b_summary(g, runs))

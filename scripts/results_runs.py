@@ -7,6 +7,11 @@ deleted. Its record (training counters, the scoring summary, the evaluation curv
 written to ``docs/results/<figure>/runs/<name>.json``. A record that exists is skipped,
 so the campaign adds up across sessions and a later session only runs what is missing.
 
+``--at COMMIT`` trains and scores with the library as it was at that commit (a git
+worktree under ``--work``), so that the runs of one figure, made across sessions while
+the library changes, all come from one learner: every record names its commit, and a
+figure's records must share it.
+
 With ``--references``, the named reference policies (random, greedy, optimum,
 upper_bound) are scored instead, on the same 16 episodes and at the environment of the
 ``env.*`` overrides, one record per policy in ``docs/results/<figure>/references/``
@@ -15,8 +20,8 @@ wall time, the solver's statistics); one at a time, as an exact optimum is the c
 
 Usage::
 
-    python scripts/results_runs.py fig4a --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4
-    python scripts/results_runs.py fig4a --algos hasac masac --seeds 0 1 2
+    python scripts/results_runs.py fig4a --at 23fa7f8 --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4
+    python scripts/results_runs.py fig4a --at 23fa7f8 --algos hasac masac --seeds 0 1 2
     python scripts/results_runs.py fig6a --algos su_hatd3 --seeds 0 --tag _N3 -- env.num_uavs=3
     python scripts/results_runs.py fig6a --references random greedy optimum --tag _N3 -- env.num_uavs=3
 """
@@ -24,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -36,10 +42,27 @@ ROOT = Path(__file__).resolve().parents[1]
 FRAMES = 800_000
 
 
+#: Where the library that trains and scores lives (``--at``: a worktree of that commit).
+CODE = ROOT
+
+
 def _run(args: list[str], log: Path) -> None:
     with log.open("w") as out:
         subprocess.run([sys.executable, *args], check=True, stdout=out, stderr=subprocess.STDOUT,
-                       cwd=ROOT)
+                       cwd=CODE, env={**os.environ, "PYTHONPATH": str(CODE)})
+
+
+def checkout(commit: str, work: Path) -> Path:
+    """A worktree of ``commit`` under ``work`` (made once), to train and score with."""
+    full = subprocess.run(["git", "rev-parse", "--verify", f"{commit}^{{commit}}"], cwd=ROOT,
+                          capture_output=True, text=True)
+    if full.returncode != 0:
+        raise SystemExit(f"--at {commit!r}: not a commit of this repository")
+    path = work / f"code-{full.stdout.strip()[:12]}"
+    if not path.exists():
+        subprocess.run(["git", "worktree", "add", "--detach", str(path), full.stdout.strip()],
+                       cwd=ROOT, check=True, capture_output=True)
+    return path
 
 
 def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
@@ -50,7 +73,7 @@ def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
 
 def _commit() -> str:
     return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                          cwd=ROOT).stdout.strip()
+                          cwd=CODE).stdout.strip()
 
 
 def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str],
@@ -126,11 +149,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--frames", type=int, default=FRAMES)
     parser.add_argument("--tag", default="", help="appended to each record's name")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--at", default=None,
+                        help="train with the library at this commit (default: the working tree)")
     parser.add_argument("--work", type=Path, default=ROOT / "outputs" / "results")
     parser.add_argument("--references", nargs="+", default=None, metavar="POLICY",
                         help="score these reference policies instead of training")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # what follows "--" is overrides (argparse alone cannot take them after options)
+    cut = argv.index("--") if "--" in argv else len(argv)
+    args = parser.parse_args(argv[:cut])
+    args.overrides += argv[cut + 1:]
+    global CODE
+    if args.at is not None:
+        CODE = checkout(args.at, args.work)
     if args.references:
         bad = [o for o in args.overrides if not o.startswith("env.")]
         if bad:
@@ -147,6 +179,10 @@ def main(argv: list[str] | None = None) -> None:
         return
     out = ROOT / "docs" / "results" / args.figure / "runs"
     out.mkdir(parents=True, exist_ok=True)
+    commits = {json.loads(p.read_text())["commit"] for p in out.glob("*.json")}
+    if commits and commits != {_commit()}:
+        raise SystemExit(f"{out} holds records of commit(s) {sorted(commits)}, this code is "
+                         f"{_commit()}: pass --at with theirs, or write to another figure name")
     work = args.work / args.figure
     work.mkdir(parents=True, exist_ok=True)
     # seed-major order: a campaign cut short still has the same seeds of every algorithm

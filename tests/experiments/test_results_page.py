@@ -163,3 +163,19 @@ def test_the_scripts_docstring_examples_run():
     for module in (page, runs):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0, module.__name__
+
+
+def test_results_runs_takes_overrides_after_options(monkeypatch, tmp_path):
+    runs = load("results_runs")
+    seen = []
+    monkeypatch.setattr(runs, "ROOT", tmp_path)
+    monkeypatch.setattr(runs, "reference_one",
+                        lambda fig, policy, overrides, name, work, out: seen.append(
+                            (fig, policy, overrides, name)) or {"score": {"utility_mean": 1.0},
+                                                                "wall_seconds": 0.0})
+    runs.main(["fig6a", "--references", "random", "greedy", "--tag", "_N3", "--work",
+               str(tmp_path), "--", "env.num_uavs=3", "env.delay=per_task"])
+    assert seen == [("fig6a", p, ["env.num_uavs=3", "env.delay=per_task"], f"{p}_N3")
+                    for p in ("random", "greedy")]
+    with pytest.raises(SystemExit):
+        runs.main(["fig6a", "--references", "random", "--", "algo=matd3"])

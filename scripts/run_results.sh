@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Every run behind docs/results.md, one function per figure, then the page itself:
+#   bash scripts/run_results.sh                 # everything, in the order of the page's priorities
+#   bash scripts/run_results.sh fig4a page      # the headline's runs, then the page's tables
+#   AT=23fa7f8 bash scripts/run_results.sh fig4a   # with the learner of one commit (the campaign's)
+# Each training run is scripts/results_runs.py at the release budget (800k frames, the
+# README defaults otherwise, one core, two runs at once: JOBS), scored on the 16 seeded
+# episodes; each (figure, algorithm, seed, point) writes one record under
+# docs/results/<figure>/runs/ and each reference one under docs/results/<figure>/references/.
+# A record that exists is skipped, so an interrupted call loses only the runs in flight and
+# the next call runs what is missing. About 30 core-minutes per training run: the page
+# states each figure's cost. Run from anywhere; the paths are the repository's.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PYTHON=${PYTHON:-python}
+JOBS=${JOBS:-2}
+SEEDS=${SEEDS:-0 1 2}                   # the seeds of every figure but the headline's 5
+AT=${AT:-}                              # the learner's commit (results_runs.py --at); empty: this tree
+RUNS=("$PYTHON" scripts/results_runs.py ${AT:+--at "$AT"})
+REFS=(random greedy optimum)            # per grid point; optimum is the costly one
+GRID_6A=(3 5 7 10)
+GRID_6B=(20 40 60 80)
+GRID_6C=(250 500 1000 2000)
+
+# The simultaneous algorithm with the higher mean utility in Fig. 4a (MATD3 until it has run).
+best_simultaneous() {
+  "$PYTHON" - <<'EOF'
+import json, pathlib
+p = pathlib.Path("docs/results/fig4a/summary.json")
+algos = json.loads(p.read_text())["algos"] if p.is_file() else {}
+means = {a: algos[a]["utility"]["mean"] for a in ("matd3", "maddpg") if a in algos}
+print(max(means, key=means.get) if means else "matd3")
+EOF
+}
+
+# point FIGURE TAG OVERRIDES...: SU-HATD3 and the best simultaneous algorithm at one grid
+# point under the default makespan; SU-HATD3 and the references under both readings of eq. 12.
+point() {
+  local figure=$1 tag=$2; shift 2
+  "${RUNS[@]}" "$figure" --references "${REFS[@]}" --tag "$tag" -- "$@"
+  "${RUNS[@]}" "$figure" --references "${REFS[@]}" --tag "${tag}_per_task" -- "$@" env.delay=per_task
+  "${RUNS[@]}" "$figure" --algos su_hatd3 "$(best_simultaneous)" --seeds $SEEDS --jobs "$JOBS" \
+    --tag "$tag" -- "$@"
+  "${RUNS[@]}" "$figure" --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag "${tag}_per_task" \
+    -- "$@" env.delay=per_task
+}
+
+fig4a() {      # Fig. 4a and 5: the four algorithms, 5 seeds each (~600 core-minutes)
+  "${RUNS[@]}" fig4a --references "${REFS[@]}"
+  "${RUNS[@]}" fig4a --algos su_hatd3 haddpg matd3 maddpg --seeds 0 1 2 3 4 --jobs "$JOBS"
+}
+fig4a_sac() {  # Fig. 4a's soft actor-critic pair, 3 seeds each (~180 core-minutes)
+  "${RUNS[@]}" fig4a --algos hasac masac --seeds $SEEDS --jobs "$JOBS"
+}
+fig5() { :; }  # Fig. 5 is drawn from Fig. 4a's records
+fig4b() {      # Fig. 4b: the paper's one learning rate for every network (~270 core-minutes)
+  for lr in 0.05 0.005 0.0005; do
+    "${RUNS[@]}" fig4b --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag "_lr$lr" -- \
+      "algo.updater.actor_lr=$lr" "algo.updater.sensor_actor_lr=$lr" "algo.updater.critic_lr=$lr"
+  done
+}
+fig4c() {      # Fig. 4c: N in {5, 10} x R in {20, 50} (~1,080 core-minutes)
+  for n in 5 10; do for r in 20 50; do
+    point fig4c "_N${n}_R${r}" "env.num_uavs=$n" "env.num_sensors=$r"
+  done; done
+}
+fig6a() {      # Fig. 6a: N at R=40; N=5 is Fig. 4a's point (~900 core-minutes)
+  for n in "${GRID_6A[@]}"; do [ "$n" = 5 ] || point fig6a "_N$n" "env.num_uavs=$n"; done
+}
+fig6b() {      # Fig. 6b: R at N=5; R=40 is Fig. 4a's point (~900 core-minutes)
+  for r in "${GRID_6B[@]}"; do [ "$r" = 40 ] || point fig6b "_R$r" "env.num_sensors=$r"; done
+}
+fig6c() {      # Fig. 6c: every UAV at one frequency f (~1,080 core-minutes)
+  for f in "${GRID_6C[@]}"; do point fig6c "_f$f" "env.uav_frequency=[$f,$f]"; done
+}
+fig4a_per_task() {  # the N=5, R=40 point of Fig. 6a/6b under per_task (~90 core-minutes)
+  "${RUNS[@]}" fig4a --references "${REFS[@]}" --tag _per_task -- env.delay=per_task
+  "${RUNS[@]}" fig4a --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag _per_task -- \
+    env.delay=per_task
+}
+fig10() {      # Fig. 10: the trained default policy beside greedy and the optimum (~5 core-minutes)
+  "$PYTHON" scripts/fig10_trajectories.py docs/results/fig4a/runs/su_hatd3_seed0.policy.pt
+}
+page() {       # the page's tables and the per-figure summaries, from the records
+  "$PYTHON" scripts/results_page.py
+}
+
+ALL=(fig4a fig6a fig6b fig6c fig4c fig4a_per_task fig4b fig10 fig4a_sac page)
+names=("$@")
+[ ${#names[@]} -gt 0 ] || names=("${ALL[@]}")
+for name in "${names[@]}"; do
+  declare -F "$name" >/dev/null || { echo "unknown figure '$name' (known: ${ALL[*]})" >&2; exit 2; }
+done
+for name in "${names[@]}"; do
+  echo "== $name" >&2
+  "$name"
+done
