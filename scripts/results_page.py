@@ -362,8 +362,10 @@ def headline(records: list[dict], refs: dict[str, dict]) -> dict:
                 verdict(mean(ca) - mean(cb), pc, (len(ca), len(cb)), higher_is_claimed=False)
                 if ca and cb else "n too small (n=0)")
         comparisons[other] = comp
-    return {"references": {p: ref_value(refs, p) for p in REFERENCES}, "algos": algos,
-            "comparisons": comparisons}
+    return {"references": {p: ref_value(refs, p) for p in REFERENCES},
+            "reference_metrics": {p: {m: ref_value(refs, p, m) for m in ("fidelity", "delay")}
+                                  for p in REFERENCES},
+            "algos": algos, "comparisons": comparisons}
 
 
 def budget_text(entry: dict) -> str:
@@ -391,7 +393,7 @@ def fig4a_tables(h: dict) -> dict[str, str]:
         util = (f"{fmt(c['percent_utility'], 1)}% [{fmt(c['percent_utility_ci95'][0], 1)}, "
                 f"{fmt(c['percent_utility_ci95'][1], 1)}]" if "percent_utility" in c else
                 "(a mean at or below 0)")
-        paper = f"+{c['paper_percent']}%" if c["paper_percent"] is not None else "(not in the paper)"
+        paper = f"+{c['paper_percent']:g}%" if c["paper_percent"] is not None else "(not in the paper)"
         prow.append([f"SU-HATD3 over {LABELS[other]}", paper,
                      f"{fmt(c['percent_above_random'], 1)}% [{fmt(lo, 1)}, {fmt(hi, 1)}]", util,
                      fmt(c["difference"]), fmt_p(c["welch_p"]), c["verdict"]])
@@ -411,6 +413,8 @@ def fig4a_tables(h: dict) -> dict[str, str]:
                   "reached 95%", "k frames to 95% of final", "minutes to 95% of final"], crow)
     frow = [[LABELS.get(a, a), fmt_ci(e["fidelity"], 1, sign=False),
              fmt_ci(e["delay"], 2, sign=False)] for a, e in h["algos"].items()]
+    frow += [[f"{p} (reference, 16 episodes)", fmt(m["fidelity"], 1, sign=False),
+              fmt(m["delay"], 2, sign=False)] for p, m in h.get("reference_metrics", {}).items()]
     fig5 = table(["algorithm", "fidelity (mean +- 95% CI)", "delay, s (mean +- 95% CI)"], frow)
     vrow = [[f"SU-HATD3 against {LABELS[o]}", fmt_p(c["fidelity_welch_p"]), c["fidelity_verdict"],
              fmt_p(c["delay_welch_p"]), c["delay_verdict"]] for o, c in h["comparisons"].items()]
@@ -691,7 +695,7 @@ def fig4a_summary(h: dict, runs: list[dict]) -> list[list[str]]:
     rows = []
     for other in PAPER_PERCENT:
         c = h["comparisons"].get(other)
-        claim, paper = f"Fig. 4a: SU-HATD3 beats {LABELS[other]}", f"+{PAPER_PERCENT[other]}%"
+        claim, paper = f"Fig. 4a: SU-HATD3 beats {LABELS[other]}", f"+{PAPER_PERCENT[other]:g}%"
         if c is None:
             rows.append(not_run(claim, paper, "fig4a"))
             continue

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # The scale figures (Fig. 4c, 6a, 6b, 6c) under the other reading of eq. 12,
 # env.delay=per_task (each task is charged only its own delay, not its UAV's makespan):
-# the references and SU-HATD3, at the budgets of scripts/run_results_small.sh (about
-# 10 minutes with both cores). docs/results.md sets them beside the default makespan
-# reading, to show which reading reproduces the paper's trends.
+# the references and SU-HATD3 (the structured defaults of commit f6cf71f for the
+# archived numbers), at the budgets of scripts/run_results_small.sh (about 10 minutes
+# with both cores), drawn into docs/results/archive/per_task/ for the archive page,
+# docs/results_paper_literal.md. The current results are scripts/run_results.sh's.
 #   bash scripts/run_per_task_scales.sh
 set -euo pipefail
 
 ROOT=${ROOT:-multirun/results_small/per_task}
-RESULTS=${RESULTS:-docs/results/per_task}
+RESULTS=${RESULTS:-docs/results/archive/per_task}
 EXTRA=(env.delay=per_task)
 source "$(dirname "$0")/small_budget.sh"  # PYTHON, train and refs
 

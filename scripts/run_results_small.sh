@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
-# The reduced-budget version of scripts/run_experiments.sh that produced docs/results/
-# on the 2-core development machine (about 65 minutes with both cores). Every figure of
-# the paper with the paper's grids, 1-3 seeds, and budgets of 16k-48k frames per run instead
-# of the paper's ~1e6; docs/results.md says what that means for each claim.
-#   bash scripts/run_results_small.sh
+# The reduced-budget sweeps of the archive, docs/results_paper_literal.md: every figure of
+# the paper with its grids at 16k-48k frames per run, 1-3 seeds, the references on 8
+# episodes (about 65 minutes with both cores), drawn into docs/results/archive/. The
+# archived files came from two learners: Fig. 4b, 4c, 6a-c and 10 from the paper-literal
+# flat learner (commit 5b93849), which PRESET=paper_literal trains again; Fig. 4a and 5
+# from the structured defaults of commit bbe5d4f (no PRESET). At a later commit either
+# call trains that commit's learner, so the numbers can differ from the archive's.
+# The current results (docs/results.md) are scripts/run_results.sh's.
+#   PRESET=paper_literal bash scripts/run_results_small.sh
 set -euo pipefail
 
 ROOT=${ROOT:-multirun/results_small}
-RESULTS=${RESULTS:-docs/results}
+RESULTS=${RESULTS:-docs/results/archive}
 source "$(dirname "$0")/small_budget.sh"  # PYTHON, train and refs
 
 train fig4a 48000 seed=0,1,2
