@@ -194,6 +194,24 @@ def convergence(record: dict, rnd: float, greedy: float) -> dict:
     return out
 
 
+def censored_frames(runs: list[dict], key: str, rnd: float, greedy: float) -> list[float]:
+    """Frames to a level (``key``: ``greedy`` or ``final95``) per run, for a test: a run
+    that never reaches it counts at its whole budget (right-censored, which can only
+    favour the runs that do reach it).
+
+    Examples:
+        >>> rec = {"frames": 800, "score": {"utility_mean": 10.0},
+        ...        "curve": [{"frames": 100, "train_seconds": 1.0, "utility": 10.0}]}
+        >>> censored_frames([rec], "greedy", -10.0, 5.0), censored_frames([rec], "greedy", -10.0, 50.0)
+        ([100.0], [800.0])
+    """
+    out = []
+    for r in runs:
+        value = convergence(r, rnd, greedy)[f"{key}_frames"]
+        out.append(float(r["frames"] if value is None else value))
+    return out
+
+
 def summary_stats(values: Sequence[float]) -> dict:
     """Mean, 95% half-width (None for one value) and n, for JSON.
 
@@ -242,7 +260,7 @@ def references_by_point(records: list[dict]) -> dict[tuple[str, ...], dict[str, 
 
 def ref_value(refs: dict[str, dict], policy: str, metric: str = "utility") -> float | None:
     rec = refs.get(policy)
-    return rec["score"][f"{metric}_mean"] if rec else None
+    return rec["score"].get(f"{metric}_mean") if rec else None
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -352,15 +370,12 @@ def headline(records: list[dict], refs: dict[str, dict]) -> dict:
             comp[f"{metric}_welch_p"] = pm
             comp[f"{metric}_verdict"] = verdict(mean(fa) - mean(fb), pm, n,
                                                 higher_is_claimed=higher)
-        for unit in ("frames",):
-            ca = [convergence(r, rnd, greedy)[f"final95_{unit}"] for r in base]
-            cb = [convergence(r, rnd, greedy)[f"final95_{unit}"] for r in groups[other]]
-            ca, cb = [v for v in ca if v is not None], [v for v in cb if v is not None]
+        for key in ("greedy", "final95"):
+            ca, cb = (censored_frames(runs, key, rnd, greedy) for runs in (base, groups[other]))
             pc = welch(ca, cb)
-            comp["final95_frames_welch_p"] = pc
-            comp["final95_frames_verdict"] = (
-                verdict(mean(ca) - mean(cb), pc, (len(ca), len(cb)), higher_is_claimed=False)
-                if ca and cb else "n too small (n=0)")
+            comp[f"{key}_frames_welch_p"] = pc
+            comp[f"{key}_frames_verdict"] = verdict(mean(ca) - mean(cb), pc, n,
+                                                    higher_is_claimed=False)
         comparisons[other] = comp
     return {"references": {p: ref_value(refs, p) for p in REFERENCES},
             "reference_metrics": {p: {m: ref_value(refs, p, m) for m in ("fidelity", "delay")}
@@ -420,9 +435,11 @@ def fig4a_tables(h: dict) -> dict[str, str]:
              fmt_p(c["delay_welch_p"]), c["delay_verdict"]] for o, c in h["comparisons"].items()]
     fig5v = table(["comparison", "fidelity: Welch p", "higher fidelity", "delay: Welch p",
                    "lower delay"], vrow)
-    cvrow = [[f"SU-HATD3 against {LABELS[o]}", fmt_p(c["final95_frames_welch_p"]),
+    cvrow = [[f"SU-HATD3 against {LABELS[o]}", fmt_p(c["greedy_frames_welch_p"]),
+              c["greedy_frames_verdict"], fmt_p(c["final95_frames_welch_p"]),
               c["final95_frames_verdict"]] for o, c in h["comparisons"].items()]
-    convv = table(["comparison", "frames to 95%: Welch p", "converges faster"], cvrow)
+    convv = table(["comparison", "frames to greedy: Welch p", "reaches greedy sooner",
+                   "frames to 95%: Welch p", "reaches 95% of its final level sooner"], cvrow)
     return {"fig4a": main, "fig4a_percent": pct, "fig4a_convergence": conv + "\n\n" + convv,
             "fig5": fig5 + "\n\n" + fig5v}
 
@@ -652,6 +669,13 @@ COST = {
 }
 PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R",
                 "fig6c": "utility rises with f"}
+#: The page's image blocks and the files they show, under docs/results/.
+FIGURE_FILES = {
+    "fig4a_figure": ["fig4a/fig4a.png"], "fig5_figure": ["fig4a/fig5.png"],
+    **{f"{n}_figure": [f"{n}/{n}_makespan.png", f"{n}/{n}_per_task.png"]
+       for n in ("fig6a", "fig6b", "fig6c")},
+    "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
+}
 SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",
                   "budget: frames / updates / minutes per run", "seeds", "episodes", "verdict"]
 
@@ -713,9 +737,14 @@ def fig4a_summary(h: dict, runs: list[dict]) -> list[list[str]]:
         o = h["algos"][other]
         pair = [r for r in runs if r["algo"] in ("su_hatd3", other)]
         rows.append(summary_row(
-            claim, "fastest", f"{fmt_ci(_kilo(su['to_final95_frames']), 0, sign=False)}k against "
-            f"{fmt_ci(_kilo(o['to_final95_frames']), 0, sign=False)}k frames to 95% of the "
-            "final level", pair, f"{c['n'][0]}/{c['n'][1]}", c["final95_frames_verdict"]))
+            claim, "fastest", f"{fmt_ci(_kilo(su['to_greedy_frames']), 0, sign=False)}k against "
+            f"{fmt_ci(_kilo(o['to_greedy_frames']), 0, sign=False)}k frames to greedy's level "
+            f"(reached by {su['to_greedy_reached']}/{su['utility']['n']} and "
+            f"{o['to_greedy_reached']}/{o['utility']['n']}); "
+            f"{fmt_ci(_kilo(su['to_final95_frames']), 0, sign=False)}k against "
+            f"{fmt_ci(_kilo(o['to_final95_frames']), 0, sign=False)}k to 95% of the final level",
+            pair, f"{c['n'][0]}/{c['n'][1]}",
+            f"to greedy: {c['greedy_frames_verdict']}; to 95%: {c['final95_frames_verdict']}"))
     for metric, word, digits in (("fidelity", "highest fidelity", 1), ("delay", "lowest delay", 2)):
         claim = f"Fig. 5: SU-HATD3 has the {word}"
         if su is None:
@@ -896,6 +925,10 @@ def build(results: Path) -> dict[str, str]:
                                                 "utility_mean", "utility_ci95", "n", "score"])
     summary.append(fig10_summary(results))
     blocks["summary"] = table(SUMMARY_HEADER, summary)
+    for name, paths in FIGURE_FILES.items():  # the figures that exist (scripts/results_figures.py)
+        have = [p for p in paths if (results / p).is_file()]
+        if have:
+            blocks[name] = "\n".join(f"![{Path(p).stem}](results/{p})" for p in have)
     return blocks
 
 

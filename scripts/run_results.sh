@@ -82,7 +82,8 @@ fig4a_per_task() {  # the N=5, R=40 point of Fig. 6a/6b under per_task (~90 core
 fig10() {      # Fig. 10: the trained default policy beside greedy and the optimum (~5 core-minutes)
   "$PYTHON" scripts/fig10_trajectories.py docs/results/fig4a/runs/su_hatd3_seed0.policy.pt
 }
-page() {       # the page's tables and the per-figure summaries, from the records
+page() {       # the figures, the page's tables and the per-figure summaries, from the records
+  "$PYTHON" scripts/results_figures.py
   "$PYTHON" scripts/results_page.py
 }
 

@@ -40,6 +40,7 @@ def reference(policy, utility, *, overrides=(), std=10.0):
     return {"figure": "fig4a", "name": policy, "policy": policy, "overrides": list(overrides),
             "commit": "abcdef0", "episodes": 16, "seed": 12345, "env": {}, "wall_seconds": 1.0,
             "solver": None, "score": {"utility_mean": utility, "utility_std": std,
+                                      "fidelity_mean": 55.0, "delay_mean": 9.0,
                                       "utility_ci95": std * stats.t.ppf(0.975, 15) / 4}}
 
 
@@ -118,10 +119,11 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     write(results / "fig4a" / "runs",
           [record("su_hatd3", s, u, curve=CURVE) for s, u in enumerate([100.0, 200.0, 300.0])]
           + [record("maddpg", s, u, curve=CURVE) for s, u in enumerate([0.0, 50.0, 100.0])])
-    # Fig. 6a: references only, at N=3 and N=5 (16 episodes, std 10: Welch p << 0.05)
+    # Fig. 6a: references only, at N=3 and N=10 (16 episodes, std 10: Welch p << 0.05);
+    # its N=5 point is Fig. 4a's
     write(results / "fig6a" / "references",
           [dict(reference(p, v + d, overrides=[f"env.num_uavs={n}"]), name=f"{p}_N{n}")
-           for n, d in ((3, 0.0), (10, 100.0)) for p, v in (("random", RANDOM),
+           for n, d in ((3, -100.0), (10, 100.0)) for p, v in (("random", RANDOM),
                                                             ("greedy", GREEDY),
                                                             ("optimum", OPTIMUM))])
     doc = tmp_path / "results.md"
@@ -131,10 +133,11 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     assert page.main(["--results", str(results), "--page", str(doc)]) == 0
     text = doc.read_text()
     assert "old" not in text and text.startswith("# page\n<!-- results:summary -->\n| claim |")
-    assert ("| Fig. 4a: SU-HATD3 beats MADDPG | +39.0% | +17.6% [" in text)
+    assert "| Fig. 4a: SU-HATD3 beats MADDPG | +39% | +17.6% [" in text
     assert "| Fig. 4a: SU-HATD3 beats MATD3 | +12.56% | not yet run |" in text
     assert "| SU-HATD3 | 3 | +200 +- 248 | +100, +200, +300 | 0.50 | 800k / 15,680 / 30 |" in text
-    assert "| num_uavs=3 | -800 | +400 | +1,200 |" in text
+    assert "| num_uavs=3 | -900 | +300 | +1,100 |" in text
+    assert "| num_uavs=5 | -800 | +400 | +1,200 |" in text  # Fig. 4a's references
     assert "| rises along the grid? | reproduced | reproduced | reproduced |" in text
     assert "references only: random: reproduced" in text
     assert "| Fig. 4b: learning rate 0.005 is the best" in text and "~270 core-minutes" in text
@@ -179,3 +182,21 @@ def test_results_runs_takes_overrides_after_options(monkeypatch, tmp_path):
                     for p in ("random", "greedy")]
     with pytest.raises(SystemExit):
         runs.main(["fig6a", "--references", "random", "--", "algo=matd3"])
+
+
+def test_figures_are_drawn_from_the_records_and_shown_on_the_page(tmp_path):
+    figures = load("results_figures")
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    write(results / "fig4a" / "runs", [record(a, s, u + s, curve=CURVE)
+                                       for a, u in (("su_hatd3", 600.0), ("matd3", 400.0))
+                                       for s in range(2)])
+    written = figures.draw_all(results)
+    assert [p.name for p in written] == ["fig4a.png", "fig5.png"]
+    # the curve's CSV: the mean of the two seeds' equal curves at 160k frames is -500
+    rows = (results / "fig4a" / "fig4a.csv").read_text().splitlines()
+    assert any(r.startswith("train,su_hatd3,utility,160000.0,-500.0,") for r in rows), rows[:3]
+    doc = tmp_path / "results.md"
+    doc.write_text("<!-- results:fig4a_figure -->\n<!-- /results:fig4a_figure -->\n")
+    page.main(["--results", str(results), "--page", str(doc)])
+    assert "![fig4a](results/fig4a/fig4a.png)" in doc.read_text()

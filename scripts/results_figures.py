@@ -1,0 +1,118 @@
+"""Draws the results page's figures from the per-run records, with the library's plotters.
+
+Each record of ``scripts/results_runs.py`` becomes an :class:`itdt_rl.plotting.aggregate.Run`
+(a training run: its evaluation curve as ``eval_utility`` against ``frames``, its scored
+fidelity and delay as the final ``eval_fidelity`` / ``eval_delay``; a reference: its
+scoring summary), and :func:`itdt_rl.plotting.figures.draw` draws them: Fig. 4a's
+utility curves, Fig. 5's bars, Fig. 6a-c's utility against the swept parameter (one
+figure per reading of eq. 12), into ``docs/results/<figure>/<figure>[_per_task].png``
+with the plotted numbers beside them as CSV.
+
+Usage::
+
+    python scripts/results_figures.py
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from itdt_rl.plotting.aggregate import Run, flatten
+from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_page import SHARED_POINT, at_point, load_records, reading  # noqa: E402
+
+#: Fig. 4a on the page's metric, utility per slot.
+CURVES = FigureSpec("curves", "Fig. 4a: utility per slot (16 scoring episodes)", ("utility",))
+
+
+def env_of(record: dict) -> dict:
+    """The ``env.*`` overrides of a record as a flat config (values parsed as YAML would).
+
+    Examples:
+        >>> env_of({"overrides": ["env.num_uavs=3", "env.uav_frequency=[250,250]", "seed=1"]})
+        {'env.num_uavs': 3, 'env.uav_frequency': (250, 250)}
+    """
+    import yaml
+    values = {}
+    for o in record.get("overrides", []):
+        key, _, value = o.partition("=")
+        if key.startswith("env."):
+            values[key[len("env."):]] = yaml.safe_load(value)
+    return flatten({"env": values}) if values else {}
+
+
+def to_run(record: dict) -> Run:
+    """A record as a plotting :class:`Run`.
+
+    Examples:
+        >>> rec = {"name": "matd3_seed0", "algo": "matd3", "seed": 0, "overrides": [],
+        ...        "score": {"utility_mean": 5.0, "fidelity_mean": 50.0, "delay_mean": 8.0},
+        ...        "curve": [{"iteration": 10, "frames": 32000, "utility": 1.0},
+        ...                  {"iteration": 20, "frames": 64000, "utility": 5.0}]}
+        >>> run = to_run(rec)
+        >>> run.kind, run.scalars["eval_utility"], run.scalars["eval_delay"]
+        ('train', ([10, 20], [1.0, 5.0]), ([20], [8.0]))
+    """
+    config = env_of(record)
+    if "policy" in record:  # a reference
+        return Run(Path(record["name"]), {"policy": record["policy"], **config}, "reference",
+                   summary={**record["score"], "episodes": record.get("episodes")})
+    steps = [p["iteration"] for p in record["curve"]]
+    last = steps[-1:] or [0]
+    scalars = {"frames": (steps, [float(p["frames"]) for p in record["curve"]]),
+               "eval_utility": (steps, [p["utility"] for p in record["curve"]])}
+    for metric in ("fidelity", "delay"):
+        scalars[f"eval_{metric}"] = (last, [record["score"][f"{metric}_mean"]])
+    return Run(Path(record["name"]), {"algo.name": record["algo"], "seed": record["seed"],
+                                      **config}, "train", scalars=scalars)
+
+
+def draw_all(results: Path) -> list[Path]:
+    """Draws every figure that has records; returns the PNGs written."""
+    written = []
+    fig4a = [r for r in load_records(results / "fig4a" / "runs") if not r.get("overrides")]
+    refs4a = [r for r in load_records(results / "fig4a" / "references") if not r.get("overrides")]
+    if fig4a and any(r["curve"] for r in fig4a):
+        runs = [to_run(r) for r in fig4a + refs4a]
+        written.append(draw("fig4a", runs, results / "fig4a", CURVES)[0])
+        written.append(draw("fig5", runs, results / "fig4a")[0])
+    for name in ("fig6a", "fig6b", "fig6c"):
+        runs = load_records(results / name / "runs")
+        refs = load_records(results / name / "references")
+        if name in SHARED_POINT:
+            algos = {r["algo"] for r in runs}
+            runs += [at_point(r, SHARED_POINT[name]) for r in
+                     load_records(results / "fig4a" / "runs") if r["algo"] in algos]
+            refs += [at_point(r, SHARED_POINT[name]) for r in
+                     load_records(results / "fig4a" / "references")]
+        for read in ("makespan", "per_task"):
+            members = [r for r in runs + refs if reading(r) == read]
+            if not [r for r in members if "policy" not in r]:
+                continue  # references alone: the table says it
+            plain = [{**r, "overrides": [o for o in r["overrides"] if not o.startswith("env.delay")]}
+                     for r in members]
+            out = draw(name, [to_run(r) for r in plain], results / name,
+                       FigureSpec(**{**FIGURES[name].__dict__,
+                                     "title": f"{FIGURES[name].title} ({read})"}))
+            target = results / name / f"{name}_{read}.png"
+            out[0].replace(target)
+            out[1].replace(target.with_suffix(".csv"))
+            written.append(target)
+    return written
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+    for path in draw_all(args.results):
+        print(path)
+
+
+if __name__ == "__main__":
+    main()
