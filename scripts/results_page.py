@@ -676,6 +676,9 @@ FIGURE_FILES = {
        for n in ("fig6a", "fig6b", "fig6c")},
     "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
 }
+#: The page's table blocks.
+TABLE_BLOCKS = ("fig4a", "fig4a_percent", "fig4a_convergence", "fig5", "fig4b", "fig4c",
+                "fig6a", "fig6b", "fig6c")
 SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",
                   "budget: frames / updates / minutes per run", "seeds", "episodes", "verdict"]
 
@@ -927,8 +930,10 @@ def build(results: Path) -> dict[str, str]:
     blocks["summary"] = table(SUMMARY_HEADER, summary)
     for name, paths in FIGURE_FILES.items():  # the figures that exist (scripts/results_figures.py)
         have = [p for p in paths if (results / p).is_file()]
-        if have:
-            blocks[name] = "\n".join(f"![{Path(p).stem}](results/{p})" for p in have)
+        blocks[name] = "\n".join(f"![{Path(p).stem}](results/{p})" for p in have)
+    for name in TABLE_BLOCKS:  # a table without records says so
+        folder = "fig4a" if name.startswith(("fig4a", "fig5")) else name
+        blocks.setdefault(name, f"*No records yet* (`docs/results/{folder}/runs/`).")
     return blocks
 
 
