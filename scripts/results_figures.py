@@ -25,6 +25,7 @@ from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results_page import SHARED_POINT, at_point, load_records, reading  # noqa: E402
+from results_runs import env_mapping  # noqa: E402
 
 #: Fig. 4a on the page's metric, utility per slot.
 CURVES = FigureSpec("curves", "Fig. 4a: utility per slot (16 scoring episodes)", ("utility",))
@@ -37,12 +38,7 @@ def env_of(record: dict) -> dict:
         >>> env_of({"overrides": ["env.num_uavs=3", "env.uav_frequency=[250,250]", "seed=1"]})
         {'env.num_uavs': 3, 'env.uav_frequency': (250, 250)}
     """
-    import yaml
-    values = {}
-    for o in record.get("overrides", []):
-        key, _, value = o.partition("=")
-        if key.startswith("env."):
-            values[key[len("env."):]] = yaml.safe_load(value)
+    values = env_mapping([o for o in record.get("overrides", []) if o.startswith("env.")])
     return flatten({"env": values}) if values else {}
 
 

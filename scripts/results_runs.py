@@ -119,6 +119,23 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
     return record
 
 
+def env_mapping(overrides: list[str]) -> dict:
+    """``env.*`` overrides as an env mapping, each value read as YAML (as Hydra reads it).
+
+    Examples:
+        >>> env_mapping(["env.num_uavs=3", "env.uav_frequency=[250,250]", "env.delay=per_task"])
+        {'num_uavs': 3, 'uav_frequency': [250, 250], 'delay': 'per_task'}
+    """
+    import yaml
+    out = {}
+    for o in overrides:
+        key, _, value = o.partition("=")
+        if not key.startswith("env."):
+            raise ValueError(f"not an env override: {o!r}")
+        out[key[len("env."):]] = yaml.safe_load(value)
+    return out
+
+
 def reference_one(figure: str, policy: str, overrides: list[str], name: str, work: Path,
                   out: Path) -> dict:
     """Scores the reference ``policy`` on the 16 scoring episodes; its record, skipped if it exists."""
@@ -126,10 +143,15 @@ def reference_one(figure: str, policy: str, overrides: list[str], name: str, wor
     if record_path.exists():
         return json.loads(record_path.read_text())
     run_dir = work / name
-    _run(["-m", "itdt_rl.evaluate", f"policy={policy}", "episodes=16", "seed=12345",
-          "plot_trajectories=false", f"hydra.run.dir={run_dir}", *overrides],
-         work / f"{name}.eval.log")
-    scored = json.loads((run_dir / "summary.json").read_text())
+    if CODE == ROOT:  # this library: in this process (a fresh one per reference costs more)
+        from itdt_rl.evaluate import evaluate
+        scored = evaluate(policy, env_mapping(overrides), 16, 12345, run_dir,
+                          plot_trajectories=False)
+    else:
+        _run(["-m", "itdt_rl.evaluate", f"policy={policy}", "episodes=16", "seed=12345",
+              "plot_trajectories=false", f"hydra.run.dir={run_dir}", *overrides],
+             work / f"{name}.eval.log")
+        scored = json.loads((run_dir / "summary.json").read_text())
     record = {
         "figure": figure, "name": name, "policy": policy, "overrides": overrides,
         "commit": _commit(), "episodes": scored["episodes"], "seed": scored["seed"],

@@ -162,8 +162,8 @@ def test_grid_orders_points_numerically_and_splits_the_readings():
 
 def test_the_scripts_docstring_examples_run():
     import doctest
-    runs = load("results_runs")
-    for module in (page, runs):
+    runs, figures = load("results_runs"), load("results_figures")
+    for module in (page, runs, figures):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0, module.__name__
 
