@@ -618,13 +618,13 @@ def grid_table(g: dict, *, trend: bool) -> str:
 
 
 def point_label(point: tuple[str, ...]) -> str:
-    """A grid point's label: its overrides without ``env.``, or "N=5, R=40" for none.
+    """A grid point's label in the paper's symbols, or "N=5, R=40" for the defaults.
 
     Examples:
         >>> point_label(("env.num_uavs=3",)), point_label(())
-        ('num_uavs=3', 'N=5, R=40')
+        ('N=3', 'N=5, R=40')
     """
-    return ", ".join(o.removeprefix("env.") for o in point) or "N=5, R=40"
+    return ", ".join(short(o) for o in point) or "N=5, R=40"
 
 
 # ----------------------------------------------------------------------------- page
@@ -816,34 +816,81 @@ def trend_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
     return rows
 
 
+def point_cells(g: dict, column: tuple) -> dict[tuple, tuple[float, float | None, int]]:
+    """``{grid point: (mean, std, n)}`` of one learned or reference column."""
+    out = {}
+    for e in g["points"]:
+        for r in (e["runs"] if len(column) == 3 else e["references"]):
+            key = ((r["algo"], tuple(r["setting"]), r["reading"]) if len(column) == 3
+                   else (r["policy"], r["reading"]))
+            if key == column:
+                out[tuple(e["overrides"])] = ((r["utility"]["mean"], r["std"], r["utility"]["n"])
+                                              if len(column) == 3 else
+                                              (r["utility"], r["std"], r["episodes"]))
+    return out
+
+
+def short(override: str) -> str:
+    """An override in the paper's symbols: ``env.num_uavs=5`` -> ``N=5``.
+
+    Examples:
+        >>> short("env.num_sensors=40"), short("env.uav_frequency=[250,250]")
+        ('R=40', 'f=[250,250]')
+    """
+    key, _, value = override.removeprefix("env.").partition("=")
+    return f"{SYMBOLS.get(key, key)}={value}"
+
+
+SYMBOLS = {"num_uavs": "N", "num_sensors": "R", "uav_frequency": "f"}
+
+
+def pairwise_rises(cells: dict[tuple, tuple], lo: str, hi: str) -> list[str]:
+    """Verdicts on "utility rises from ``lo`` to ``hi``" at every point that has both.
+
+    Examples:
+        >>> cells = {("env.num_sensors=20", "env.num_uavs=5"): (1.0, 0.1, 3),
+        ...          ("env.num_sensors=50", "env.num_uavs=5"): (2.0, 0.1, 3)}
+        >>> pairwise_rises(cells, "env.num_sensors=20", "env.num_sensors=50")
+        ['R 20->50 at N=5: reproduced']
+    """
+    out = []
+    for key, (m1, s1, n1) in sorted(cells.items(), key=lambda kv: point_order(kv[0])):
+        other = tuple(sorted(hi if o == lo else o for o in key))
+        if lo not in key or other not in cells:
+            continue
+        m2, s2, n2 = cells[other]
+        fixed = ", ".join(short(o) for o in key if o != lo)
+        name, a = short(lo).split("=")
+        out.append(f"{name} {a}->{hi.split('=')[1]} at {fixed}: "
+                   + verdict(m2 - m1, welch_from_stats(m2, s2, n2, m1, s1, n1), (n2, n1)))
+    return out
+
+
 def fig4c_summary(g: dict, runs: list[dict]) -> list[list[str]]:
-    """Fig. 4c's rows: utility rises with R at each N and with N at each R, per column."""
+    """Fig. 4c's rows: utility rises with R at each N and with N at each R, per learned
+    column (or, before any training, per reference)."""
     claim = "Fig. 4c: utility rises with R (same N) and with N (same R)"
-    learned, _ = columns_of(g)
-    if not learned:
+    learned, refs = columns_of(g)
+    if not learned and not refs:
         return [not_run(claim, "rises", "fig4c")]
+    pairs = (("env.num_sensors=20", "env.num_sensors=50"), ("env.num_uavs=5", "env.num_uavs=10"))
+
+    def verdicts(column):
+        cells = point_cells(g, column)
+        return "; ".join(v for lo, hi in pairs for v in pairwise_rises(cells, lo, hi)) or \
+            "incomplete grid"
+    if not learned:
+        ours = " / ".join(f"{column_name(c)}: {verdicts(c)}" for c in refs)
+        return [[claim, "rises", "references only: " + ours, "references (no training)", "", "",
+                 "16", f"learned: not yet run ({COST['fig4c']})"]]
     rows = []
     for c in learned:
-        cells = {tuple(e["overrides"]): r for e in g["points"] for r in e["runs"]
-                 if (r["algo"], tuple(r["setting"]), r["reading"]) == c}
-        parts = []
-        for lo, hi in (("env.num_sensors=20", "env.num_sensors=50"),
-                       ("env.num_uavs=5", "env.num_uavs=10")):
-            for key, a in cells.items():
-                b = cells.get(tuple(sorted(hi if o == lo else o for o in key)))
-                if lo not in key or b is None:
-                    continue
-                p = welch(b["utility_per_seed"], a["utility_per_seed"])
-                fixed = ", ".join(o.removeprefix("env.") for o in key if o != lo)
-                parts.append(f"{lo.removeprefix('env.')} -> {hi.split('=')[1]} at {fixed}: " +
-                             verdict(b["utility"]["mean"] - a["utility"]["mean"], p,
-                                     (b["utility"]["n"], a["utility"]["n"])))
+        cells = point_cells(g, c)
         these = [r for r in runs if (r["algo"], setting(r), reading(r)) == c]
-        ours = ", ".join(f"{point_label(k)}: {fmt(v['utility']['mean'])}"
+        ours = ", ".join(f"{point_label(k)}: {fmt(v[0])}"
                          for k, v in sorted(cells.items(), key=lambda kv: point_order(kv[0])))
         rows.append(summary_row(f"{claim} ({column_name(c)})", "rises", ours, these,
-                                "/".join(str(v["utility"]["n"]) for v in cells.values()),
-                                "; ".join(parts) or "incomplete grid"))
+                                "/".join(str(v[2]) for v in cells.values()), verdicts(c)))
     return rows
 
 

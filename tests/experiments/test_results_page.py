@@ -136,8 +136,8 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     assert "| Fig. 4a: SU-HATD3 beats MADDPG | +39% | +17.6% [" in text
     assert "| Fig. 4a: SU-HATD3 beats MATD3 | +12.56% | not yet run |" in text
     assert "| SU-HATD3 | 3 | +200 +- 248 | +100, +200, +300 | 0.50 | 800k / 15,680 / 30 |" in text
-    assert "| num_uavs=3 | -900 | +300 | +1,100 |" in text
-    assert "| num_uavs=5 | -800 | +400 | +1,200 |" in text  # Fig. 4a's references
+    assert "| N=3 | -900 | +300 | +1,100 |" in text
+    assert "| N=5 | -800 | +400 | +1,200 |" in text  # Fig. 4a's references
     assert "| rises along the grid? | reproduced | reproduced | reproduced |" in text
     assert "references only: random: reproduced" in text
     assert "| Fig. 4b: learning rate 0.005 is the best" in text and "~270 core-minutes" in text
@@ -154,7 +154,7 @@ def test_grid_orders_points_numerically_and_splits_the_readings():
             for n, d in ((10, 100.0), (3, 0.0)) for s, u in enumerate([1.0, 2.0, 3.0])
             for extra in ([], ["env.delay=per_task"])]
     g = page.grid(runs, [], page.point_label)
-    assert [e["point"] for e in g["points"]] == ["num_uavs=3", "num_uavs=10"]
+    assert [e["point"] for e in g["points"]] == ["N=3", "N=10"]
     learned, _ = page.columns_of(g)
     assert learned == [("su_hatd3", (), "makespan"), ("su_hatd3", (), "per_task")]
     assert page.series_of(g, learned[1]) == [(2.0, 1.0, 3), (102.0, 1.0, 3)]
