@@ -4,8 +4,9 @@ defaults:
   - _self_
 
 # A reference (random | greedy | optimum | upper_bound) or a training checkpoint:
-# .../checkpoints/last.pt or its run directory. env.* overrides given with a checkpoint
-# must equal the checkpoint's values.
+# .../checkpoints/last.pt, its run directory or a policy file. env.* overrides given with a
+# checkpoint score a set-based policy zero-shot in that environment (another N, R, ...); a
+# flat policy is refused.
 policy: greedy
 episodes: 16             # parallel episodes, the same for every policy given the seed
 seed: 12345              # the episodes' seed (train.eval_seed's default)

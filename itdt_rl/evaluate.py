@@ -9,14 +9,18 @@ episodes score every policy on the same situations. Into its output directory it
 ``summary.json`` (policy, episodes, seed, env config, and ``<metric>_mean`` /
 ``<metric>_std`` / ``<metric>_ci95``) and ``trajectories.png`` (episode 0, like Fig. 10).
 
-A checkpoint is evaluated in the environment it was trained in: its config comes from
-the checkpoint, and an ``env.*`` value given on the command line must equal the
-checkpoint's (else a :class:`ValueError` names the key and both values).
+A checkpoint is evaluated in the environment it was trained in (its config comes from
+the checkpoint), unless ``env.*`` values given on the command line differ: a set-based
+policy (the default structured actors) is then scored zero-shot in that environment,
+another N, R or any other env value, and ``summary.json``'s ``transfer`` lists what
+changed; a flat policy is refused with a :class:`ValueError` naming the keys
+(:func:`policy_env`).
 
 Examples (shell)::
 
     python -m itdt_rl.evaluate policy=greedy env.num_uavs=2 env.num_sensors=4 episodes=2
     python -m itdt_rl.evaluate policy=outputs/su_hatd3/2026-12-14/10-00-00
+    python -m itdt_rl.evaluate policy=outputs/su_hatd3/2026-12-14/10-00-00 env.num_sensors=80
     python -m itdt_rl.evaluate -m policy=random,greedy,optimum,upper_bound
 """
 from __future__ import annotations
@@ -40,7 +44,13 @@ from scipy import stats
 from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, evaluate_policy, rollout_metrics
-from itdt_rl.training.checkpoint import checkpoint_path, load_policy
+from itdt_rl.training.checkpoint import (
+    checkpoint_path,
+    flat_parts,
+    load_policy_state,
+    policy_configs,
+    policy_from_state,
+)
 from itdt_rl.utils.config import to_container
 
 logger = logging.getLogger(__name__)
@@ -86,27 +96,45 @@ def _env_config(env_config: ITDTConfig | Mapping | None) -> ITDTConfig:
     return ITDTConfig.from_mapping(to_container(env_config) or {})
 
 
-def check_env_matches(requested: ITDTConfig | Mapping | None, saved: ITDTConfig) -> None:
-    """Raises a :class:`ValueError` if ``requested`` env values differ from ``saved``'s.
+def policy_env(requested: ITDTConfig | Mapping | None, saved: ITDTConfig,
+               model: Mapping) -> tuple[ITDTConfig, dict[str, list]]:
+    """The environment a trained policy is scored in, and what differs from its own.
+
+    ``requested`` env values (the command line's ``env.*``) override the ones the policy
+    was trained with. A set-based policy (its actors shared over the agents of a group,
+    :func:`itdt_rl.training.checkpoint.flat_parts` empty) runs in any environment: the
+    differing keys are returned as ``{key: [trained, evaluated]}`` (a zero-shot transfer).
+    A flat policy's networks are sized for its N and R, so it is scored in its own
+    environment only: other values are refused.
 
     Examples:
         >>> saved = ITDTConfig(num_uavs=2)
-        >>> check_env_matches({"num_uavs": 2}, saved)
-        >>> check_env_matches({"num_uavs": 3}, saved)
+        >>> set_based = {"sensor_actor": "per_uav", "uav_actor": "per_sensor"}
+        >>> env, transfer = policy_env({"num_uavs": 3}, saved, set_based)
+        >>> env.num_uavs, transfer
+        (3, {'num_uavs': [2, 3]})
+        >>> policy_env({"num_uavs": 3}, saved, {"sensor_actor": "mlp", "uav_actor": "mlp"})
         Traceback (most recent call last):
         ...
-        ValueError: the checkpoint was trained with other env values: env.num_uavs=3 (checkpoint: 2); a checkpoint is evaluated in its own environment: drop these overrides
+        ValueError: the checkpoint was trained with other env values: env.num_uavs=3 (checkpoint: 2), and its policy is flat (model.sensor_actor='mlp', model.uav_actor='mlp': networks sized for its N and R), so it is scored in its own environment only: drop these overrides
     """
     if requested is None:
-        return
+        return saved, {}
     values = requested.to_dict() if isinstance(requested, ITDTConfig) else dict(
         to_container(requested))
     old = saved.to_dict()
-    merged = ITDTConfig.from_mapping({**old, **values}).to_dict()  # validates keys, values
-    diff = [f"env.{k}={merged[k]!r} (checkpoint: {old[k]!r})" for k in values if merged[k] != old[k]]
-    if diff:
-        raise ValueError(f"the checkpoint was trained with other env values: {', '.join(diff)}; "
-                         "a checkpoint is evaluated in its own environment: drop these overrides")
+    merged = ITDTConfig.from_mapping({**old, **values})  # validates keys, values
+    new = merged.to_dict()
+    transfer = {k: [old[k], new[k]] for k in values if new[k] != old[k]}
+    if not transfer:
+        return saved, {}
+    flat = flat_parts(model)
+    if flat:
+        diff = ", ".join(f"env.{k}={b!r} (checkpoint: {a!r})" for k, (a, b) in transfer.items())
+        raise ValueError(f"the checkpoint was trained with other env values: {diff}, and its "
+                         f"policy is flat ({', '.join(flat)}: networks sized for its N and R), "
+                         "so it is scored in its own environment only: drop these overrides")
+    return merged, transfer
 
 
 def _check_args(episodes, seed, time_limit) -> None:
@@ -176,7 +204,7 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episod
     Args:
         policy: a baseline name or a checkpoint file / run directory.
         env_config: the environment (config or mapping; None: the defaults). For a
-            checkpoint, None or values that must equal the checkpoint's.
+            checkpoint, None or values that override the checkpoint's (:func:`policy_env`).
         episodes: number of episodes (run in parallel).
         seed: the episodes' seed (and the random policy's).
         out_dir: where ``episodes.csv``, ``summary.json`` and ``trajectories.png`` go.
@@ -197,12 +225,17 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episod
     """
     _check_args(episodes, seed, time_limit)
     checkpoint = resolve_policy(policy)
+    transfer: dict[str, list] = {}
     if checkpoint is None:
         config = _env_config(env_config)
         module = make_baseline(policy, config, seed, time_limit=time_limit)
     else:
-        module, config = load_policy(checkpoint)
-        check_env_matches(env_config, config)
+        state = load_policy_state(checkpoint)
+        env_map, model_map = policy_configs(state)
+        config, transfer = policy_env(env_config, ITDTConfig.from_mapping(env_map), model_map)
+        module, config = policy_from_state(state, checkpoint, env=config)
+        if transfer:
+            logger.info("a zero-shot transfer: %s (trained, evaluated)", transfer)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     logger.info("evaluating %s on %d episodes (seed %d), N=%d R=%d T=%d", policy, episodes, seed,
@@ -219,6 +252,7 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episod
         "episodes": episodes,
         "seed": seed,
         "env": config.to_dict(),
+        "transfer": transfer,
         **summarize(rows),
         "wall_time_s": wall,
         "seconds_per_slot": wall / (episodes * config.episode_length),

@@ -8,6 +8,14 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.physics import distances, per_uav_sum
 
+#: The seed of the 16 scoring episodes that ``python -m itdt_rl.evaluate`` scores every
+#: policy and reference on. Training never selects on them: its evaluations use
+#: ``train.eval_seed`` (:data:`VALIDATION_SEED` by default).
+SCORING_SEED = 12345
+#: The seed of the validation episodes that a run evaluates during training (its curve,
+#: and the best policy it keeps), distinct from :data:`SCORING_SEED`.
+VALIDATION_SEED = 777
+
 #: The metrics of :func:`rollout_metrics`, with their meaning (used for docs and CSVs).
 METRICS = {
     "return": "episode return: the sum over slots of the shared reward, mean over episodes",
@@ -88,7 +96,7 @@ def decision_metrics(rollout: TensorDictBase, config: ITDTConfig) -> dict[str, f
 
 @torch.no_grad()
 def evaluate_policy(
-    policy, config: ITDTConfig, *, episodes: int = 8, seed: int = 12345
+    policy, config: ITDTConfig, *, episodes: int = 8, seed: int = SCORING_SEED
 ) -> tuple[dict[str, float], TensorDictBase]:
     """Runs ``episodes`` seeded episodes in parallel with a deterministic policy.
 

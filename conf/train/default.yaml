@@ -5,10 +5,12 @@ episodes_per_iteration: 1
 updates_per_iteration: 64
 eval_every: 10
 eval_episodes: 16
-eval_seed: 12345
+eval_seed: 777             # the validation episodes (not evaluate's scoring seed 12345)
 checkpoint_every: 25       # a full checkpoint (the replay included: up to GBs) every this many iterations
 threads: 2
 progress: true
 max_minutes: 27           # a wall-clock budget in minutes, checkpoints included (the iteration crossing it is the last); null: none
 eval_policy: target       # what a run evaluates and saves: target (the actors' Polyak average) | online
+deliver: best             # the saved policy: best (highest validation return) | last
+init_from: null           # a run dir / checkpoint / policy file to warm-start from (any N, R if set-based)
 device: cpu               # cpu | cuda | cuda:1 ...: the networks, the replay storage and the updates

@@ -269,8 +269,33 @@ def _shorten(error: Exception, limit: int = 600) -> str:
     return text if len(text) <= limit else text[:limit] + " ..."
 
 
-def policy_from_state(state: dict, path: Path | str = "<memory>") -> tuple[JointPolicy, ITDTConfig]:
-    """Rebuilds the joint policy of a loaded checkpoint or policy file.
+#: The actor architectures whose weights do not depend on N and R (one network shared by
+#: every agent of a group, over per-entity features): such a policy runs at any scale.
+SET_BASED_ACTORS = {"sensor_actor": "per_uav", "uav_actor": "per_sensor"}
+
+
+def flat_parts(model_map: Mapping) -> list[str]:
+    """The parts of a policy's model config that tie it to its N and R (``[]``: set-based).
+
+    Examples:
+        >>> flat_parts({"sensor_actor": "per_uav", "uav_actor": "per_sensor"})
+        []
+        >>> flat_parts({"sensor_actor": "mlp", "uav_actor": "per_sensor", "share_params": False})
+        ["model.sensor_actor='mlp'", 'model.share_params=False']
+    """
+    defaults = ModelConfig()
+    parts = [f"model.{key}={model_map.get(key, getattr(defaults, key))!r}"
+             for key, kind in SET_BASED_ACTORS.items()
+             if model_map.get(key, getattr(defaults, key)) != kind]
+    if not model_map.get("share_params", defaults.share_params):
+        parts.append(f"model.share_params={model_map.get('share_params')!r}")
+    return parts
+
+
+def policy_from_state(state: dict, path: Path | str = "<memory>", env: ITDTConfig | None = None,
+                      ) -> tuple[JointPolicy, ITDTConfig]:
+    """Rebuilds the joint policy of a loaded checkpoint or policy file, in its own
+    environment or (``env``; a set-based policy, see :func:`flat_parts`) in another.
 
     Raises:
         CheckpointError: its configs do not build a policy, or its weights do not fit it.
@@ -295,7 +320,8 @@ def policy_from_state(state: dict, path: Path | str = "<memory>") -> tuple[Joint
     if not isinstance(weights, Mapping) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
         raise CheckpointError(f"{name!r}: its policy weights are not a dict of tensors")
     try:
-        env = ITDTConfig.from_mapping(env_map)
+        if env is None:
+            env = ITDTConfig.from_mapping(env_map)
         policy = build_joint_policy(env, ModelConfig.from_mapping(model_map))
     except (ValueError, TypeError, KeyError) as error:
         raise CheckpointError(f"{name!r}: its config does not build a policy: {error}") from error
@@ -305,6 +331,32 @@ def policy_from_state(state: dict, path: Path | str = "<memory>") -> tuple[Joint
         raise CheckpointError(f"{name!r}: its weights do not match its model config "
                               f"{dict(model_map)}: {_shorten(error)}") from error
     return policy, env
+
+
+def load_policy_state(path: Path | str) -> dict:
+    """The loaded contents of a checkpoint, run directory or policy file (checked, not
+    built; :func:`policy_from_state` builds its policy).
+
+    Examples:
+        >>> load_policy_state("no/such/run")
+        Traceback (most recent call last):
+        ...
+        FileNotFoundError: no checkpoint at 'no/such/run'
+    """
+    path = _file_of(path)
+    return _check_format(safe_load(path), path, (CHECKPOINT_FORMAT, POLICY_FORMAT))
+
+
+def policy_configs(state: dict) -> tuple[dict, dict]:
+    """The env and model configs (as dicts) of a loaded checkpoint or policy file.
+
+    Examples:
+        >>> policy_configs({"format": POLICY_FORMAT, "env": {"num_uavs": 2},
+        ...                 "model": {"actor_cells": [8]}, "policy": {}})
+        ({'num_uavs': 2}, {'actor_cells': [8]})
+    """
+    env_map, model_map, _ = _policy_parts(state)
+    return dict(env_map), dict(model_map)
 
 
 def load_policy(path: Path | str) -> tuple[JointPolicy, ITDTConfig]:
@@ -332,6 +384,4 @@ def load_policy(path: Path | str) -> tuple[JointPolicy, ITDTConfig]:
         >>> env_config.num_sensors
         2
     """
-    path = _file_of(path)
-    state = _check_format(safe_load(path), path, (CHECKPOINT_FORMAT, POLICY_FORMAT))
-    return policy_from_state(state, path)
+    return policy_from_state(load_policy_state(path), _file_of(path))

@@ -10,6 +10,7 @@ import torch
 from itdt_rl.algorithms import AlgoConfig
 from itdt_rl.composition import TargetConfig
 from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED
 from itdt_rl.modules.builders import ModelConfig
 from itdt_rl.replay import ReplayConfig, replay_config
 from itdt_rl.utils.config import from_mapping, positive_ints, to_container
@@ -30,7 +31,17 @@ class TrainConfig:
         updates_per_iteration: gradient updates per iteration.
         eval_every: a deterministic evaluation every this many iterations (and at the end).
         eval_episodes: evaluation episodes (run in parallel, seeded by ``eval_seed``).
-        eval_seed: seed of the evaluation episodes.
+        eval_seed: seed of the evaluation episodes: the validation episodes (777 by
+            default), not the scoring episodes of ``python -m itdt_rl.evaluate`` (seed
+            12345), so that keeping the best policy never selects on what it is scored on.
+        deliver: the policy that the run saves (and ``evaluate policy=<run dir>`` scores):
+            ``"best"``, the evaluated policy with the highest validation return so far
+            (the final iterate included), or ``"last"``, the one at the end of the run.
+            ``"best"`` needs ``eval_seed`` other than the scoring seed.
+        init_from: a run directory, checkpoint or policy file whose weights start this
+            run (:func:`itdt_rl.training.warm_start.warm_start`): its actors (and their
+            target copies), and from a run directory or checkpoint its critics too. A
+            set-based policy may come from another N and R. ``None``: a fresh start.
         checkpoint_every: a checkpoint every this many iterations (and at the end).
         threads: torch intra-op threads.
         progress: show a tqdm progress bar.
@@ -50,6 +61,10 @@ class TrainConfig:
             when the config is read: a CUDA device needs ``torch.cuda.is_available()``.
 
     Examples:
+        >>> TrainConfig(deliver="best", eval_seed=12345)
+        Traceback (most recent call last):
+        ...
+        ValueError: train.deliver='best' selects on the evaluation episodes, and train.eval_seed=12345 is the scoring episodes' seed: that would inflate every score; use another train.eval_seed, or train.deliver=last
         >>> TrainConfig(num_envs=0)
         Traceback (most recent call last):
         ...
@@ -66,13 +81,15 @@ class TrainConfig:
     updates_per_iteration: int = 64
     eval_every: int = 10
     eval_episodes: int = 16
-    eval_seed: int = 12345
+    eval_seed: int = VALIDATION_SEED
     checkpoint_every: int = 25
     threads: int = 2
     progress: bool = True
     max_minutes: float | None = 27.0
     eval_policy: str = "target"
     device: str = "cpu"
+    deliver: str = "best"
+    init_from: str | None = None
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
@@ -85,6 +102,17 @@ class TrainConfig:
         if self.eval_policy not in ("target", "online"):
             raise ValueError(
                 f"train.eval_policy must be 'target' or 'online', got {self.eval_policy!r}")
+        if isinstance(self.eval_seed, bool) or not isinstance(self.eval_seed, int):
+            raise ValueError(f"train.eval_seed must be an integer, got {self.eval_seed!r}")
+        if self.deliver not in ("best", "last"):
+            raise ValueError(f"train.deliver must be 'best' or 'last', got {self.deliver!r}")
+        if self.deliver == "best" and self.eval_seed == SCORING_SEED:
+            raise ValueError(
+                f"train.deliver='best' selects on the evaluation episodes, and train.eval_seed="
+                f"{self.eval_seed} is the scoring episodes' seed: that would inflate every score; "
+                "use another train.eval_seed, or train.deliver=last")
+        if self.init_from is not None and (not isinstance(self.init_from, str) or not self.init_from):
+            raise ValueError(f"train.init_from must be a path or null, got {self.init_from!r}")
         if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:
             raise ValueError(
                 "train.updates_per_iteration must be a non-negative integer, got "

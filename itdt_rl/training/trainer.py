@@ -23,6 +23,7 @@ from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_di
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.logs import make_logger, truncate_scalars
+from itdt_rl.training.warm_start import warm_start
 
 logger = logging.getLogger(__name__)
 
@@ -104,9 +105,15 @@ class Trainer:
         self.replay = build_replay(run.replay, run.env, device=self.device)
         self.iteration, self.frames, self.elapsed = 0, 0, 0.0
         self.best_eval: float | None = None
+        self.best_iteration: int | None = None
+        self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         self.last_eval: dict[str, float] = {}
+        self.warm_started: dict[str, int] | None = None  # tensors loaded by train.init_from
         if resume:
             self._resume()
+        elif t.init_from is not None:
+            self.warm_started = warm_start(self.algo, t.init_from)
+            logger.info("warm start from %s: %s", t.init_from, self.warm_started)
         self.logger = make_logger(self.run_dir)
 
     # ------------------------------------------------------------------ checkpoints
@@ -125,6 +132,11 @@ class Trainer:
             self.elapsed = float(state["elapsed"])
             best = state["best_eval"]
             self.best_eval = None if best is None else float(best)
+            best_iteration = state.get("best_iteration")
+            self.best_iteration = None if best_iteration is None else int(best_iteration)
+            if self.run.train.deliver == "best" and self.best_iteration is not None:
+                self.best_policy = dict(state["policy"])  # the delivered policy is the best
+            self.warm_started = state.get("warm_start")
             self.last_eval = {str(k): float(v) for k, v in dict(state["last_eval"]).items()}
 
         # Everything is restored in memory before the run directory is touched (the CSV
@@ -148,9 +160,16 @@ class Trainer:
         truncate_scalars(self.run_dir, self.iteration)
         logger.info("resumed %s at iteration %d", self.run_dir, self.iteration)
 
-    def _delivered_state_dict(self) -> dict:
+    def _evaluated_state_dict(self) -> dict:
         with self.delivered_policy() as policy:
             return {k: v.detach().clone() for k, v in policy.state_dict().items()}
+
+    def _delivered_state_dict(self) -> dict:
+        """The weights the run saves: the best evaluated policy (``train.deliver=best``,
+        once one was evaluated) or the current one."""
+        if self.run.train.deliver == "best" and self.best_policy is not None:
+            return self.best_policy
+        return self._evaluated_state_dict()
 
     def save_checkpoint(self) -> Path:
         """Writes ``checkpoints/last.pt`` atomically and returns its path.
@@ -169,6 +188,8 @@ class Trainer:
             "frames": self.frames,
             "elapsed": self.elapsed,
             "best_eval": self.best_eval,
+            "best_iteration": self.best_iteration,
+            "warm_start": self.warm_started,
             "last_eval": self.last_eval,
             "policy": self._delivered_state_dict(),
             "loss": self.algo.loss.state_dict(),
@@ -231,7 +252,9 @@ class Trainer:
                 policy, self.run.env, episodes=t.eval_episodes, seed=t.eval_seed
             )
         if self.best_eval is None or metrics["return"] > self.best_eval:
-            self.best_eval = metrics["return"]
+            self.best_eval, self.best_iteration = metrics["return"], self.iteration
+            if t.deliver == "best":
+                self.best_policy = self._evaluated_state_dict()
         return {f"eval_{k}": v for k, v in metrics.items()}
 
     def train(self) -> dict:
@@ -308,6 +331,11 @@ class Trainer:
             "updates": self.algo.updater.num_updates,
             "wall_seconds": self.elapsed,
             "best_eval_return": self.best_eval,
+            "best_iteration": self.best_iteration,
+            "delivered": self.run.train.deliver,
+            "delivered_iteration": (self.best_iteration if self.run.train.deliver == "best"
+                                    else self.iteration),
+            "warm_start": self.warm_started,
             **self.last_eval,
         }
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -39,7 +39,7 @@ LEARN = {
     "replay": {"capacity": 100_000, "batch_size": 64},
     "train": {"num_envs": 10, "total_frames": 3000, "updates_per_iteration": 25,
               "eval_every": 1000, "eval_episodes": 16, "checkpoint_every": 1000, "threads": 1,
-              "progress": False},
+              "progress": False, "eval_seed": 12345, "deliver": "last"},  # evaluated once, at the end
 }
 
 

@@ -89,16 +89,22 @@ def test_cli_checkpoint_run_dir(trained_run: Path, tmp_path: Path) -> None:
     assert (summary["env"]["num_uavs"], summary["env"]["num_sensors"]) == (2, 3)
     assert len(_rows(run / "episodes.csv")) == 2
     assert (run / "trajectories.png").read_bytes()[:8] == PNG
-    bad = _run("itdt_rl.evaluate", f"policy={trained_run}", "env.num_sensors=40", cwd=tmp_path)
-    assert bad.returncode != 0 and "env.num_sensors=40 (checkpoint: 3)" in bad.stderr
+    # the default networks are set-based: another R is a zero-shot transfer, recorded
+    other = _run("itdt_rl.evaluate", f"policy={trained_run}", "env.num_sensors=5", "episodes=1",
+                 "plot_trajectories=false", "hydra.run.dir=transfer", cwd=tmp_path)
+    assert other.returncode == 0, other.stderr[-3000:]
+    summary = json.loads((tmp_path / "transfer" / "summary.json").read_text())
+    assert summary["transfer"] == {"num_sensors": [3, 5]} and summary["env"]["num_sensors"] == 5
 
 
 def test_checkpoint_file_and_env_values(trained_run: Path, tmp_path: Path) -> None:
     ckpt = trained_run / "checkpoints" / "last.pt"
     summary = evaluate(str(ckpt), {"episode_length": 5}, 1, 0, tmp_path, plot_trajectories=False)
     assert summary["env"]["num_sensors"] == 3 and summary["episodes"] == 1
-    with pytest.raises(ValueError, match=r"env\.num_uavs=5 \(checkpoint: 2\)"):
-        evaluate(str(ckpt), ITDTConfig(), 1, 0, tmp_path)
+    assert summary["transfer"] == {}  # episode_length equals the checkpoint's
+    moved = evaluate(str(ckpt), ITDTConfig(num_uavs=5, num_sensors=3, episode_length=5), 1, 0,
+                     tmp_path, plot_trajectories=False)
+    assert moved["transfer"] == {"num_uavs": [2, 5]}
 
 
 def test_errors_before_any_work(tmp_path: Path) -> None:

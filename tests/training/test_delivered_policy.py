@@ -17,7 +17,7 @@ TINY = {
     "algo": {"exploration": {"warmup_frames": 10}, "updater": {"policy_delay": 1}},
     "replay": {"capacity": 100, "batch_size": 8},
     "train": {"num_envs": 2, "total_frames": 30, "updates_per_iteration": 4,
-              "eval_episodes": 1, "progress": False, "threads": 1},
+              "eval_episodes": 1, "progress": False, "threads": 1, "deliver": "last"},
 }
 
 

@@ -1,0 +1,88 @@
+"""One policy at every scale: a trained set-based policy scored zero-shot, and after a
+short warm-started run, at each N and R of a grid, against that scale's references.
+
+For each (N, R): the random, greedy and per-slot optimum references and the policy's
+zero-shot score on the 16 scoring episodes (``python -m itdt_rl.evaluate``, seed 12345);
+with ``--minutes``, also a run of that many minutes warm-started from the policy
+(``train.init_from``, one core) and its score. Each result is cached as a JSON file under
+``--out`` (a rerun skips what exists) and the table is written to ``transfer.md`` and
+``transfer.json``.
+
+    python benchmarks/transfer.py docs/results/fig4a/runs/su_hatd3_seed0.policy.pt
+    python benchmarks/transfer.py <run dir> --uavs 3 5 10 --sensors 20 40 80 --minutes 5
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from learning import score
+
+REFERENCES = ("random", "greedy", "optimum")
+
+
+def _evaluate(policy: str, out: Path, n: int, r: int) -> dict:
+    if not (out / "summary.json").exists():
+        with out.with_suffix(".log").open("w") as log:
+            subprocess.run([sys.executable, "-m", "itdt_rl.evaluate", f"policy={policy}",
+                            "episodes=16", "seed=12345", "plot_trajectories=false",
+                            f"env.num_uavs={n}", f"env.num_sensors={r}", f"hydra.run.dir={out}"],
+                           check=True, stdout=log, stderr=subprocess.STDOUT)
+    return json.loads((out / "summary.json").read_text())
+
+
+def _warm_started(policy: str, out: Path, n: int, r: int, minutes: float, seed: int) -> str:
+    run_dir = out / f"warm_N{n}_R{r}_{minutes:g}min_seed{seed}"
+    if not (run_dir / "summary.json").exists():
+        with run_dir.with_suffix(".log").open("w") as log:
+            subprocess.run([sys.executable, "-m", "itdt_rl.train", f"train.init_from={policy}",
+                            f"env.num_uavs={n}", f"env.num_sensors={r}", f"seed={seed}",
+                            "train.threads=1", "train.progress=false",
+                            f"train.max_minutes={minutes}", f"hydra.run.dir={run_dir}"],
+                           check=True, stdout=log, stderr=subprocess.STDOUT)
+    return str(run_dir)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy", help="a run directory, checkpoint or policy file")
+    parser.add_argument("--uavs", type=int, nargs="+", default=[3, 5, 10])
+    parser.add_argument("--sensors", type=int, nargs="+", default=[20, 40, 80])
+    parser.add_argument("--minutes", type=float, default=None,
+                        help="also a warm-started run of this many minutes per scale")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/transfer"))
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for n in args.uavs:
+        for r in args.sensors:
+            refs = {name: _evaluate(name, args.out / f"ref_{name}_N{n}_R{r}", n, r)["utility_mean"]
+                    for name in REFERENCES}
+            zero = _evaluate(args.policy, args.out / f"zero_shot_N{n}_R{r}", n, r)["utility_mean"]
+            row = {"num_uavs": n, "num_sensors": r, **refs, "zero_shot": zero,
+                   "zero_shot_score": score(zero, refs), "greedy_score": score(refs["greedy"], refs)}
+            if args.minutes is not None:
+                run = _warm_started(args.policy, args.out, n, r, args.minutes, args.seed)
+                warm = _evaluate(run, args.out / f"warm_N{n}_R{r}_score", n, r)["utility_mean"]
+                row.update({"warm_minutes": args.minutes, "warm": warm, "warm_score": score(warm, refs)})
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    cols = ["num_uavs", "num_sensors", "random", "greedy", "optimum", "zero_shot",
+            "zero_shot_score", "greedy_score"] + (["warm", "warm_score"] if args.minutes else [])
+    lines = [f"policy {args.policy}; utility per slot on the 16 scoring episodes (seed 12345)", "",
+             "| " + " | ".join(cols) + " |", "| " + " | ".join("---" for _ in cols) + " |"]
+    for row in rows:
+        lines.append("| " + " | ".join(f"{row[c]:+.1f}" if isinstance(row[c], float) and "score" not in c
+                                       else (f"{row[c]:.2f}" if "score" in c else str(row[c]))
+                                       for c in cols) + " |")
+    (args.out / "transfer.md").write_text("\n".join(lines) + "\n")
+    (args.out / "transfer.json").write_text(json.dumps({"policy": args.policy, "rows": rows}, indent=1))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""Warm starts: a new run's networks from another run's weights (``train.init_from``).
+
+A run starts from the weights of a run directory, checkpoint or policy file:
+
+- the actors, from the source's delivered policy (what ``python -m itdt_rl.evaluate``
+  scores of it), online and target copies alike;
+- the critics (and their target copies), from a run directory or checkpoint only (a
+  policy file holds no critic);
+- nothing else: optimizers, replay, counters and RNG states start fresh.
+
+The default structured networks are set-based (one network per group over per-entity
+features), so the source may have been trained at another N and R: a policy trained at
+N=5, R=40 starts a run at N=10, R=80. A flat source fits only its own N and R; any
+mismatch of architecture is refused with the shapes that differ.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+from itdt_rl.training import checkpoint as ckpt
+
+#: The loss entries that hold the critics' weights.
+CRITIC_PREFIXES = ("qvalue_network_params.", "target_qvalue_network_params.")
+
+
+def _load(module: torch.nn.Module, weights: dict, what: str, source: str) -> None:
+    try:
+        module.load_state_dict(weights, strict=True)
+    except (RuntimeError, KeyError, ValueError) as error:
+        raise ValueError(f"train.init_from={source!r}: its {what} do not fit this run's "
+                         f"model: {ckpt._shorten(error)}") from error
+
+
+def warm_start(algo, source: str | Path) -> dict[str, int]:
+    """Loads ``source``'s actor (and, from a checkpoint, critic) weights into ``algo``.
+
+    Args:
+        algo: the :class:`~itdt_rl.algorithms.Algorithm` of the new run.
+        source: a run directory, a training checkpoint or a policy file.
+
+    Returns:
+        How many tensors were loaded: ``{"actors": n, "critics": m}``.
+
+    Raises:
+        FileNotFoundError: ``source`` names no checkpoint or policy file.
+        ValueError: its networks do not fit the new run's model.
+
+    Examples:
+        >>> import tempfile
+        >>> from itdt_rl.algorithms import AlgoConfig, build_algorithm
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules import ModelConfig
+        >>> model = ModelConfig([8], [8], sensor_actor_cells=[8])
+        >>> small = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2), model, AlgoConfig())
+        >>> path = Path(tempfile.mkdtemp()) / "policy.pt"
+        >>> torch.save({"format": ckpt.POLICY_FORMAT, "version": ckpt.VERSION,
+        ...             "env": {"num_uavs": 1, "num_sensors": 2}, "model": {
+        ...                 "actor_cells": [8], "critic_cells": [8], "sensor_actor_cells": [8]},
+        ...             "policy": small.policy.state_dict()}, path)
+        >>> big = build_algorithm(ITDTConfig(num_uavs=3, num_sensors=7), model, AlgoConfig())
+        >>> warm_start(big, path)  # a set-based policy: another N and R
+        {'actors': 21, 'critics': 0}
+    """
+    name = str(source)
+    path = Path(source).expanduser()
+    state = ckpt.load_policy_state(path)
+    policy = algo.policy
+    env_map, model_map = ckpt.policy_configs(state)
+    flat, here = ckpt.flat_parts(model_map), policy.uav_observation.config
+    there = (env_map.get("num_uavs"), env_map.get("num_sensors"))
+    if flat and there != (here.num_uavs, here.num_sensors):
+        raise ValueError(f"train.init_from={name!r}: its policy is flat ({', '.join(flat)}): "
+                         f"trained at N={there[0]}, R={there[1]}, it cannot start a run at "
+                         f"N={here.num_uavs}, R={here.num_sensors}")
+    weights = dict(state["policy"])
+    _load(policy, weights, "actor weights", name)
+    target = getattr(algo.loss, "target_actor_network_params", None)
+    if target is not None:  # a loss without target actors (SAC) has none of its keys
+        own = TensorDict.from_module(policy)
+        if set(target.keys(True, True)) == set(own.keys(True, True)):
+            with torch.no_grad():
+                target.update_(own.detach())
+    critics = 0
+    if state.get("format") == ckpt.CHECKPOINT_FORMAT:
+        saved = {k: v for k, v in state["loss"].items() if k.startswith(CRITIC_PREFIXES)}
+        current = algo.loss.state_dict()
+        wanted = {k for k in current if k.startswith(CRITIC_PREFIXES)}
+        if set(saved) != wanted:
+            missing, extra = sorted(wanted - set(saved))[:3], sorted(set(saved) - wanted)[:3]
+            raise ValueError(f"train.init_from={name!r}: its critics are not this run's "
+                             f"(missing {missing}, unexpected {extra}); export its policy "
+                             "(python -m itdt_rl.export) to start the actors alone")
+        _load(algo.loss, {**current, **saved}, "critic weights", name)
+        critics = len(saved)
+    return {"actors": len(weights), "critics": critics}
