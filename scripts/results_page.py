@@ -948,7 +948,7 @@ def build(results: Path) -> dict[str, str]:
         summary += fig4a_summary({"algos": {}, "comparisons": {}}, [])
     for name in ("fig4b", "fig4c", "fig6a", "fig6b", "fig6c"):
         refs = fig4a_refs if name == "fig4b" else load_records(results / name / "references")
-        runs = load_records(results / name / "runs")
+        runs = load_records(results / name / "runs") + load_records(results / name / "zero_shot")
         if name in SHARED_POINT:  # N=5, R=40 is Fig. 4a's point: its runs and references
             algos = {r["algo"] for r in runs}
             refs = refs + [at_point(r, SHARED_POINT[name]) for r in fig4a_refs]

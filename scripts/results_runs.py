@@ -24,6 +24,12 @@ Usage::
     python scripts/results_runs.py fig4a --at 23fa7f8 --algos hasac masac --seeds 0 1 2
     python scripts/results_runs.py fig6a --algos su_hatd3 --seeds 0 --tag _N3 -- env.num_uavs=3
     python scripts/results_runs.py fig6a --references random greedy optimum --tag _N3 -- env.num_uavs=3
+    python scripts/results_runs.py fig6a --zero-shot --algos su_hatd3 --seeds 0 1 2 --tag _N3 -- env.num_uavs=3
+
+With ``--zero-shot``, Fig. 4a's policy files (``--algos`` x ``--seeds``) are scored at the
+environment of the ``env.*`` overrides without training (``python -m itdt_rl.evaluate``'s
+zero-shot transfer of a set-based policy), one record each in
+``docs/results/<figure>/zero_shot/``, naming the source run's commit and budget.
 """
 from __future__ import annotations
 
@@ -44,6 +50,8 @@ FRAMES = 800_000
 
 #: Where the library that trains and scores lives (``--at``: a worktree of that commit).
 CODE = ROOT
+#: The library this process imports (its tree's): references of it are scored in-process.
+LIBRARY = ROOT
 
 
 def _run(args: list[str], log: Path) -> None:
@@ -137,13 +145,15 @@ def env_mapping(overrides: list[str]) -> dict:
 
 
 def reference_one(figure: str, policy: str, overrides: list[str], name: str, work: Path,
-                  out: Path) -> dict:
-    """Scores the reference ``policy`` on the 16 scoring episodes; its record, skipped if it exists."""
+                  out: Path, extra: dict | None = None) -> dict:
+    """Scores the reference ``policy`` on the 16 scoring episodes; its record (updated with
+    ``extra``), skipped if it exists."""
     record_path = out / f"{name}.json"
     if record_path.exists():
         return json.loads(record_path.read_text())
     run_dir = work / name
-    if CODE == ROOT:  # this library: in this process (a fresh one per reference costs more)
+    work.mkdir(parents=True, exist_ok=True)
+    if CODE == LIBRARY:  # this library: in this process (a fresh one per reference costs more)
         from itdt_rl.evaluate import evaluate
         scored = evaluate(policy, env_mapping(overrides), 16, 12345, run_dir,
                           plot_trajectories=False)
@@ -158,9 +168,30 @@ def reference_one(figure: str, policy: str, overrides: list[str], name: str, wor
         "env": scored["env"], "wall_seconds": round(scored["wall_time_s"], 1),
         "solver": scored.get("solver"),
         "score": {k: v for k, v in scored.items() if k.endswith(("_mean", "_std", "_ci95"))},
+        **({"transfer": scored["transfer"]} if scored.get("transfer") else {}),
+        **(extra or {}),
     }
     record_path.write_text(json.dumps(record, indent=1) + "\n")
     return record
+
+
+def zero_shot_one(figure: str, algo: str, seed: int, overrides: list[str], tag: str,
+                  work: Path) -> dict:
+    """Scores Fig. 4a's ``algo`` seed ``seed`` policy file zero-shot at the env of
+    ``overrides``; its record in ``docs/results/<figure>/zero_shot/``, with the source
+    run's learner (commit) and budget, so that the page names them."""
+    runs = ROOT / "docs" / "results" / "fig4a" / "runs"
+    source, policy = runs / f"{algo}_seed{seed}.json", runs / f"{algo}_seed{seed}.policy.pt"
+    if not source.is_file() or not policy.is_file():
+        raise SystemExit(f"no Fig. 4a policy {str(policy)!r} (and its record) to score zero-shot")
+    src = json.loads(source.read_text())
+    out = ROOT / "docs" / "results" / figure / "zero_shot"
+    out.mkdir(parents=True, exist_ok=True)
+    extra = {"algo": algo, "seed": seed, "overrides": [*overrides, "zero_shot_from=fig4a"],
+             "source": str(policy.relative_to(ROOT)), "scored_with": _commit(),
+             "commit": src["commit"], **{k: src[k] for k in ("frames", "updates", "wall_minutes")}}
+    return reference_one(figure, str(policy), overrides, f"{algo}_seed{seed}{tag}",
+                         work / "zero_shot", out, extra)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -176,6 +207,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--work", type=Path, default=ROOT / "outputs" / "results")
     parser.add_argument("--references", nargs="+", default=None, metavar="POLICY",
                         help="score these reference policies instead of training")
+    parser.add_argument("--zero-shot", action="store_true",
+                        help="score Fig. 4a's policy files of --algos and --seeds at the env "
+                             "overrides instead of training (no --at: this tree's evaluate)")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     argv = list(sys.argv[1:] if argv is None else argv)
     # what follows "--" is overrides (argparse alone cannot take them after options)
@@ -183,6 +217,17 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv[:cut])
     args.overrides += argv[cut + 1:]
     global CODE
+    if args.zero_shot:
+        bad = [o for o in args.overrides if not o.startswith("env.")]
+        if bad or args.at is not None:
+            parser.error(f"--zero-shot takes env.* overrides only and no --at, got {bad}")
+        for seed in args.seeds:
+            for algo in args.algos:
+                record = zero_shot_one(args.figure, algo, seed, args.overrides, args.tag,
+                                       args.work / args.figure)
+                print(f"{record['name']} zero-shot: {record['score']['utility_mean']:+.1f} "
+                      "per slot", flush=True)
+        return
     if args.at is not None:
         CODE = checkout(args.at, args.work)
     if args.references:

@@ -34,12 +34,27 @@ print(max(means, key=means.get) if means else "matd3")
 EOF
 }
 
+# zero_shot FIGURE TAG OVERRIDES...: Fig. 4a's SU-HATD3 policies (the seeds whose policy
+# files exist) scored at one grid point without training, with this tree's evaluate.
+zero_shot() {
+  local figure=$1 tag=$2; shift 2
+  local seeds=()
+  for s in 0 1 2 3 4; do
+    [ -f "docs/results/fig4a/runs/su_hatd3_seed$s.policy.pt" ] && seeds+=("$s")
+  done
+  [ ${#seeds[@]} -eq 0 ] && return 0
+  "$PYTHON" scripts/results_runs.py "$figure" --zero-shot --algos su_hatd3 --seeds "${seeds[@]}" \
+    --tag "$tag" -- "$@"
+}
+
 # point FIGURE TAG OVERRIDES...: SU-HATD3 and the best simultaneous algorithm at one grid
-# point under the default makespan; SU-HATD3 and the references under both readings of eq. 12.
+# point under the default makespan; SU-HATD3 and the references under both readings of eq. 12;
+# Fig. 4a's SU-HATD3 zero-shot beside them.
 point() {
   local figure=$1 tag=$2; shift 2
   "${RUNS[@]}" "$figure" --references "${REFS[@]}" --tag "$tag" -- "$@"
   "${RUNS[@]}" "$figure" --references "${REFS[@]}" --tag "${tag}_per_task" -- "$@" env.delay=per_task
+  zero_shot "$figure" "$tag" "$@"
   "${RUNS[@]}" "$figure" --algos su_hatd3 "$(best_simultaneous)" --seeds $SEEDS --jobs "$JOBS" \
     --tag "$tag" -- "$@"
   "${RUNS[@]}" "$figure" --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag "${tag}_per_task" \

@@ -200,3 +200,32 @@ def test_figures_are_drawn_from_the_records_and_shown_on_the_page(tmp_path):
     doc.write_text("<!-- results:fig4a_figure -->\n<!-- /results:fig4a_figure -->\n")
     page.main(["--results", str(results), "--page", str(doc)])
     assert "![fig4a](results/fig4a/fig4a.png)" in doc.read_text()
+
+
+def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
+        tmp_path, monkeypatch):
+    from itdt_rl.export import export_policy
+    from itdt_rl.training.config import RunConfig
+    from itdt_rl.training.trainer import Trainer
+    runs_mod = load("results_runs")
+    run = RunConfig.from_mapping({
+        "env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 3},
+        "model": {"actor_cells": [8], "sensor_actor_cells": [8], "critic_cells": [8]},
+        "replay": {"capacity": 100, "batch_size": 4},
+        "train": {"num_envs": 2, "total_frames": 6, "updates_per_iteration": 0,
+                  "eval_episodes": 1, "progress": False}})
+    Trainer(run, tmp_path / "run").train()
+    fig4a = tmp_path / "docs" / "results" / "fig4a" / "runs"
+    fig4a.mkdir(parents=True)
+    export_policy(tmp_path / "run", fig4a / "su_hatd3_seed0.policy.pt")
+    (fig4a / "su_hatd3_seed0.json").write_text(json.dumps(record("su_hatd3", 0, 1.0)))
+    monkeypatch.setattr(runs_mod, "ROOT", tmp_path)
+    runs_mod.main(["fig6a", "--zero-shot", "--seeds", "0", "--tag", "_N3", "--work",
+                   str(tmp_path / "work"), "--", "env.num_uavs=3"])
+    rec = json.loads((tmp_path / "docs/results/fig6a/zero_shot/su_hatd3_seed0_N3.json").read_text())
+    assert rec["env"]["num_uavs"] == 3 and rec["transfer"] == {"num_uavs": [2, 3]}
+    assert rec["commit"] == "abcdef0123456789" and rec["frames"] == 800000  # the source's
+    g = page.grid([rec], [], page.point_label)
+    assert page.columns_of(g)[0] == [("su_hatd3", ("zero_shot_from=fig4a",), "makespan")]
+    with pytest.raises(SystemExit):  # no such policy file
+        runs_mod.main(["fig6a", "--zero-shot", "--seeds", "1", "--", "env.num_uavs=3"])
