@@ -1,9 +1,9 @@
 # The run config of `python -m itdt_rl.train`: one group per part of the library.
 defaults:
   - env: itdt            # itdt_rl/envs        (ITDTConfig)
-  - algo: su_hatd3       # itdt_rl/algorithms  (objective + updater + exploration)
-  - model: default       # itdt_rl/modules     (actor and critic networks)
-  - replay: default      # itdt_rl/replay
+  - algo: su_hatd3       # itdt_rl/assembly    (objective + updater + exploration)
+  - model: default       # itdt_rl/modules     (ModelConfig: actor and critic networks)
+  - replay: default      # itdt_rl/replay      (ReplayConfig)
   - train: default       # itdt_rl/training
   - _self_
 

@@ -6,5 +6,3 @@ defaults:
   - _self_
 
 name: su_hatd3
-updater:
-  policy_delay: 2

@@ -10,7 +10,7 @@ algo:
   exploration:
     annealing_frames: ${train.total_frames}   # the noise decays over the whole budget
 train:
-  max_minutes: null        # the budget is total_frames, not the default 25 minutes
+  max_minutes: null        # the budget is total_frames, not the default wall-clock budget
   total_frames: 100000     # the budget per run (small default): scale with train.total_frames=...
   eval_every: 2            # iterations (one iteration = num_envs x episode_length frames)
   threads: 1               # one core per job: run n_jobs = cores jobs in parallel

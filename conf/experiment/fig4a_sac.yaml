@@ -8,7 +8,7 @@ env:
   num_uavs: 5
   num_sensors: 40
 train:
-  max_minutes: null        # the budget is total_frames, not the default 25 minutes
+  max_minutes: null        # the budget is total_frames, not the default wall-clock budget
   total_frames: 100000     # fig4a's budget per run
   eval_every: 2
   threads: 1

@@ -10,7 +10,7 @@ algo:
   exploration:
     annealing_frames: ${train.total_frames}
 train:
-  max_minutes: null        # the budget is total_frames, not the default 25 minutes
+  max_minutes: null        # the budget is total_frames, not the default wall-clock budget
   total_frames: 100000
   eval_every: 2
   threads: 1

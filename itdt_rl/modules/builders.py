@@ -8,14 +8,21 @@ from typing import Any
 import torch
 from torch import nn
 
-from itdt_rl.composition import PARTS, TargetConfig, build_part, is_target, target_config
+from itdt_rl.config import (
+    PARTS,
+    TargetConfig,
+    build_part,
+    is_target,
+    signature_defaults,
+    target_config,
+)
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.modules.actors import ACTIVATIONS, make_group_actor
 from itdt_rl.modules.critics import make_twin_critics
 from itdt_rl.modules.entities import SENSOR_OWN, UAV_OWN
 from itdt_rl.modules.policy import JointPolicy
-from itdt_rl.modules.pooled_critic import make_pooled_critic
+from itdt_rl.modules.pooled_critic import PooledCritic, make_pooled_critic
 from itdt_rl.modules.set_actors import PerSensorStepActor, PerUAVScoreActor
 from itdt_rl.utils.config import from_mapping
 
@@ -23,6 +30,11 @@ from itdt_rl.utils.config import from_mapping
 SENSOR_ACTORS = ("per_uav", "mlp")
 UAV_ACTORS = ("per_sensor", "mlp")
 CRITICS = ("pooled", "mlp")
+
+
+def _pooled(name: str) -> Any:
+    """A default of the pooled critic, read from its signature (its one source)."""
+    return signature_defaults(PooledCritic, 2)[name]
 
 
 @dataclass
@@ -48,7 +60,7 @@ class ModelConfig:
 
             Each of ``sensor_actor``, ``uav_actor`` and ``critic`` may instead name any
             class or factory by ``_target_`` with its arguments (see
-            :mod:`itdt_rl.composition`): an actor body ``factory(env_config, group,
+            :mod:`itdt_rl.config.parts`): an actor body ``factory(env_config, group,
             **args)`` mapping ``[*B, n_agents, obs]`` to ``[*B, n_agents, action]`` (the
             group's head is added), a critic ``factory(env_config, **args)`` returning a
             TensorDictModule that writes ``"state_action_value"`` (``[*B, 1]``, or one
@@ -79,7 +91,7 @@ class ModelConfig:
     """
 
     actor_cells: list[int] = field(default_factory=lambda: [64])
-    critic_cells: list[int] = field(default_factory=lambda: [64, 64])
+    critic_cells: list[int] = field(default_factory=lambda: _pooled("head_cells"))
     sensor_actor_cells: list[int] = field(default_factory=lambda: [32])
     activation: str = "relu"
     share_params: bool = True
@@ -88,8 +100,8 @@ class ModelConfig:
     sensor_actor: str = "per_uav"
     uav_actor: str = "per_sensor"
     critic: str = "pooled"
-    pair_cells: list[int] = field(default_factory=lambda: [64])
-    offloading_temperature: float = 1.0
+    pair_cells: list[int] = field(default_factory=lambda: _pooled("pair_cells"))
+    offloading_temperature: float = field(default_factory=lambda: _pooled("temperature"))
     distance_prior: float = 20.0
     centroid_prior: float = 5.0
 

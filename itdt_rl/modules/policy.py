@@ -156,21 +156,23 @@ class ExplorationPolicy(TensorDictModuleBase):
         self,
         policy: JointPolicy,
         *,
-        sigma_init: float = 0.5,
+        sigma_init: float = 0.3,
         sigma_end: float = 0.05,
-        annealing_frames: int = 1_000_000,
-        warmup_frames: int = 0,
+        annealing_frames: int = 500_000,
+        warmup_frames: int = 20_000,
     ) -> None:
         super().__init__()
-        if not 0 <= sigma_end <= sigma_init:
+        for name, value in (("sigma_init", sigma_init), ("sigma_end", sigma_end)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise ValueError(f"{name} must be non-negative, got {value!r}")
+        if sigma_end > sigma_init:
             raise ValueError(
-                f"need 0 <= sigma_end <= sigma_init, got sigma_init={sigma_init!r}, "
-                f"sigma_end={sigma_end!r}"
-            )
-        if annealing_frames <= 0:
-            raise ValueError(f"annealing_frames must be positive, got {annealing_frames!r}")
-        if warmup_frames < 0:
-            raise ValueError(f"warmup_frames must be non-negative, got {warmup_frames!r}")
+                f"sigma_end must not exceed sigma_init, got {sigma_end!r} > {sigma_init!r}")
+        for name, value, least in (("annealing_frames", annealing_frames, 1),
+                                   ("warmup_frames", warmup_frames, 0)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                what = "a positive" if least else "a non-negative"
+                raise ValueError(f"{name} must be {what} integer, got {value!r}")
         self.policy = policy
         self.sigma_init, self.sigma_end = float(sigma_init), float(sigma_end)
         self.annealing_frames, self.warmup_frames = int(annealing_frames), int(warmup_frames)

@@ -94,10 +94,10 @@ class PooledCritic(nn.Module):
         self,
         num_uavs: int,
         uav_features: int,
-        pair_cells: Sequence[int] = (128,),
-        head_cells: Sequence[int] = (128, 128),
+        pair_cells: Sequence[int] = (64,),
+        head_cells: Sequence[int] = (64, 64),
         activation_class: type[nn.Module] = nn.ReLU,
-        temperature: float = 0.1,
+        temperature: float = 1.0,
         speed_range: tuple[float, float] = (0.07, 0.15),
     ) -> None:
         super().__init__()
@@ -217,16 +217,11 @@ class PooledCritic(nn.Module):
         return pooled / (sensor_action.shape[-2] / self.num_uavs)
 
 
-def make_pooled_critic(
-    config: ITDTConfig,
-    *,
-    pair_cells: Sequence[int] = (128,),
-    head_cells: Sequence[int] = (128, 128),
-    activation_class: type[nn.Module] = nn.ReLU,
-    temperature: float = 0.1,
-) -> TensorDictModule:
+def make_pooled_critic(config: ITDTConfig, **kwargs) -> TensorDictModule:
     """A :class:`PooledCritic` for ``config``, writing ``"state_action_value"`` and
-    ``"reward_prediction"``, ``[*, N]`` each.
+    ``"reward_prediction"``, ``[*, N]`` each; ``kwargs`` are the critic's
+    (``pair_cells``, ``head_cells``, ``activation_class``, ``temperature``), its defaults
+    those of :class:`PooledCritic`.
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -238,8 +233,7 @@ def make_pooled_critic(
     uav_features = (config.sensor_obs_dim - SENSOR_OWN) // config.num_uavs
     speed = tuple(v * config.slot_length / config.area_size for v in config.uav_speed)
     return TensorDictModule(
-        PooledCritic(config.num_uavs, uav_features, pair_cells, head_cells, activation_class,
-                     temperature, speed),
+        PooledCritic(config.num_uavs, uav_features, speed_range=speed, **kwargs),
         in_keys=list(POOLED_CRITIC_IN_KEYS),
         out_keys=["state_action_value", "reward_prediction"],
     )

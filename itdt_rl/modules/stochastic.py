@@ -230,7 +230,7 @@ class SamplingPolicy(TensorDictModuleBase):
         False
     """
 
-    def __init__(self, policy: StochasticJointPolicy, *, warmup_frames: int = 0) -> None:
+    def __init__(self, policy: StochasticJointPolicy, *, warmup_frames: int = 20_000) -> None:
         super().__init__()
         if not isinstance(policy, StochasticJointPolicy):
             raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)

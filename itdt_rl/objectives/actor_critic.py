@@ -20,13 +20,11 @@ import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
-from torchrl.objectives import LossModule
-from torchrl.objectives.utils import _vmap_func
-
 from itdt_rl.modules.policy import JointPolicy
+from itdt_rl.objectives.central import CentralCriticsLoss
 
 
-class MultiGroupActorCriticLoss(LossModule):
+class MultiGroupActorCriticLoss(CentralCriticsLoss):
     """Centralized critics and a joint policy of several groups (TD3 or DDPG style).
 
     Critic term (:meth:`value_loss`): the next joint action comes from the target actors
@@ -65,8 +63,9 @@ class MultiGroupActorCriticLoss(LossModule):
         num_qvalue_nets: 2 for TD3's twin critics, 1 for DDPG.
         policy_noise: std of the target policy smoothing noise (0 disables it).
         noise_clip: the smoothing noise is clipped to +-noise_clip.
-        gamma: discount factor.
-        reward_scale: constant factor on the reward (the utility is in the hundreds).
+        gamma, reward_scale: see :class:`~itdt_rl.objectives.central.CentralCriticsLoss`.
+
+    Its defaults are TD3's (:class:`MultiGroupTD3Loss` is this loss by its name).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -124,43 +123,18 @@ class MultiGroupActorCriticLoss(LossModule):
         num_qvalue_nets: int = 2,
         policy_noise: float = 0.2,
         noise_clip: float = 0.5,
-        gamma: float = 0.99,
-        reward_scale: float = 1.0,
+        **kwargs,
     ) -> None:
-        super().__init__()
-        if not isinstance(num_qvalue_nets, int) or num_qvalue_nets < 1:
-            raise ValueError(f"num_qvalue_nets must be a positive integer, got {num_qvalue_nets!r}")
-        critics = list(qvalue_network) if isinstance(qvalue_network, (list, tuple)) else None
-        if critics is not None and len(critics) != num_qvalue_nets:
-            raise ValueError(
-                f"got {len(critics)} critics for num_qvalue_nets={num_qvalue_nets}"
-            )
-        if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {gamma!r}")
+        super().__init__(**kwargs)
         if policy_noise < 0 or noise_clip < 0:
             raise ValueError(
                 f"policy_noise and noise_clip must be non-negative, got {policy_noise!r}, "
                 f"{noise_clip!r}"
             )
-        if not reward_scale > 0:
-            raise ValueError(f"reward_scale must be positive, got {reward_scale!r}")
         self.convert_to_functional(actor_network, "actor_network", create_target_params=True)
-        if critics is not None and len(critics) == 1:
-            # TensorDict.from_modules cannot stack a single module into a leaf parameter;
-            # expanding one module resamples it in its own init range, as TorchRL does.
-            critics = critics[0]
-        self.convert_to_functional(
-            critics if critics is not None else qvalue_network,
-            "qvalue_network",
-            num_qvalue_nets,
-            create_target_params=True,
-        )
-        self.num_qvalue_nets = num_qvalue_nets
+        self._functional_critics(qvalue_network, num_qvalue_nets)
         self.policy_noise = float(policy_noise)
         self.noise_clip = float(noise_clip)
-        self.gamma = float(gamma)
-        self.reward_scale = float(reward_scale)
-        self._vmap_qvalue = _vmap_func(self.qvalue_network, randomness="different")
 
     # ------------------------------------------------------------------ helpers
     def _forward_value_estimator_keys(self, **kwargs) -> None:
@@ -176,29 +150,6 @@ class MultiGroupActorCriticLoss(LossModule):
             -self.noise_clip, self.noise_clip
         )
         return (action + noise).clamp(-1.0, 1.0)
-
-    def _critics(self, tensordict: TensorDictBase, params: TensorDictBase) -> TensorDictBase:
-        """Every critic's outputs, ``[num_qvalue_nets, *batch]``."""
-        td = tensordict.select(*self.qvalue_network.in_keys).expand(
-            self.num_qvalue_nets, *tensordict.batch_size
-        )
-        return self._vmap_qvalue(td, params)
-
-    @property
-    def _splits_reward(self) -> bool:
-        return self.tensor_keys.reward_prediction in self.qvalue_network.out_keys
-
-    @staticmethod
-    def _match_heads(value: torch.Tensor, width: int) -> torch.Tensor:
-        """The critics' heads ``[..., K]`` as ``width`` values: themselves, or their sum
-        when the reward is one shared scalar (``width == 1``)."""
-        if value.shape[-1] == width:
-            return value
-        if width == 1:
-            return value.sum(-1, keepdim=True)
-        raise ValueError(
-            f"a critic with {value.shape[-1]} heads cannot learn a reward of {width} terms"
-        )
 
     # ------------------------------------------------------------------ terms
     def value_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
@@ -219,28 +170,6 @@ class MultiGroupActorCriticLoss(LossModule):
             scaled = self.reward_scale * reward
             target = scaled + self.gamma * (~terminated) * next_value
         return self._regression(tensordict, scaled, target)
-
-    @staticmethod
-    def _lowest_total(values: torch.Tensor) -> torch.Tensor:
-        """The heads ``[*batch, K]`` of the critic whose total is lowest (TD3's min; per
-        head when K is 1), from every critic's ``[num_qvalue_nets, *batch, K]``."""
-        lowest = values.sum(-1, keepdim=True).argmin(0, keepdim=True)
-        return values.gather(0, lowest.expand(1, *values.shape[1:]))[0]
-
-    def _regression(
-        self, tensordict: TensorDictBase, scaled: torch.Tensor, target: torch.Tensor
-    ) -> tuple[torch.Tensor, dict]:
-        """Every critic regressed on ``target`` (its reward head, if any, on ``scaled``)."""
-        heads = target.shape[-1]
-        out = self._critics(tensordict, self.qvalue_network_params)
-        pred = self._match_heads(out.get(self.tensor_keys.state_action_value), heads)
-        if self._splits_reward:  # the reward head on the reward, the rest on gamma Q'
-            reward_pred = self._match_heads(out.get(self.tensor_keys.reward_prediction), heads)
-            error = (reward_pred - scaled).square() + (pred - reward_pred - target + scaled).square()
-        else:
-            error = (pred - target).square()
-        loss = error.sum(-1).mean(-1).sum(0)
-        return loss, {"pred_value": pred.detach().sum(-1), "target_value": target.sum(-1)}
 
     def actor_loss(
         self,
@@ -290,9 +219,8 @@ class MultiGroupActorCriticLoss(LossModule):
 
 
 class MultiGroupTD3Loss(MultiGroupActorCriticLoss):
-    """TD3 over the joint policy: twin critics, target policy smoothing (0.2, clip 0.5).
-
-    See :class:`MultiGroupActorCriticLoss` for the arguments.
+    """TD3 over the joint policy: twin critics, target policy smoothing (0.2, clip 0.5):
+    :class:`MultiGroupActorCriticLoss` at its defaults, which are TD3's.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig
@@ -303,11 +231,6 @@ class MultiGroupTD3Loss(MultiGroupActorCriticLoss):
         (2, 0.2, 0.5)
     """
 
-    def __init__(self, actor_network, qvalue_network, **kwargs) -> None:
-        kwargs.setdefault("num_qvalue_nets", 2)
-        kwargs.setdefault("policy_noise", 0.2)
-        kwargs.setdefault("noise_clip", 0.5)
-        super().__init__(actor_network, qvalue_network, **kwargs)
 
 
 class MultiGroupDDPGLoss(MultiGroupActorCriticLoss):
@@ -324,11 +247,10 @@ class MultiGroupDDPGLoss(MultiGroupActorCriticLoss):
         (1, 0.0)
     """
 
-    def __init__(self, actor_network, qvalue_network, **kwargs) -> None:
-        kwargs.setdefault("num_qvalue_nets", 1)
-        kwargs.setdefault("policy_noise", 0.0)
-        kwargs.setdefault("noise_clip", 0.0)
-        super().__init__(actor_network, qvalue_network, **kwargs)
+    def __init__(self, actor_network, qvalue_network, *, num_qvalue_nets: int = 1,
+                 policy_noise: float = 0.0, noise_clip: float = 0.0, **kwargs) -> None:
+        super().__init__(actor_network, qvalue_network, num_qvalue_nets=num_qvalue_nets,
+                         policy_noise=policy_noise, noise_clip=noise_clip, **kwargs)
 
 
 LOSSES: dict[str, type[MultiGroupActorCriticLoss]] = {

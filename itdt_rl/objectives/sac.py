@@ -23,15 +23,14 @@ from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.objectives import LossModule
-from torchrl.objectives.utils import _vmap_func
 
 from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.stochastic import StochasticJointPolicy, make_stochastic_policy
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
+from itdt_rl.objectives.central import CentralCriticsLoss
 
 
-class MultiGroupSACLoss(LossModule):
+class MultiGroupSACLoss(CentralCriticsLoss):
     """Soft actor-critic over the joint policy: stochastic actors, twin critics, one
     entropy temperature ``alpha_g = exp(log_alpha_g)`` per group.
 
@@ -65,8 +64,7 @@ class MultiGroupSACLoss(LossModule):
 
     Keyword Args:
         num_qvalue_nets: critics (``None``: the list's length; 1 for one module).
-        gamma: discount factor.
-        reward_scale: constant factor on the reward.
+        gamma, reward_scale: see :class:`~itdt_rl.objectives.central.CentralCriticsLoss`.
         alpha_init: every group's initial temperature.
         alpha_lr: the learning rate the updaters give the temperatures' optimizer.
         sensor_entropy_fraction: the sensors' target entropy per sensor, in units of log N.
@@ -115,52 +113,31 @@ class MultiGroupSACLoss(LossModule):
     target_actor_network_params: TensorDictParams
     target_qvalue_network_params: TensorDictParams
 
-    # the critic helpers of the TD3 loss, shared as plain functions
-    _critics = MultiGroupActorCriticLoss._critics
-    _match_heads = staticmethod(MultiGroupActorCriticLoss._match_heads)
-    _splits_reward = MultiGroupActorCriticLoss._splits_reward
-    _lowest_total = staticmethod(MultiGroupActorCriticLoss._lowest_total)
-    _regression = MultiGroupActorCriticLoss._regression
-
     def __init__(
         self,
         actor_network: JointPolicy,
         qvalue_network: TensorDictModule | list[TensorDictModule],
         *,
         num_qvalue_nets: int | None = None,
-        gamma: float = 0.99,
-        reward_scale: float = 1.0,
-        alpha_init: float = 1.0,
+        alpha_init: float = 0.02,
         alpha_lr: float = 3e-4,
         sensor_entropy_fraction: float = 0.5,
         uav_entropy_per_dim: float = -1.0,
         gumbel_temperature: float = 1.0,
-        log_std_init: float = 0.0,
+        log_std_init: float = -0.5,
+        **kwargs,
     ) -> None:
-        super().__init__()
-        critics = list(qvalue_network) if isinstance(qvalue_network, (list, tuple)) else None
-        n = num_qvalue_nets if num_qvalue_nets is not None else len(critics or [None])
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ValueError(f"num_qvalue_nets must be a positive integer, got {n!r}")
-        if critics is not None and len(critics) != n:
-            raise ValueError(f"got {len(critics)} critics for num_qvalue_nets={n}")
-        for name, value, ok in (("gamma", gamma, 0 <= gamma <= 1),
-                                ("reward_scale", reward_scale, reward_scale > 0),
-                                ("alpha_init", alpha_init, alpha_init > 0),
-                                ("alpha_lr", alpha_lr, alpha_lr > 0)):
-            if not ok:
-                raise ValueError(f"{name} is out of range, got {value!r}")
+        super().__init__(**kwargs)
+        for name, value in (("alpha_init", alpha_init), ("alpha_lr", alpha_lr)):
+            if not value > 0:
+                raise ValueError(f"{name} must be positive, got {value!r}")
         if not isinstance(actor_network, StochasticJointPolicy):
             actor_network = make_stochastic_policy(
                 actor_network, gumbel_temperature=gumbel_temperature, log_std_init=log_std_init
             )
         self.convert_to_functional(actor_network, "actor_network")
-        if critics is not None and len(critics) == 1:
-            critics = critics[0]  # as the TD3 loss: one module is expanded (resampled)
-        self.convert_to_functional(critics if critics is not None else qvalue_network,
-                                   "qvalue_network", n, create_target_params=True)
-        self.num_qvalue_nets = n
-        self.gamma, self.reward_scale, self.alpha_lr = float(gamma), float(reward_scale), alpha_lr
+        self._functional_critics(qvalue_network, num_qvalue_nets)
+        self.alpha_lr = alpha_lr
         self.log_alpha = nn.ParameterDict(
             {g: nn.Parameter(torch.tensor(math.log(alpha_init))) for g in GROUPS}
         )
@@ -171,7 +148,6 @@ class MultiGroupSACLoss(LossModule):
             "uav": float(uav_entropy_per_dim) * n_uavs * config.uav_action_dim,
         }
         self.num_uavs = n_uavs
-        self._vmap_qvalue = _vmap_func(self.qvalue_network, randomness="different")
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass  # the soft TD(0) target is computed in value_loss

@@ -2,7 +2,7 @@
 
 The replay part of a run is :class:`ReplayConfig` (the library's buffer) or any factory
 named by ``_target_``, called as ``factory(env_config, **args)`` and returning a TorchRL
-``ReplayBuffer`` with a batch size (see :mod:`itdt_rl.composition`): read a ``replay``
+``ReplayBuffer`` with a batch size (see :mod:`itdt_rl.config.parts`): read a ``replay``
 config with :func:`replay_config` and build it with :func:`build_replay`.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torchrl.data import ReplayBuffer
 
-from itdt_rl.composition import PARTS, TargetConfig, build_part, is_target, target_config
+from itdt_rl.config import PARTS, TargetConfig, build_part, is_target, target_config
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.replay.buffer import (
     RebuildObservations,
@@ -25,8 +25,8 @@ from itdt_rl.replay.buffer import (
 from itdt_rl.utils.config import to_container
 
 
-def compact_replay(env_config: ITDTConfig, *, capacity: int = 1_000_000,
-                   batch_size: int = 256) -> ReplayBuffer:
+def compact_replay(env_config: ITDTConfig, *, capacity: int = ReplayConfig.capacity,
+                   batch_size: int = ReplayConfig.batch_size) -> ReplayBuffer:
     """The library's buffer as a replay factory: ``factory(env_config, **args)``.
 
     Examples:

@@ -7,8 +7,8 @@ from typing import Any
 
 import torch
 
-from itdt_rl.algorithms import AlgoConfig
-from itdt_rl.composition import TargetConfig
+from itdt_rl.assembly import AlgoConfig
+from itdt_rl.config import TargetConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.builders import ModelConfig
 from itdt_rl.replay import ReplayConfig, replay_config

@@ -16,7 +16,7 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
-from itdt_rl.algorithms import build_algorithm
+from itdt_rl.assembly import build_algorithm
 from itdt_rl.envs import ITDTEnv
 from itdt_rl.metrics import evaluate_policy, rollout_metrics
 from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
@@ -185,7 +185,7 @@ class Trainer:
     # ------------------------------------------------------------------ loop
     def _update(self) -> dict[str, float]:
         t = self.run.train
-        if self.frames < self.run.algo.exploration.warmup_frames or t.updates_per_iteration == 0:
+        if self.frames < self.algo.exploration.warmup_frames or t.updates_per_iteration == 0:
             return {}
         sums: dict[str, list[float]] = {}
         for _ in range(t.updates_per_iteration):

@@ -34,7 +34,9 @@ class ActorCriticUpdater(abc.ABC):
 
     Keyword Args:
         actor_lr: learning rate of every actor's Adam optimizer (one per group).
-        sensor_actor_lr: the sensor group's own rate (``None``: ``actor_lr``).
+        sensor_actor_lr: the sensor group's own rate (``None``: ``actor_lr``); 3x the
+            actors' rate by default: the offloading must move away from the distance
+            prior faster than the flight and steps change (docs/learning.md).
         critic_lr: learning rate of the critics' Adam optimizer.
         policy_delay: an actor round every ``policy_delay`` critic updates.
         tau: the soft target update rate (TorchRL's :class:`~torchrl.objectives.SoftUpdate`).
@@ -59,7 +61,7 @@ class ActorCriticUpdater(abc.ABC):
         loss: MultiGroupActorCriticLoss,
         *,
         actor_lr: float = 1e-4,
-        sensor_actor_lr: float | None = None,
+        sensor_actor_lr: float | None = 3e-4,
         critic_lr: float = 1e-3,
         policy_delay: int = 2,
         tau: float = 0.005,
@@ -76,10 +78,12 @@ class ActorCriticUpdater(abc.ABC):
                             ("sensor_actor_lr", lrs["sensor"])):
             if not value > 0:
                 raise ValueError(f"{name} must be positive, got {value!r}")
-        if not isinstance(policy_delay, int) or policy_delay < 1:
+        if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be a positive integer, got {policy_delay!r}")
         if not 0 < tau <= 1:
             raise ValueError(f"tau must be in (0, 1], got {tau!r}")
+        if not isinstance(shuffle, bool):  # "no" would be truthy: shuffled rounds
+            raise ValueError(f"shuffle must be a boolean, got {shuffle!r}")
         if teammates not in ("policy", "buffer"):
             raise ValueError(f"teammates must be 'policy' or 'buffer', got {teammates!r}")
         # clip_grad_norm_ with a negative norm flips the gradients' sign (ascent): refuse it

@@ -28,9 +28,8 @@ class SimultaneousUpdater(ActorCriticUpdater):
         True
     """
 
-    def __init__(self, loss, **kwargs) -> None:
-        kwargs.setdefault("teammates", "buffer")
-        super().__init__(loss, **kwargs)
+    def __init__(self, loss, *, teammates: str = "buffer", **kwargs) -> None:
+        super().__init__(loss, teammates=teammates, **kwargs)
 
     def update_actors(self, batch: TensorDictBase) -> float:
         units = self.round_units()

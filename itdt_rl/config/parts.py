@@ -1,4 +1,4 @@
-"""Parts named in config by Hydra's ``_target_``: the library's or the user's own.
+"""Parts named in config by Hydra's ``_target_`` (or a short alias): the library's or a user's.
 
 Every part of an algorithm (the objective, the critics, the actors, the updater, the
 exploration and the replay buffer) can be named in its yaml by a ``_target_``, the dotted
@@ -12,7 +12,12 @@ arguments beside it::
       warmup_frames: 160
 
 Each kind of part has one factory signature (:data:`PARTS`): the library passes the
-leading arguments positionally and the yaml's keys as keyword arguments.
+leading arguments positionally and the yaml's keys as keyword arguments. The library's
+own parts are named the same way; their short names (:data:`ALIASES`: ``kind: td3``,
+``kind: sequential``, ...) are aliases of their ``_target_``, kept for the command line.
+A key the yaml leaves out takes the factory's default (its signature is the one place a
+default is written), and is filled into the config, so that the run's config.yaml shows
+every value the part was built with.
 
 | part | yaml key | factory | returns |
 | --- | --- | --- | --- |
@@ -20,7 +25,7 @@ leading arguments positionally and the yaml's keys as keyword arguments.
 | critic | ``model.critic`` | ``factory(env_config, **args)`` | a TensorDictModule writing ``"state_action_value"`` |
 | actor | ``model.sensor_actor``, ``model.uav_actor`` | ``factory(env_config, group, **args)`` | an ``nn.Module``: ``[*B, n_agents, obs] -> [*B, n_agents, action]`` |
 | updater | ``algo.updater`` | ``factory(loss, **args)`` | an object with ``update``, ``state_dict``, ``load_state_dict``, ``num_updates`` |
-| exploration | ``algo.exploration`` | ``factory(policy, **args)`` | an ``nn.Module`` policy with ``step``, ``frames``, ``sigma`` |
+| exploration | ``algo.exploration`` | ``factory(policy, **args)`` | an ``nn.Module`` policy with ``step``, ``frames``, ``sigma``, ``warmup_frames`` (the trainer's warm-up) |
 | replay | ``replay`` | ``factory(env_config, **args)`` | a TorchRL ``ReplayBuffer`` with a batch size |
 
 A config is checked when it is read, before any work: the target must import, and its
@@ -53,7 +58,10 @@ class PartKind:
         class_ok: whether a class target can build such a part (checked on reading).
         instance_ok: whether a built object is such a part (checked on building).
         reserved: config keys that the library reads itself, with their defaults; they
-            are not passed to the factory.
+            are not passed to the factory. A default given as ``(argument, fallback)`` is
+            the factory's default of that argument (``fallback`` if it has none), and the
+            library passes the key's value to that argument when the factory takes it.
+        check: validates the reserved keys' values (a ValueError naming the key).
 
     Examples:
         >>> kind = PartKind(("env_config",), "a module", lambda c: True, lambda o: True)
@@ -66,25 +74,37 @@ class PartKind:
     class_ok: Callable[[type], bool]
     instance_ok: Callable[[Any], bool]
     reserved: Mapping[str, Any] = None  # type: ignore[assignment]
+    check: Callable[[Any], None] | None = None
 
-    def reserved_defaults(self) -> Mapping[str, Any]:
-        """The reserved keys and their defaults (none: an empty mapping)."""
-        return self.reserved or {}
+    def reserved_defaults(self, factory: Callable | None = None) -> dict[str, Any]:
+        """The reserved keys and their defaults for ``factory`` (none: an empty mapping)."""
+        out = {}
+        for key, default in (self.reserved or {}).items():
+            if isinstance(default, tuple):
+                argument, fallback = default
+                value = _parameter_default(factory, argument) if factory else fallback
+                default = fallback if value is inspect.Parameter.empty or value is None else value
+            out[key] = default
+        return out
+
+    def passed(self) -> dict[str, str]:
+        """The factory arguments fed from reserved keys: argument -> key."""
+        return {d[0]: k for k, d in (self.reserved or {}).items() if isinstance(d, tuple)}
 
 
 class TargetConfig:
     """The base of the config of a part named by ``_target_``.
 
     The config of each such part is a dataclass with the field ``_target_`` and one field
-    per key of its yaml, so :func:`dataclasses.asdict` gives back the yaml exactly (for
-    config.yaml and checkpoints). Reserved keys missing from the yaml read as their
-    defaults.
+    per argument of its factory (the yaml's, then the defaults of the others) and per
+    reserved key, so :func:`dataclasses.asdict` gives back every value it is built with
+    (for config.yaml and checkpoints).
 
     Examples:
         >>> cfg = target_config({"_target_": "itdt_rl.replay.compact_replay",
         ...                      "capacity": 100}, "replay", PARTS["replay"])
-        >>> cfg.target, cfg.arguments()
-        ('itdt_rl.replay.compact_replay', {'capacity': 100})
+        >>> cfg.target, cfg.arguments()["capacity"]
+        ('itdt_rl.replay.compact_replay', 100)
     """
 
     _kind: PartKind
@@ -97,18 +117,9 @@ class TargetConfig:
 
     def arguments(self) -> dict[str, Any]:
         """The factory's keyword arguments: every key but ``_target_`` and reserved keys."""
-        reserved = self._kind.reserved_defaults()
+        reserved = self._kind.reserved or {}
         return {f.name: getattr(self, f.name) for f in fields(self)
                 if f.name != TARGET and f.name not in reserved}
-
-    def __getattr__(self, name: str) -> Any:
-        reserved = type(self)._kind.reserved_defaults()
-        if name in reserved:
-            return reserved[name]
-        if name == "warmup_frames":  # the trainer's warm-up: the factory's default, or 0
-            default = _parameter_default(locate(self.target, ""), name)
-            return 0 if default is inspect.Parameter.empty else default
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
 _CLASSES: dict[tuple, type] = {}
@@ -176,6 +187,60 @@ def _parameter_default(factory: Callable, name: str) -> Any:
     except (TypeError, ValueError):
         return inspect.Parameter.empty
     return inspect.Parameter.empty if parameter is None else parameter.default
+
+
+def _plain(value: Any) -> bool:
+    """Whether a default can be written in a yaml (numbers, strings, lists of them)."""
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    return value is None or isinstance(value, (bool, int, float, str))
+
+
+def _inits(factory: Callable) -> list[Callable]:
+    """The functions whose keyword arguments a factory takes: a function itself, or a
+    class's ``__init__`` and those of its bases that it forwards ``**kwargs`` to."""
+    if not inspect.isclass(factory):
+        return [factory]
+    out = []
+    for init in [vars(k)["__init__"] for k in factory.__mro__ if "__init__" in vars(k)]:
+        if init is object.__init__:
+            break
+        out.append(init)
+        try:
+            kinds = [p.kind for p in inspect.signature(init).parameters.values()]
+        except (TypeError, ValueError):
+            break
+        if inspect.Parameter.VAR_KEYWORD not in kinds:
+            break
+    return out
+
+
+def signature_defaults(factory: Callable, leading: int = 0) -> dict[str, Any]:
+    """The keyword arguments of ``factory`` that have a default, with it, past its
+    ``leading`` positional ones (and up the ``__init__`` of the bases that a class
+    forwards ``**kwargs`` to, the nearest default winning); tuples read as lists.
+
+    Examples:
+        >>> def make(env_config, *, cells=(8,), scale=0.5, name=None, required): ...
+        >>> signature_defaults(make, 1)
+        {'cells': [8], 'scale': 0.5, 'name': None}
+    """
+    kind = inspect.Parameter
+    out: dict[str, Any] = {}
+    for i, init in enumerate(_inits(factory)):
+        try:
+            params = list(inspect.signature(init).parameters.values())
+        except (TypeError, ValueError):
+            break
+        if inspect.isclass(factory):
+            params = params[1:]  # self
+        positional = [p for p in params if p.kind is kind.POSITIONAL_OR_KEYWORD][:leading]
+        for p in params:
+            if (p.kind in (kind.POSITIONAL_OR_KEYWORD, kind.KEYWORD_ONLY) and p not in positional
+                    and p.default is not p.empty and _plain(p.default) and p.name not in out):
+                value = p.default
+                out[p.name] = list(value) if isinstance(value, tuple) else value
+    return out
 
 
 def _forwarded(cls: type, named: list[str], leading: int) -> tuple[list[str], bool]:
@@ -267,8 +332,8 @@ def target_config(mapping: Mapping[str, Any] | TargetConfig, section: str,
         >>> cfg = target_config({"_target_": "itdt_rl.modules.ExplorationPolicy",
         ...                      "sigma_init": 0.5, "warmup_frames": 10},
         ...                     "algo.exploration", PARTS["exploration"])
-        >>> cfg.warmup_frames, cfg.arguments()
-        (10, {'sigma_init': 0.5, 'warmup_frames': 10})
+        >>> cfg.warmup_frames, cfg.arguments()  # the others: the signature's defaults
+        (10, {'sigma_init': 0.5, 'sigma_end': 0.05, 'annealing_frames': 500000, 'warmup_frames': 10})
         >>> target_config({"_target_": "itdt_rl.modules.ExplorationPolicy", "sigma": 0.5},
         ...               "algo.exploration", PARTS["exploration"])
         Traceback (most recent call last):
@@ -279,15 +344,50 @@ def target_config(mapping: Mapping[str, Any] | TargetConfig, section: str,
         return mapping
     values = dict(OmegaConf.to_container(mapping, resolve=True)
                   if isinstance(mapping, DictConfig) else mapping)
+    values = resolve_alias(values, section)
     target = values.pop(TARGET)
     factory = locate(target, f"{section}.{TARGET}")
     if inspect.isclass(factory) and not kind.class_ok(factory):
         raise ValueError(f"{section}.{TARGET} must name {kind.what}, got {target!r}")
-    reserved = kind.reserved_defaults()
+    reserved = kind.reserved_defaults(factory)
     check_arguments(factory, kind.leading, {k: v for k, v in values.items() if k not in reserved},
                     section, target)
+    defaults = signature_defaults(factory, len(kind.leading))
+    for argument in kind.passed():
+        defaults.pop(argument, None)
+    values = {**defaults, **values}
+    values.update({k: values.get(k, v) for k, v in reserved.items()})
+    if kind.check is not None:
+        kind.check(values, section)
     cls = _config_class(section, kind, tuple(values))
     return cls(**{TARGET: target}, **values)
+
+
+def resolve_alias(values: Mapping[str, Any], section: str) -> dict[str, Any]:
+    """The mapping of a part with its short name (``kind``) replaced by its
+    ``_target_`` (:data:`ALIASES`); a mapping with neither names the section's default.
+
+    Examples:
+        >>> resolve_alias({"kind": "td3", "gamma": 0.9}, "algo.objective")
+        {'_target_': 'itdt_rl.objectives.MultiGroupTD3Loss', 'gamma': 0.9}
+        >>> resolve_alias({"kind": "ppo"}, "algo.objective")
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.objective.kind must be one of ['ddpg', 'sac', 'td3'], got 'ppo'
+    """
+    values = dict(values)
+    aliases = ALIASES.get(section, {})
+    if TARGET in values:
+        if "kind" in values:
+            raise ValueError(f"{section} names its part twice (kind and _target_), got "
+                             f"kind={values['kind']!r}, _target_={values[TARGET]!r}")
+        return values
+    if not aliases:
+        raise ValueError(f"{section} must name its part by _target_, got {sorted(values)}")
+    kind = values.pop("kind", DEFAULT_ALIAS[section])
+    if kind not in aliases:
+        raise ValueError(f"{section}.kind must be one of {sorted(aliases)}, got {kind!r}")
+    return {TARGET: aliases[kind], **values}
 
 
 def _instantiate_nested(value: Any) -> Any:
@@ -324,14 +424,31 @@ def build_part(config: TargetConfig, *leading: Any) -> Any:
     section, kind = config._section, config._kind
     factory = locate(config.target, f"{section}.{TARGET}")
     arguments = {k: _instantiate_nested(v) for k, v in config.arguments().items()}
+    for argument, key in kind.passed().items():
+        if argument in _accepted(factory):
+            arguments[argument] = getattr(config, key)
     try:
         part = factory(*leading, **arguments)
     except ValueError as error:
+        message = str(error)
+        named = next((k for k in arguments if message.startswith(f"{k} ")), None)
+        if named is not None:  # "actor_lr must be positive" -> "algo.updater.actor_lr ..."
+            raise ValueError(f"{section}.{message}") from error
         raise ValueError(f"{section} ({config.target}): {error}") from error
     if not kind.instance_ok(part):
         raise ValueError(f"{section}.{TARGET} must build {kind.what}, got "
                          f"{type(part).__name__} from {config.target!r}")
     return part
+
+
+def _accepted(factory: Callable) -> set[str]:
+    names = set()
+    for init in _inits(factory):
+        try:
+            names |= set(inspect.signature(init).parameters)
+        except (TypeError, ValueError):
+            break
+    return names
 
 
 def _has(*names: str) -> Callable[[Any], bool]:
@@ -370,11 +487,41 @@ def _replay(cls_or_obj) -> bool:
     return isinstance(cls_or_obj, ReplayBuffer) and cls_or_obj._batch_size is not None
 
 
+#: What the critics regress on: the shared reward, or each UAV's share of it.
+REWARD_KEYS = {"shared": "reward", "per_uav": ("uav", "reward_share")}
+
+
+def _check_objective(values: Mapping[str, Any], section: str) -> None:
+    n = values["num_critics"]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{section}.num_critics must be a positive integer, got {n!r}")
+    if values["reward"] not in REWARD_KEYS:
+        raise ValueError(f"{section}.reward must be one of {sorted(REWARD_KEYS)}, "
+                         f"got {values['reward']!r}")
+
+
+#: The library's own parts by short name: ``kind: <alias>`` is ``_target_: <path>``.
+ALIASES: dict[str, dict[str, str]] = {
+    "algo.objective": {"td3": "itdt_rl.objectives.MultiGroupTD3Loss",
+                       "ddpg": "itdt_rl.objectives.MultiGroupDDPGLoss",
+                       "sac": "itdt_rl.objectives.MultiGroupSACLoss"},
+    "algo.updater": {"sequential": "itdt_rl.updaters.SequentialUpdater",
+                     "simultaneous": "itdt_rl.updaters.SimultaneousUpdater"},
+    "algo.exploration": {"gaussian": "itdt_rl.modules.ExplorationPolicy",
+                         "sample": "itdt_rl.modules.SamplingPolicy"},
+}
+#: The part a section without ``kind`` or ``_target_`` names.
+DEFAULT_ALIAS = {"algo.objective": "td3", "algo.updater": "sequential",
+                 "algo.exploration": "gaussian"}
+
 #: The kinds of parts, by name; see the module docstring for the factory signatures.
 PARTS: dict[str, PartKind] = {
     "objective": PartKind(
         ("policy", "critics"), "a LossModule with value_loss and actor_loss", _loss_class, _loss,
-        reserved={"num_critics": 2, "reward": None}),
+        # num_critics: how many critics the library builds (the loss's num_qvalue_nets);
+        # reward: what they regress on (REWARD_KEYS)
+        reserved={"num_critics": ("num_qvalue_nets", 2), "reward": "per_uav"},
+        check=_check_objective),
     "critic": PartKind(("env_config",), "a TensorDictModule writing 'state_action_value'",
                        lambda c: _module(c), _critic),
     "actor": PartKind(("env_config", "group"), "an nn.Module", lambda c: _module(c),
@@ -382,9 +529,9 @@ PARTS: dict[str, PartKind] = {
     "updater": PartKind(("loss",), "an updater (update, state_dict, load_state_dict, "
                         "num_updates)", _has("update", "state_dict", "load_state_dict"),
                         _has("update", "state_dict", "load_state_dict", "num_updates")),
-    "exploration": PartKind(("policy",), "an nn.Module policy with step, frames and sigma",
-                            lambda c: _module(c, "step"),
-                            lambda o: _module(o, "step", "frames", "sigma")),
+    "exploration": PartKind(("policy",), "an nn.Module policy with step, frames, sigma and "
+                            "warmup_frames", lambda c: _module(c, "step"),
+                            lambda o: _module(o, "step", "frames", "sigma", "warmup_frames")),
     "replay": PartKind(("env_config",), "a TorchRL ReplayBuffer with a batch size", _replay,
                        _replay),
 }

@@ -1,0 +1,68 @@
+"""The defaults that Hydra composes, registered from their one source.
+
+Every default of a part is written once, in its class signature (an objective's, an
+updater's, an exploration's) or in its config dataclass (:class:`ModelConfig`,
+:class:`ReplayConfig`). The yaml files of ``conf/`` hold only what an algorithm, a preset
+or an experiment changes; :func:`register` puts the parts' full defaults into Hydra's
+ConfigStore under the names that the yaml's defaults lists use (``algo/objective/td3``,
+``algo/updater/sequential``, ``algo/exploration/gaussian``, ``model/default``,
+``replay/default``, ...), so that ``python -m itdt_rl.train --cfg job`` shows every
+resolved value. The apps call it on import; so must any code that composes ``conf/``
+itself (``import itdt_rl.train`` does).
+
+This is the one module of :mod:`itdt_rl.config` that reads the parts themselves (it is
+imported by the apps only, never by the parts).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+
+from itdt_rl.config.parts import ALIASES, PARTS, target_config
+
+
+def part_defaults(section: str, alias: str) -> dict[str, Any]:
+    """The full config of the library part ``alias`` of ``section``: its ``_target_``,
+    every argument at its signature's default, and the section's reserved keys.
+
+    Examples:
+        >>> part_defaults("algo.updater", "simultaneous")["teammates"]
+        'buffer'
+    """
+    kind = PARTS[section.split(".")[-1]]
+    return asdict(target_config({"kind": alias}, section, kind))
+
+
+def defaults() -> dict[str, dict[str, Any]]:
+    """Every registered node: ``"<group>/<name>"`` -> its config.
+
+    Examples:
+        >>> defaults()["algo/objective/ddpg"]["num_critics"]
+        1
+        >>> defaults()["model/default"]["critic"]
+        'pooled'
+    """
+    from itdt_rl.modules.builders import ModelConfig
+    from itdt_rl.replay import ReplayConfig
+
+    nodes = {f"{section.replace('.', '/')}/{alias}": part_defaults(section, alias)
+             for section, aliases in ALIASES.items() for alias in aliases}
+    nodes["model/default"] = asdict(ModelConfig())
+    nodes["replay/default"] = asdict(ReplayConfig())
+    return nodes
+
+
+def register() -> None:
+    """Stores :func:`defaults` in Hydra's ConfigStore (again: the same nodes).
+
+    Examples:
+        >>> register()
+        >>> "td3.yaml" in ConfigStore.instance().repo["algo"]["objective"]
+        True
+    """
+    store = ConfigStore.instance()
+    for path, node in defaults().items():
+        group, name = path.rsplit("/", 1)
+        store.store(group=group, name=name, node=node)
