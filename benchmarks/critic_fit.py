@@ -27,7 +27,7 @@ import time
 
 import torch
 
-from itdt_rl.algorithms import AlgoConfig, build_algorithm
+from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.baselines import make_baseline
 from itdt_rl.baselines.policies import greedy_weights
 from itdt_rl.envs import ITDTConfig, ITDTEnv

@@ -15,6 +15,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import torch
+
 from itdt_rl.config import PARTS, REWARD_KEYS, TargetConfig, build_part, is_target, target_config
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
@@ -136,3 +138,19 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
     updater = build_part(algo.updater, loss)
     exploration = build_part(algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater)
+
+
+def check_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> None:
+    """Builds the algorithm once and drops it, the RNG left as it was: each part checks
+    its own values when it is built (its class is where they are defined), so this is
+    how a run checks them before it writes anything.
+
+    Examples:
+        >>> bad = AlgoConfig.from_mapping({"updater": {"tau": 0}})
+        >>> check_algorithm(ITDTConfig(num_uavs=1, num_sensors=2), ModelConfig([8], [8]), bad)
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.updater.tau must be in (0, 1], got 0
+    """
+    with torch.random.fork_rng(devices=[]):
+        build_algorithm(env, model, algo)

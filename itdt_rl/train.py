@@ -18,6 +18,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
+from itdt_rl.assembly import check_algorithm
 from itdt_rl.config.store import register
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.config import RunConfig
@@ -65,6 +66,7 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
         saved = yaml.safe_load((run_dir / CONFIG_FILE).read_text())
         return Trainer(RunConfig.from_mapping(saved), run_dir, resume=True).train()
     run = RunConfig.from_mapping(container)
+    check_algorithm(run.env, run.model, run.algo)  # each part checks its values: before any work
     if run_dir is None:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir = Path(run_dir)

@@ -115,6 +115,12 @@ class TargetConfig:
         """The dotted path of the factory."""
         return getattr(self, TARGET)
 
+    @property
+    def kind(self) -> str | None:
+        """The library's short name of the part (:data:`ALIASES`), ``None`` for a user's."""
+        aliases = ALIASES.get(self._section, {})
+        return next((alias for alias, path in aliases.items() if path == self.target), None)
+
     def arguments(self) -> dict[str, Any]:
         """The factory's keyword arguments: every key but ``_target_`` and reserved keys."""
         reserved = self._kind.reserved or {}
@@ -379,8 +385,10 @@ def resolve_alias(values: Mapping[str, Any], section: str) -> dict[str, Any]:
     aliases = ALIASES.get(section, {})
     if TARGET in values:
         if "kind" in values:
-            raise ValueError(f"{section} names its part twice (kind and _target_), got "
-                             f"kind={values['kind']!r}, _target_={values[TARGET]!r}")
+            raise ValueError(
+                f"{section}.kind and {section}._target_ both name the part, got "
+                f"{values['kind']!r} and {values[TARGET]!r}; choose a library part by its "
+                f"group ({section.replace('.', '/')}=<name>), or give _target_ alone")
         return values
     if not aliases:
         raise ValueError(f"{section} must name its part by _target_, got {sorted(values)}")

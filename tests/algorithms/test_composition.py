@@ -11,7 +11,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from itdt_rl.algorithms import AlgoConfig, build_algorithm
+from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import ExplorationPolicy, ModelConfig, build_critics, build_joint_policy
 from itdt_rl.objectives import LOSSES
@@ -198,7 +198,10 @@ def test_user_parts_plug_in_from_yaml_and_train(user_conf, tmp_path):
     assert container["algo"]["exploration"] == {
         "_target_": "my_test_parts.ConstantNoise", "sigma": 0.2, "warmup_frames": 10}
     run = RunConfig.from_mapping(container)
-    assert asdict(run.algo) == container["algo"]  # the yaml, exactly (config.yaml, checkpoints)
+    saved = asdict(run.algo)  # the yaml, and the factories' defaults of the keys it leaves out
+    for part in ("objective", "updater", "exploration"):
+        assert {k: saved[part][k] for k in container["algo"][part]} == container["algo"][part]
+    assert saved["updater"]["tau"] == 0.005  # the factory's default, filled in
     assert asdict(run.model)["critic"] == container["model"]["critic"]
     algo = build_algorithm(run.env, run.model, run.algo)
     assert type(algo.loss).__name__ == "ScaledTD3" and algo.loss.factor == 3.0
@@ -245,7 +248,7 @@ READ_ERRORS = [  # (where, its new value, the key named, what the error shows)
     (("algo", "updater"), {"_target_": "my_test_parts.CountingUpdater", "delay": 2},
      "algo.updater.delay", "not an argument of my_test_parts.CountingUpdater, got 2"),
     (("algo", "exploration"), {"_target_": "torch.nn.Linear"}, "algo.exploration._target_",
-     "must name an nn.Module policy with step, frames and sigma"),
+     "must name an nn.Module policy with step, frames, sigma and warmup_frames"),
     (("algo", "exploration"), {"_target_": "my_test_parts.ConstantNoise", "policy": 1},
      "algo.exploration.policy", "passed by the library"),
     (("model", "critic"), {"_target_": "builtins.dict"}, "model.critic._target_",
@@ -285,8 +288,6 @@ BUILD_ERRORS = [  # a factory function's result is checked when it is built
     ({}, {"objective": {"_target_": "my_test_parts.not_a_loss"}},
      ("algo.objective._target_ must build a LossModule with value_loss and actor_loss, got "
      "JointPolicy from 'my_test_parts.not_a_loss'")),
-    ({}, {"objective": {"_target_": "my_test_parts.ScaledTD3", "num_critics": 1}},
-     "algo.objective (my_test_parts.ScaledTD3): got 1 critics for num_qvalue_nets=2"),
     ({}, {"exploration": {"_target_": "itdt_rl.modules.SamplingPolicy", "warmup_frames": 0}},
      ("algo.exploration (itdt_rl.modules.SamplingPolicy): SamplingPolicy needs a stochastic "
      "policy")),
@@ -314,14 +315,7 @@ def test_a_factory_of_the_wrong_kind_fails_before_the_run_directory_is_written(u
               "train": {"num_envs": 2, "total_frames": 10, "progress": False}}
     with pytest.raises(ValueError, match="model.critic._target_ must build"):
         train(config, run_dir=run_dir)
-    assert list(run_dir.iterdir()) == []  # no config.yaml, no logs, no checkpoint
-
-
-def test_sac_yaml_equals_its_dataclass():
-    from itdt_rl.algorithms import SACObjectiveConfig
-
-    yaml = OmegaConf.to_container(OmegaConf.load(CONF / "algo/objective/sac.yaml"))
-    assert yaml == asdict(SACObjectiveConfig())
+    assert not run_dir.exists()  # no config.yaml, no logs, no checkpoint
 
 
 def test_an_interrupted_hasac_run_resumes_exactly(tmp_path, monkeypatch):

@@ -13,13 +13,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import MissingConfigException
 from omegaconf import OmegaConf
 
-from itdt_rl.algorithms import (
-    AlgoConfig,
-    ExplorationConfig,
-    ObjectiveConfig,
-    UpdaterConfig,
-    build_algorithm,
-)
+from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.objectives import MultiGroupDDPGLoss, MultiGroupTD3Loss
@@ -102,44 +96,37 @@ def test_unknown_algorithm_name_is_a_clear_error():
 
 
 # ----------------------------------------------------------------------------- drift
-def _objective(kind):
-    # the spec: TD3 twin critics with N(0, 0.2) clipped at 0.5; DDPG one critic, no smoothing
-    if kind == "td3":
-        return ObjectiveConfig()
-    return ObjectiveConfig(kind="ddpg", num_critics=1, policy_noise=0.0, noise_clip=0.0)
-
-
-@pytest.mark.parametrize(
-    "relative,dataclass_value",
-    [
-        ("algo/objective/td3.yaml", _objective("td3")),
-        ("algo/objective/ddpg.yaml", _objective("ddpg")),
-        ("algo/updater/sequential.yaml", UpdaterConfig()),
-        ("algo/updater/simultaneous.yaml", UpdaterConfig(kind="simultaneous", teammates="buffer")),
-        ("algo/exploration/gaussian.yaml", ExplorationConfig()),
-        ("model/default.yaml", ModelConfig()),
-        ("replay/default.yaml", ReplayConfig()),
-        ("train/default.yaml", TrainConfig()),
-    ],
-    ids=lambda v: v if isinstance(v, str) else "",
-)
+# The parts' defaults are not in yaml (their signatures hold them, registered by
+# itdt_rl.config.store; tests/algorithms/test_defaults.py holds their values); the train
+# and env yamls still repeat their dataclasses, so they are held together here.
+@pytest.mark.parametrize("relative,dataclass_value", [("train/default.yaml", TrainConfig())],
+                         ids=lambda v: v if isinstance(v, str) else "")
 def test_component_yaml_equals_its_dataclass(relative, dataclass_value):
     assert load_yaml(relative) == asdict(dataclass_value)
+
+
+def test_composed_model_and_replay_are_their_dataclass_defaults():
+    container = OmegaConf.to_container(composed(), resolve=True)
+    assert container["model"] == asdict(ModelConfig())
+    assert container["replay"] == asdict(ReplayConfig())
 
 
 def test_env_yaml_equals_the_env_config_defaults():
     assert load_yaml("env/itdt.yaml") == ITDTConfig().to_dict()
 
 
-def test_spec_defaults_in_the_yaml():
+def test_spec_defaults_in_the_composed_config():
     """The paper's numbers (docs/algorithms.md "Defaults")."""
-    assert load_yaml("replay/default.yaml") == {"capacity": 1_000_000, "batch_size": 256}
-    td3 = load_yaml("algo/objective/td3.yaml")
+    def part(override, section):
+        return OmegaConf.to_container(composed(override).algo[section], resolve=True)
+
+    assert OmegaConf.to_container(composed().replay) == {"capacity": 1_000_000, "batch_size": 256}
+    td3 = part("algo=su_hatd3", "objective")
     assert (td3["num_critics"], td3["policy_noise"], td3["noise_clip"], td3["gamma"]) == (
         2, 0.2, 0.5, 0.99)
-    for updater in ("sequential", "simultaneous"):
-        assert load_yaml(f"algo/updater/{updater}.yaml")["tau"] == 0.005
-    ddpg = load_yaml("algo/objective/ddpg.yaml")
+    for algo in ("su_hatd3", "matd3"):
+        assert part(f"algo={algo}", "updater")["tau"] == 0.005
+    ddpg = part("algo=haddpg", "objective")
     assert (ddpg["num_critics"], ddpg["policy_noise"]) == (1, 0.0)
     # the losses' own defaults agree with their yaml
     cfg = ITDTConfig(num_uavs=1, num_sensors=2)
@@ -176,7 +163,7 @@ BAD = [
     # (override, key named in the error, the bad value as the error shows it)
     ("algo.updater.actor_lr=-1e-3", "algo.updater.actor_lr", "got -0.001"),
     ("algo.updater.critic_lr=0", "algo.updater.critic_lr", "got 0"),
-    ("algo.updater.kind=parallel", "algo.updater.kind", "got 'parallel'"),
+    ("+algo.updater.kind=parallel", "algo.updater.kind", "got 'parallel'"),
     ("algo.updater.unit=squad", "algo.updater.unit", "got 'squad'"),
     ("algo.updater.teammates=team", "algo.updater.teammates", "got 'team'"),
     ("algo.updater.policy_delay=0", "algo.updater.policy_delay", "got 0"),
@@ -185,7 +172,7 @@ BAD = [
     ("algo.updater.order=[uav]", "algo.updater.order", "got ['uav']"),
     ("algo.updater.max_grad_norm=-1.0", "algo.updater.max_grad_norm", "got -1.0"),
     ("algo.updater.shuffle=yes", "algo.updater.shuffle", "got 'yes'"),
-    ("algo.objective.kind=ppo", "algo.objective.kind", "got 'ppo'"),
+    ("+algo.objective.kind=ppo", "algo.objective.kind", "got 'ppo'"),
     ("algo.objective.gamma=1.5", "algo.objective.gamma", "got 1.5"),
     ("algo.objective.reward_scale=-1.0", "algo.objective.reward_scale", "got -1.0"),
     ("algo.objective.num_critics=0", "algo.objective.num_critics", "got 0"),
@@ -193,7 +180,7 @@ BAD = [
     ("algo.exploration.sigma_init=-1.0", "algo.exploration.sigma_init", "got -1.0"),
     ("algo.exploration.warmup_frames=-5", "algo.exploration.warmup_frames", "got -5"),
     ("algo.exploration.annealing_frames=0", "algo.exploration.annealing_frames", "got 0"),
-    ("+algo.updater.lr=0.1", "algo.updater config key", "key 'lr'"),
+    ("+algo.updater.lr=0.1", "algo.updater.lr", "got 0.1"),
     ("replay.batch_size=0", "replay.batch_size", "got 0"),
     ("replay.capacity=-1", "replay.capacity", "got -1"),
     ("train.num_envs=0", "train.num_envs", "got 0"),

@@ -11,7 +11,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from itdt_rl.algorithms import AlgoConfig, build_algorithm
+from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.modules import ModelConfig
