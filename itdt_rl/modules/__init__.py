@@ -1,5 +1,10 @@
 """Actors, critics and the joint policy pipeline of the ITDT groups."""
-from itdt_rl.modules.actors import StraightThroughGumbelHead, make_group_actor
+from itdt_rl.modules.actors import (
+    BodyAndHead,
+    StraightThroughGumbelHead,
+    actor_network,
+    make_group_actor,
+)
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.critics import CentralCritic, make_central_critic, make_twin_critics
 from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
@@ -12,6 +17,8 @@ from itdt_rl.modules.stochastic import (
 )
 
 __all__ = [
+    "BodyAndHead",
+    "actor_network",
     "CategoricalOffloading",
     "CentralCritic",
     "ExplorationPolicy",

@@ -47,6 +47,53 @@ class StraightThroughGumbelHead(nn.Module):
         return 2.0 * (one_hot_choice(scores) - soft.detach() + soft) - 1.0
 
 
+class BodyAndHead(nn.Sequential):
+    """An actor's network by name: its ``body`` (observations to unbounded actions, or
+    bounded ones for a body with ``bounded_output``) then its ``head`` (to the actions).
+
+    The contract that the updaters (a per-agent step reads ``body.share_params``) and the
+    stochastic policy (a distribution in place of ``head``) rely on. It is an
+    ``nn.Sequential`` of the two, so parameters are named ``0.*`` (body) and ``1.*``
+    (head), as checkpoints have them.
+
+    Examples:
+        >>> net = BodyAndHead(nn.Linear(3, 2), nn.Tanh())
+        >>> type(net.body).__name__, type(net.head).__name__, list(dict(net.named_parameters()))
+        ('Linear', 'Tanh', ['0.weight', '0.bias'])
+    """
+
+    def __init__(self, body: nn.Module, head: nn.Module) -> None:
+        super().__init__(body, head)
+
+    @property
+    def body(self) -> nn.Module:
+        """The network before the head."""
+        return self[0]
+
+    @property
+    def head(self) -> nn.Module:
+        """The output layer: tanh, a Gumbel choice, a distribution, or nothing."""
+        return self[1]
+
+
+def actor_network(actor: nn.Module, group: str) -> BodyAndHead:
+    """The :class:`BodyAndHead` of a group actor (a TensorDictModule around one).
+
+    Raises:
+        ValueError: naming the group, when the actor is not built that way.
+
+    Examples:
+        >>> actor = make_group_actor("uav", n_agents=2, observation_dim=4, action_dim=3)
+        >>> type(actor_network(actor, "uav").head).__name__
+        'Tanh'
+    """
+    network = getattr(actor, "module", None)
+    if not isinstance(network, BodyAndHead):
+        raise ValueError(f"the {group} actor must hold a BodyAndHead network (as "
+                         f"make_group_actor builds it), got {type(network).__name__}")
+    return network
+
+
 def make_group_actor(
     group: str,
     *,
@@ -116,6 +163,6 @@ def make_group_actor(
     else:
         out = nn.Tanh() if head == "tanh" else StraightThroughGumbelHead(gumbel_temperature)
     return TensorDictModule(
-        nn.Sequential(body, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
+        BodyAndHead(body, out), in_keys=[(group, "observation")], out_keys=[(group, "action")]
     )
 

@@ -173,7 +173,7 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
 
     Examples:
         >>> policy = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
-        >>> type(policy.sensor_actor.module[1]).__name__  # the default offloading head
+        >>> type(policy.sensor_actor.module.head).__name__  # the default offloading head
         'StraightThroughGumbelHead'
     """
     model = model or ModelConfig()

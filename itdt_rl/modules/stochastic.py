@@ -22,6 +22,7 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import Tensor, nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from itdt_rl.modules.actors import BodyAndHead, actor_network
 from itdt_rl.modules.entities import one_hot_choice, softmax_over_choices
 from itdt_rl.modules.policy import JointPolicy
 
@@ -161,12 +162,8 @@ class StochasticJointPolicy(JointPolicy):
 
 def _body(policy: JointPolicy, group: str) -> tuple[nn.Module, bool]:
     """A group actor's body, and whether its outputs are bounded actions (no tanh head)."""
-    actor = policy.actor(group)
-    module = getattr(actor, "module", None)
-    if not isinstance(module, nn.Sequential) or len(module) != 2:
-        raise ValueError(f"the {group} actor must be nn.Sequential(body, head) (as "
-                         f"make_group_actor builds it) to be made stochastic")
-    return module[0], isinstance(module[1], nn.Identity)
+    network = actor_network(policy.actor(group), group)
+    return network.body, isinstance(network.head, nn.Identity)
 
 
 def make_stochastic_policy(
@@ -186,7 +183,7 @@ def make_stochastic_policy(
         >>> from itdt_rl.modules.builders import build_joint_policy
         >>> mode = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
         >>> stochastic = make_stochastic_policy(mode)
-        >>> stochastic.actor("uav").module[0] is mode.actor("uav").module[0]
+        >>> stochastic.actor("uav").module.body is mode.actor("uav").module.body
         True
     """
     config = policy.uav_observation.config
@@ -197,7 +194,7 @@ def make_stochastic_policy(
         "uav": (uav_body, TanhGaussian(config.uav_action_dim, per_agent, log_std_init, bounded)),
     }
     actors = {
-        g: TensorDictModule(nn.Sequential(body, head), in_keys=[(g, "observation")],
+        g: TensorDictModule(BodyAndHead(body, head), in_keys=[(g, "observation")],
                             out_keys=[(g, "action"), (g, "log_prob")])
         for g, (body, head) in heads.items()
     }
@@ -253,7 +250,7 @@ class SamplingPolicy(TensorDictModuleBase):
     @property
     def sigma(self) -> float:
         """The UAVs' mean standard deviation (before the tanh)."""
-        log_std = self.policy.uav_actor.module[1].log_std
+        log_std = self.policy.uav_actor.module.head.log_std
         return float(log_std.detach().clamp(LOG_STD_MIN, LOG_STD_MAX).exp().mean())
 
     def step(self, frames: int) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
+from itdt_rl.modules.actors import actor_network
 from itdt_rl.updaters.base import ActorCriticUpdater
 from itdt_rl.updaters.units import Unit, union_mask
 
@@ -48,7 +49,7 @@ class SequentialUpdater(ActorCriticUpdater):
                 from_buffer = {g: ~(updated[g] | live[g]) for g in live}
             loss, _ = self.loss.actor_loss(batch, live=live, from_buffer=from_buffer)
             optimizer = self.actor_optimizers[unit.group]
-            body = self.loss.policy.actor(unit.group).module[0]
+            body = actor_network(self.loss.policy.actor(unit.group), unit.group).body
             if unit.agent is not None and not getattr(body, "share_params", True):
                 self._step_agent(optimizer, loss, unit)
             else:

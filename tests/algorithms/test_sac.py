@@ -335,8 +335,10 @@ def test_hasac_and_masac_compose_from_yaml_and_train_two_iterations(name, update
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=[f"algo={name}", *TINY_OVERRIDES])
-    assert cfg.algo.objective.kind == "sac" and cfg.algo.updater.policy_delay == 1
-    assert cfg.algo.updater.kind == {"hasac": "sequential", "masac": "simultaneous"}[name]
+    assert cfg.algo.objective._target_ == "itdt_rl.objectives.MultiGroupSACLoss"
+    assert cfg.algo.updater.policy_delay == 1
+    assert cfg.algo.updater._target_ == {"hasac": "itdt_rl.updaters.SequentialUpdater",
+                                         "masac": "itdt_rl.updaters.SimultaneousUpdater"}[name]
     summary = train(cfg, run_dir=tmp_path)
     assert (summary["algo"], summary["iterations"], summary["frames"], summary["updates"]) == (
         name, 2, 20, 4)

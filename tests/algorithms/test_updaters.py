@@ -94,6 +94,7 @@ def changed(before: dict, after: dict) -> bool:
 def build(kind="sequential", *, loss_kind="td3", share_params=True, **kwargs):
     loss = make_loss(loss_kind, share_params=share_params, critic_cells=(16,))
     kwargs.setdefault("actor_lr", 0.05)  # large steps: an update visibly changes the actions
+    kwargs.setdefault("sensor_actor_lr", None)  # every group at actor_lr
     kwargs.setdefault("policy_delay", 1)
     return loss, UPDATERS[kind](loss, **kwargs)
 
