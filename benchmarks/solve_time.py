@@ -1,4 +1,4 @@
-"""Solve time of the exact per-slot program (:func:`~itdt_rl.baselines.slot_program.solve_slot`).
+"""Solve time of the exact per-slot program (:func:`~itdt_rl.baselines.slot_solver.solve_slot`).
 
 Draws slots like the spec's default config (f_n ~ U[100, 400] steps/s, S_max ~ U[400, 600],
 F_max ~ U[50, 150], s_r ~ U[0, 24] KB with 1 KB = 8192 bits, sensor and UAV positions
@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from itdt_rl.baselines.slot_program import SlotInstance, rate_at_distance, solve_slot
+from itdt_rl.baselines.slot_program import SlotInstance, rate_at_distance
+from itdt_rl.baselines.slot_solver import solve_slot
 
 
 def draw_slot(rng: np.random.Generator, num_uavs: int, num_sensors: int, **options) -> SlotInstance:

@@ -16,7 +16,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
 
-from itdt_rl.baselines.slot_program import SlotInstance, rate_at_distance, solve_slot
+from itdt_rl.baselines.slot_program import SlotInstance, rate_at_distance
+from itdt_rl.baselines.slot_solver import solve_slot
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import STATE_KEYS, UAVObservation
 from itdt_rl.envs.physics import assignment_matrix, distances, per_uav_sum

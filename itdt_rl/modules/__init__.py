@@ -18,7 +18,6 @@ from itdt_rl.modules.stochastic import (
 
 __all__ = [
     "BodyAndHead",
-    "actor_network",
     "CategoricalOffloading",
     "CentralCritic",
     "ExplorationPolicy",
@@ -28,6 +27,7 @@ __all__ = [
     "StochasticJointPolicy",
     "StraightThroughGumbelHead",
     "TanhGaussian",
+    "actor_network",
     "build_critics",
     "build_joint_policy",
     "make_central_critic",

@@ -20,6 +20,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
+
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.objectives.central import CentralCriticsLoss
 

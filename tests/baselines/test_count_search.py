@@ -17,8 +17,8 @@ from itdt_rl.baselines.slot_program import (
     SlotInstance,
     best_steps,
     evaluate_assignment,
-    solve_slot,
 )
+from itdt_rl.baselines.slot_solver import solve_slot
 
 from .test_slot_program import VARIANTS, assert_close, check_feasible, random_slot
 

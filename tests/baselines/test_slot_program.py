@@ -13,8 +13,8 @@ from itdt_rl.baselines.slot_program import (
     enumerate_slot,
     evaluate_assignment,
     rate_at_distance,
-    solve_slot,
 )
+from itdt_rl.baselines.slot_solver import solve_slot
 
 ALTITUDE = 50.0
 # (name, extra SlotInstance arguments): deadline 10 s rarely binds on tiny slots, 3 s does
