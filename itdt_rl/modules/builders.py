@@ -39,7 +39,8 @@ def _pooled(name: str) -> Any:
 
 @dataclass
 class ModelConfig:
-    """Network shapes of the actors and critics (``conf/model/default.yaml``).
+    """Network shapes of the actors and critics (``model``; its defaults are registered as
+    ``model/default`` by :mod:`itdt_rl.config.store`).
 
     Args:
         actor_cells: hidden layer sizes of the UAV actors.

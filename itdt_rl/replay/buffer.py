@@ -38,7 +38,7 @@ STORED_KEYS = [
 
 @dataclass
 class ReplayConfig:
-    """Replay settings (``conf/replay/default.yaml``): the paper's 1e6 and 256.
+    """Replay settings (``replay``, registered as ``replay/default``): the paper's 1e6 and 256.
 
     Examples:
         >>> ReplayConfig(capacity=0)
