@@ -226,16 +226,14 @@ def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics
         2
     """
     model = model or ModelConfig()
+    if isinstance(num_critics, bool) or not isinstance(num_critics, int) or num_critics < 1:
+        raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
     if isinstance(model.critic, TargetConfig):
-        if not isinstance(num_critics, int) or num_critics < 1:
-            raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
         return [build_part(model.critic, env_config) for _ in range(num_critics)]
     if model.critic == "mlp":
         return make_twin_critics(
             env_config, num_critics, num_cells=model.critic_cells, activation=model.activation
         )
-    if not isinstance(num_critics, int) or num_critics < 1:
-        raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
     return [
         make_pooled_critic(
             env_config, pair_cells=model.pair_cells, head_cells=model.critic_cells,
