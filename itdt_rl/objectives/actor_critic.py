@@ -161,15 +161,8 @@ class MultiGroupActorCriticLoss(CentralCriticsLoss):
             with self.target_actor_network_params.to_module(self.actor_network):
                 self.actor_network(next_td, perturb=smooth)
             reward = tensordict.get(("next", self.tensor_keys.reward))
-            heads = reward.shape[-1]
-            next_values = self._critics(next_td, self.target_qvalue_network_params)
-            next_values = self._match_heads(
-                next_values.get(self.tensor_keys.state_action_value), heads
-            )
-            next_value = self._lowest_total(next_values)
-            terminated = tensordict.get(("next", self.tensor_keys.terminated))
-            scaled = self.reward_scale * reward
-            target = scaled + self.gamma * (~terminated) * next_value
+            next_value = self._lowest_target_value(next_td, reward.shape[-1])
+            scaled, target = self._td_target(tensordict, reward, next_value)
         return self._regression(tensordict, scaled, target)
 
     def actor_loss(

@@ -91,6 +91,20 @@ class CentralCriticsLoss(LossModule):
         lowest = values.sum(-1, keepdim=True).argmin(0, keepdim=True)
         return values.gather(0, lowest.expand(1, *values.shape[1:]))[0]
 
+    def _lowest_target_value(self, next_td: TensorDictBase, heads: int) -> torch.Tensor:
+        """The target critics' values of ``next_td`` as ``heads`` values, of the critic
+        whose total is lowest."""
+        next_values = self._critics(next_td, self.target_qvalue_network_params)
+        return self._lowest_total(
+            self._match_heads(next_values.get(self.tensor_keys.state_action_value), heads))
+
+    def _td_target(self, tensordict: TensorDictBase, reward: torch.Tensor,
+                   next_value: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The scaled reward and ``y = reward_scale * r + gamma * (1 - terminated) * V'``."""
+        terminated = tensordict.get(("next", self.tensor_keys.terminated))
+        scaled = self.reward_scale * reward
+        return scaled, scaled + self.gamma * (~terminated) * next_value
+
     def _regression(
         self, tensordict: TensorDictBase, scaled: torch.Tensor, target: torch.Tensor
     ) -> tuple[torch.Tensor, dict]:

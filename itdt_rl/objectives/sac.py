@@ -204,14 +204,8 @@ class MultiGroupSACLoss(CentralCriticsLoss):
             self._sample(next_td)
             reward = tensordict.get(("next", self.tensor_keys.reward))
             heads = reward.shape[-1]
-            next_values = self._critics(next_td, self.target_qvalue_network_params)
-            next_values = self._match_heads(
-                next_values.get(self.tensor_keys.state_action_value), heads
-            )
-            soft_value = self._lowest_total(next_values) - self._entropy_term(next_td, heads)
-            terminated = tensordict.get(("next", self.tensor_keys.terminated))
-            scaled = self.reward_scale * reward
-            target = scaled + self.gamma * (~terminated) * soft_value
+            soft_value = self._lowest_target_value(next_td, heads) - self._entropy_term(next_td, heads)
+            scaled, target = self._td_target(tensordict, reward, soft_value)
         return self._regression(tensordict, scaled, target)
 
     def actor_loss(
