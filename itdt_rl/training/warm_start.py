@@ -38,7 +38,7 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
     """Loads ``source``'s actor (and, from a checkpoint, critic) weights into ``algo``.
 
     Args:
-        algo: the :class:`~itdt_rl.algorithms.Algorithm` of the new run.
+        algo: the :class:`~itdt_rl.assembly.Algorithm` of the new run.
         source: a run directory, a training checkpoint or a policy file.
 
     Returns:
@@ -50,7 +50,7 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
 
     Examples:
         >>> import tempfile
-        >>> from itdt_rl.algorithms import AlgoConfig, build_algorithm
+        >>> from itdt_rl.assembly import AlgoConfig, build_algorithm
         >>> from itdt_rl.envs import ITDTConfig
         >>> from itdt_rl.modules import ModelConfig
         >>> model = ModelConfig([8], [8], sensor_actor_cells=[8])
