@@ -32,17 +32,8 @@ def test_paired_verdict_rule():
     assert fig10.paired_verdict([1.0, 2.0, 3.0], [1.5, 1.0, 3.2])[0].startswith("not significant")
 
 
-def test_three_policies_on_the_same_episodes(tmp_path):
-    from itdt_rl.training.config import RunConfig
-    from itdt_rl.training.trainer import Trainer
-    run = RunConfig.from_mapping({
-        "env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 3},
-        "model": {"actor_cells": [8], "sensor_actor_cells": [8], "critic_cells": [8]},
-        "replay": {"capacity": 100, "batch_size": 4},
-        "train": {"num_envs": 2, "total_frames": 6, "updates_per_iteration": 0,
-                  "eval_episodes": 1, "progress": False}})
-    Trainer(run, tmp_path / "run").train()
-    s = fig10.run(tmp_path / "run", tmp_path / "out", episodes=3)
+def test_three_policies_on_the_same_episodes(tmp_path, tiny_run):
+    s = fig10.run(tiny_run, tmp_path / "out", episodes=3)
     for name in ("trained", "greedy", "optimum"):
         assert (tmp_path / "out" / f"{name}.png").is_file()
     starts = [s["policies"][n]["start"] for n in ("trained", "greedy", "optimum")]

@@ -203,21 +203,12 @@ def test_figures_are_drawn_from_the_records_and_shown_on_the_page(tmp_path):
 
 
 def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
-        tmp_path, monkeypatch):
+        tmp_path, monkeypatch, tiny_run):
     from itdt_rl.export import export_policy
-    from itdt_rl.training.config import RunConfig
-    from itdt_rl.training.trainer import Trainer
     runs_mod = load("results_runs")
-    run = RunConfig.from_mapping({
-        "env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 3},
-        "model": {"actor_cells": [8], "sensor_actor_cells": [8], "critic_cells": [8]},
-        "replay": {"capacity": 100, "batch_size": 4},
-        "train": {"num_envs": 2, "total_frames": 6, "updates_per_iteration": 0,
-                  "eval_episodes": 1, "progress": False}})
-    Trainer(run, tmp_path / "run").train()
     fig4a = tmp_path / "docs" / "results" / "fig4a" / "runs"
     fig4a.mkdir(parents=True)
-    export_policy(tmp_path / "run", fig4a / "su_hatd3_seed0.policy.pt")
+    export_policy(tiny_run, fig4a / "su_hatd3_seed0.policy.pt")
     (fig4a / "su_hatd3_seed0.json").write_text(json.dumps(record("su_hatd3", 0, 1.0)))
     monkeypatch.setattr(runs_mod, "ROOT", tmp_path)
     runs_mod.main(["fig6a", "--zero-shot", "--seeds", "0", "--tag", "_N3", "--work",
