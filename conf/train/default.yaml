@@ -6,9 +6,10 @@ updates_per_iteration: 64
 eval_every: 10
 eval_episodes: 16
 eval_seed: 12345
-checkpoint_every: 25       # a full checkpoint (the replay included: up to GBs) every this many iterations
+checkpoint_every: 25       # a checkpoint (networks, optimizers: MBs; the replay in its own file: up to GBs) every this many iterations
 threads: 2
 progress: true
 max_minutes: 27           # a wall-clock budget in minutes, checkpoints included (the iteration crossing it is the last); null: none
 eval_policy: target       # what a run evaluates and saves: target (the actors' Polyak average) | online
 device: cpu               # cpu | cuda | cuda:1 ...: the networks, the replay storage and the updates
+keep_replay: false        # keep the replay file when the run finishes (GBs), so that it can be resumed past its end

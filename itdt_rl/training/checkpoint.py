@@ -6,8 +6,13 @@ lists, tuples, strings, numbers, booleans, None), read back with
 pickled object of any other class (or a callable) is refused, and nothing in it runs.
 
 - A training checkpoint (``checkpoints/last.pt``, ``format: "itdt_rl-checkpoint"``): the
-  run config, counters, the policy, loss and optimizer states, the replay buffer's filled
-  part (:func:`itdt_rl.replay.replay_state_dict`), and the RNG states (:func:`rng_state`).
+  run config, counters, the policy, loss and optimizer states and the RNG states
+  (:func:`rng_state`): megabytes. Its ``replay`` entry names the file beside it that holds
+  the replay buffer's filled part (``checkpoints/replay-<iteration>.pt``,
+  ``format: "itdt_rl-replay"``, :func:`itdt_rl.replay.replay_state_dict`: gigabytes at
+  the defaults), or is None once a finished run has removed it (see
+  :func:`save_checkpoint_files`). Checkpoints of itdt_rl before the split hold the replay
+  state itself there, and still load.
 - A policy file (``format: "itdt_rl-policy"``, written by :mod:`itdt_rl.export`): the env
   and model configs and the policy's weights alone.
 """
@@ -34,6 +39,8 @@ CHECKPOINT_DIR = "checkpoints"
 LAST = "last.pt"
 CHECKPOINT_FORMAT = "itdt_rl-checkpoint"
 POLICY_FORMAT = "itdt_rl-policy"
+REPLAY_FORMAT = "itdt_rl-replay"
+REPLAY_GLOB = "replay-*.pt*"
 VERSION = 1
 #: The entries every file of a format holds (besides ``format`` and ``version``).
 REQUIRED_KEYS = {
@@ -41,8 +48,10 @@ REQUIRED_KEYS = {
                         "policy", "loss", "updater", "exploration_frames", "replay", "env_rng",
                         "rng"),
     POLICY_FORMAT: ("env", "model", "policy"),
+    REPLAY_FORMAT: ("iteration", "replay"),
 }
-_KIND = {CHECKPOINT_FORMAT: "an itdt_rl training checkpoint", POLICY_FORMAT: "an itdt_rl policy file"}
+_KIND = {CHECKPOINT_FORMAT: "an itdt_rl training checkpoint", POLICY_FORMAT: "an itdt_rl policy file",
+         REPLAY_FORMAT: "an itdt_rl replay file"}
 
 
 class CheckpointError(ValueError):
@@ -135,6 +144,79 @@ def save_atomic(obj: dict, path: Path) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(on_cpu(obj), tmp)
     os.replace(tmp, path)
+
+
+def save_checkpoint_files(state: dict, replay: dict | None, run_dir: Path | str) -> Path:
+    """Writes a training checkpoint ``state`` (without its replay) and the ``replay``
+    state beside it, both or neither; returns the checkpoint's path.
+
+    The replay goes first, to a file of its own named by the iteration
+    (``replay-<iteration>.pt``); then ``last.pt``, which names it, replaces the old
+    checkpoint atomically: that rename is the commit point. An interruption before it
+    leaves the old pair (the old ``last.pt`` names the old replay file, still there); after
+    it, only replay files that no checkpoint names, which this removes. ``replay=None``
+    (a finished run that keeps no replay) writes a checkpoint that names none, and removes
+    every replay file.
+
+    Examples:
+        >>> import tempfile
+        >>> run_dir = Path(tempfile.mkdtemp())
+        >>> state = {"iteration": 3, "frames": 30}
+        >>> path = save_checkpoint_files(state, {"len": 0}, run_dir)
+        >>> sorted(p.name for p in path.parent.iterdir()), torch.load(path)["replay"]
+        (['last.pt', 'replay-00000003.pt'], 'replay-00000003.pt')
+        >>> _ = save_checkpoint_files({"iteration": 4, "frames": 40}, None, run_dir)
+        >>> sorted(p.name for p in path.parent.iterdir()), torch.load(path)["replay"] is None
+        (['last.pt'], True)
+    """
+    path = checkpoint_path(run_dir)
+    name = None
+    if replay is not None:
+        name = f"replay-{int(state['iteration']):08d}.pt"
+        save_atomic({"format": REPLAY_FORMAT, "version": VERSION, "iteration": state["iteration"],
+                     "replay": replay}, path.parent / name)
+    save_atomic({**state, "replay": name}, path)
+    for old in path.parent.glob(REPLAY_GLOB):
+        if old.name != name:
+            old.unlink()
+    return path
+
+
+def load_replay(state: dict, path: Path | str) -> dict:
+    """The replay state of a loaded training checkpoint ``state`` read from ``path``: from
+    the replay file it names (or, in a checkpoint from before the split, from itself).
+
+    Raises:
+        CheckpointError: the checkpoint names no replay (a finished run removed it), its
+            replay file is missing, or that file is not the checkpoint's.
+
+    Examples:
+        >>> load_replay({"iteration": 5, "replay": None}, "run/checkpoints/last.pt")
+        Traceback (most recent call last):
+        ...
+        itdt_rl.training.checkpoint.CheckpointError: 'run/checkpoints/last.pt' cannot be resumed: the run finished at iteration 5 and its replay buffer was removed (train.keep_replay=false); its policy, networks and logs are kept; train a new run, or pass train.keep_replay=true to keep a run resumable
+    """
+    path = Path(path)
+    replay = state["replay"]
+    if isinstance(replay, Mapping):  # a single-file checkpoint of itdt_rl before the split
+        return dict(replay)
+    if replay is None:
+        raise CheckpointError(
+            f"{str(path)!r} cannot be resumed: the run finished at iteration {state['iteration']} "
+            "and its replay buffer was removed (train.keep_replay=false); its policy, networks "
+            "and logs are kept; train a new run, or pass train.keep_replay=true to keep a run "
+            "resumable")
+    if not isinstance(replay, str) or Path(replay).name != replay:
+        raise CheckpointError(f"{str(path)!r}: its replay entry must name a file beside it, "
+                              f"got {replay!r:.100}")
+    file = path.parent / replay
+    if not file.is_file():
+        raise CheckpointError(f"{str(path)!r} names the replay file {str(file)!r}, which is missing")
+    saved = _check_format(safe_load(file), file, (REPLAY_FORMAT,))
+    if saved["iteration"] != state["iteration"]:
+        raise CheckpointError(f"{str(file)!r} holds the replay of iteration {saved['iteration']!r}, "
+                              f"but {str(path)!r} is of iteration {state['iteration']!r}")
+    return saved["replay"]
 
 
 #: How every file ``torch.save`` writes begins: a zip archive (torch >= 1.6), or the pickled
@@ -269,6 +351,27 @@ def _shorten(error: Exception, limit: int = 600) -> str:
     return text if len(text) <= limit else text[:limit] + " ..."
 
 
+def check_finite_weights(weights: Mapping[str, torch.Tensor], name: str) -> None:
+    """Raises a :class:`CheckpointError` naming the file ``name`` and the first weights
+    that hold NaN or infinite values (the policy of a diverged run).
+
+    Examples:
+        >>> check_finite_weights({"w": torch.ones(2)}, "p.pt")
+        >>> check_finite_weights({"w": torch.ones(2), "b": torch.tensor([1.0, float("nan")])}, "p.pt")
+        Traceback (most recent call last):
+        ...
+        itdt_rl.training.checkpoint.CheckpointError: 'p.pt': its policy weights are not finite (1 of 4 values, first in 'b'): the run that made it diverged; refused
+    """
+    bad = {key: int((~torch.isfinite(value)).sum()) for key, value in weights.items()
+           if value.is_floating_point()}
+    bad = {key: n for key, n in bad.items() if n}
+    if bad:
+        total = sum(v.numel() for v in weights.values())
+        raise CheckpointError(f"{name!r}: its policy weights are not finite ({sum(bad.values())} "
+                              f"of {total} values, first in {next(iter(bad))!r}): the run that made "
+                              "it diverged; refused")
+
+
 def policy_from_state(state: dict, path: Path | str = "<memory>") -> tuple[JointPolicy, ITDTConfig]:
     """Rebuilds the joint policy of a loaded checkpoint or policy file.
 
@@ -294,6 +397,7 @@ def policy_from_state(state: dict, path: Path | str = "<memory>") -> tuple[Joint
         raise CheckpointError(f"{name!r}: its env and model configs must be dicts")
     if not isinstance(weights, Mapping) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
         raise CheckpointError(f"{name!r}: its policy weights are not a dict of tensors")
+    check_finite_weights(weights, name)
     try:
         env = ITDTConfig.from_mapping(env_map)
         policy = build_joint_policy(env, ModelConfig.from_mapping(model_map))

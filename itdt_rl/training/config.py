@@ -48,6 +48,10 @@ class TrainConfig:
             storage and the gradient updates live: ``"cpu"`` or a CUDA device
             (``"cuda"``, ``"cuda:1"``); the environments always step on the CPU. Checked
             when the config is read: a CUDA device needs ``torch.cuda.is_available()``.
+        keep_replay: keep the replay buffer's file when the run finishes (gigabytes at
+            the defaults), so that a finished run can be resumed past its end; by default
+            it is kept only while the run can be interrupted and resumed, and a finished
+            run keeps its policy, networks, optimizers, RNG states and logs (megabytes).
 
     Examples:
         >>> TrainConfig(num_envs=0)
@@ -73,6 +77,7 @@ class TrainConfig:
     max_minutes: float | None = 27.0
     eval_policy: str = "target"
     device: str = "cpu"
+    keep_replay: bool = False
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
@@ -90,6 +95,8 @@ class TrainConfig:
                 "train.updates_per_iteration must be a non-negative integer, got "
                 f"{self.updates_per_iteration!r}"
             )
+        if not isinstance(self.keep_replay, bool):
+            raise ValueError(f"train.keep_replay must be true or false, got {self.keep_replay!r}")
         self._check_device()
 
     def _check_device(self) -> None:

@@ -22,6 +22,7 @@ from itdt_rl.metrics import evaluate_policy, rollout_metrics
 from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.config import RunConfig
+from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
 
 logger = logging.getLogger(__name__)
@@ -44,13 +45,17 @@ def run_config_dict(run: RunConfig) -> dict:
     }
 
 
+#: The train settings that change where a run trains or what it keeps, not what it
+#: learns: a resumed run need not match them (and checkpoints from before them have none).
+_NOT_LEARNED = ("device", "keep_replay")
+
+
 def _without_device(config: dict) -> dict:
-    """A run config less ``train.device``: where a run trains is not what it trains (and
-    checkpoints from before the option have none)."""
+    """A run config less ``train.device`` and ``train.keep_replay`` (:data:`_NOT_LEARNED`)."""
     train = config.get("train")
     if not isinstance(train, dict):
         return config
-    return {**config, "train": {k: v for k, v in train.items() if k != "device"}}
+    return {**config, "train": {k: v for k, v in train.items() if k not in _NOT_LEARNED}}
 
 
 class Trainer:
@@ -61,7 +66,11 @@ class Trainer:
     :class:`~torchrl.collectors.Collector`, adds them to the replay buffer, and
     (once the warm-up frames are collected) makes ``train.updates_per_iteration``
     updates. It logs a CSV row per metric, evaluates the deterministic policy on seeded
-    episodes, and checkpoints models, optimizers, replay buffer, RNG states and counters.
+    episodes, and checkpoints models, optimizers, replay buffer, RNG states and counters
+    (the replay in a file of its own, removed when the run finishes unless
+    ``train.keep_replay``). A non-finite loss or evaluation return stops the run at that
+    iteration with a :class:`~itdt_rl.training.divergence.DivergenceError` (its row
+    logged, its checkpoint not written, ``summary.json`` saying why).
 
     The networks, the replay storage and the updates are on ``train.device``; the
     environments step on the CPU, and the collector moves each step's data between the
@@ -113,6 +122,7 @@ class Trainer:
     def _resume(self) -> None:
         path = ckpt.checkpoint_path(self.run_dir)
         state = ckpt.load_checkpoint(path)  # tensors and plain data only: no code runs
+        replay = ckpt.load_replay(state, path)
         saved = state["config"]
         if _without_device(saved) != _without_device(run_config_dict(self.run)):
             raise ValueError(
@@ -133,7 +143,7 @@ class Trainer:
             ("loss", lambda: self.algo.loss.load_state_dict(state["loss"])),
             ("updater", lambda: self.algo.updater.load_state_dict(state["updater"])),
             ("exploration", lambda: self.algo.exploration.frames.fill_(int(state["exploration_frames"]))),
-            ("replay", lambda: load_replay_state_dict(self.replay, state["replay"])),
+            ("replay", lambda: load_replay_state_dict(self.replay, replay)),
             ("env_rng", lambda: self.env.set_rng_state(state["env_rng"])),
             ("counter", counters),
             ("rng", lambda: ckpt.set_rng_state(state["rng"])),
@@ -152,10 +162,13 @@ class Trainer:
         with self.delivered_policy() as policy:
             return {k: v.detach().clone() for k, v in policy.state_dict().items()}
 
-    def save_checkpoint(self) -> Path:
-        """Writes ``checkpoints/last.pt`` atomically and returns its path.
+    def save_checkpoint(self, *, final: bool = False) -> Path:
+        """Writes ``checkpoints/last.pt`` and its replay file atomically (both or neither,
+        :func:`~itdt_rl.training.checkpoint.save_checkpoint_files`) and returns its path.
 
-        It holds tensors and plain data only (see :mod:`itdt_rl.training.checkpoint`).
+        They hold tensors and plain data only (see :mod:`itdt_rl.training.checkpoint`).
+        The ``final`` checkpoint of a finished run keeps no replay (and removes the last
+        one) unless ``train.keep_replay``.
         """
         env_rng = self.env.get_rng_state()
         # The collector has already reset for the next iteration's episodes; a resumed
@@ -174,13 +187,12 @@ class Trainer:
             "loss": self.algo.loss.state_dict(),
             "updater": self.algo.updater.state_dict(),
             "exploration_frames": int(self.algo.exploration.frames),
-            "replay": replay_state_dict(self.replay),
             "env_rng": env_rng,
             "rng": ckpt.rng_state(),
         }
-        path = ckpt.checkpoint_path(self.run_dir)
-        ckpt.save_atomic(state, path)
-        return path
+        keep = not final or self.run.train.keep_replay
+        replay = replay_state_dict(self.replay) if keep else None
+        return ckpt.save_checkpoint_files(state, replay, self.run_dir)
 
     # ------------------------------------------------------------------ loop
     def _update(self) -> dict[str, float]:
@@ -284,12 +296,13 @@ class Trainer:
                 metrics["frames_per_s"] = data.numel() / (time.perf_counter() - start)
                 for name, value in metrics.items():
                     self.logger.log_scalar(name, value, step=self.iteration)
+                check_finite(self.iteration, metrics, self.run.algo)  # before any checkpoint
                 if self.iteration % t.checkpoint_every == 0 or last:
                     # the budget is wall clock: the writing counts (a replay of a million
                     # frames is gigabytes), in the checkpoint's elapsed time and after it
                     self.elapsed += time.perf_counter() - start
                     start = time.perf_counter()
-                    self.save_checkpoint()
+                    self.save_checkpoint(final=last)
                 self.elapsed += time.perf_counter() - start
                 bar.update(1)
                 bar.set_postfix(ret=f"{metrics['return']:.0f}", fps=f"{metrics['frames_per_s']:.0f}")
@@ -297,9 +310,15 @@ class Trainer:
                     logger.info("train.max_minutes=%s reached after %d iterations",
                                 t.max_minutes, self.iteration)
                     break
+        except DivergenceError as error:
+            self._write_summary(status="diverged", error=str(error))
+            raise
         finally:
             bar.close()
             collector.shutdown()
+        return self._write_summary(status="finished")
+
+    def _write_summary(self, **status) -> dict:
         summary = {
             "algo": self.run.algo.name,
             "seed": self.run.seed,
@@ -309,6 +328,7 @@ class Trainer:
             "wall_seconds": self.elapsed,
             "best_eval_return": self.best_eval,
             **self.last_eval,
+            **status,
         }
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
         return summary
