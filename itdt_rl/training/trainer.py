@@ -122,13 +122,13 @@ class Trainer:
     def _resume(self) -> None:
         path = ckpt.checkpoint_path(self.run_dir)
         state = ckpt.load_checkpoint(path)  # tensors and plain data only: no code runs
-        replay = ckpt.load_replay(state, path)
         saved = state["config"]
         if _without_device(saved) != _without_device(run_config_dict(self.run)):
             raise ValueError(
                 f"the config of {str(self.run_dir)!r} differs from the checkpoint's; resume "
                 "a run with the config it was started with"
             )
+        replay = ckpt.load_replay(state, path)  # a finished run's is gone: a clear error
 
         def counters() -> None:
             self.iteration, self.frames = int(state["iteration"]), int(state["frames"])

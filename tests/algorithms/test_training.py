@@ -15,7 +15,7 @@ from tensordict import TensorDictBase
 from itdt_rl.baselines import GreedyPolicy
 from itdt_rl.metrics import evaluate_policy
 from itdt_rl.train import train
-from itdt_rl.training.checkpoint import load_checkpoint
+from itdt_rl.training.checkpoint import checkpoint_path, load_checkpoint, load_replay
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.logs import read_scalars, scalar_dir
 from itdt_rl.training.trainer import Trainer
@@ -93,7 +93,8 @@ RESUME = {
              "exploration": {"warmup_frames": 10, "annealing_frames": 50}},
     "replay": {"capacity": 25, "batch_size": 8},  # wraps around before the interruption
     "train": {"num_envs": 2, "total_frames": 60, "updates_per_iteration": 3, "eval_every": 1,
-              "eval_episodes": 2, "checkpoint_every": 2, "threads": 1, "progress": False},
+              "eval_episodes": 2, "checkpoint_every": 2, "threads": 1, "progress": False,
+              "keep_replay": True},  # so that the final buffers can be compared
 }  # 6 iterations of 10 frames; checkpoints at 2, 4 and 6; shuffled per-agent units
 
 
@@ -146,8 +147,9 @@ def test_interrupted_and_resumed_run_writes_the_same_rows(tmp_path, monkeypatch)
             assert a == b, name
     # the final checkpoints hold the same parameters, optimizer states, buffer and RNGs
     final_whole, final_parts = load_checkpoint(whole), load_checkpoint(parts)
-    for state in (final_whole, final_parts):
+    for state, run_dir in ((final_whole, whole), (final_parts, parts)):
         state.pop("elapsed")
+        state["replay"] = load_replay(state, checkpoint_path(run_dir))  # train.keep_replay
     assert_same(final_whole, final_parts)
     summary.pop("wall_seconds"), resumed.pop("wall_seconds")
     assert summary == resumed

@@ -35,9 +35,9 @@ def test_checkpoint_time_counts_toward_the_budget(tmp_path, monkeypatch):
     monkeypatch.setattr(trainer_module.time, "perf_counter", clock)
     save = Trainer.save_checkpoint
 
-    def slow_save(self):
+    def slow_save(self, **kwargs):
         clock.now += 100.0
-        return save(self)
+        return save(self, **kwargs)
 
     monkeypatch.setattr(Trainer, "save_checkpoint", slow_save)
     summary = Trainer(RunConfig.from_mapping(BUDGETED), tmp_path).train()

@@ -26,6 +26,7 @@ from itdt_rl.training.checkpoint import (
     checkpoint_path,
     load_checkpoint,
     load_policy,
+    load_replay,
 )
 from itdt_rl.training.logs import scalar_dir
 
@@ -56,6 +57,14 @@ class Payload:
 def trained(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("trained")
     train(TINY, run_dir=run_dir)
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def resumable(tmp_path_factory) -> Path:
+    """The run of ``trained``, with its replay kept (``train.keep_replay``)."""
+    run_dir = tmp_path_factory.mktemp("resumable")
+    train({**TINY, "train": {**TINY["train"], "keep_replay": True}}, run_dir=run_dir)
     return run_dir
 
 
@@ -144,10 +153,19 @@ def test_foreign_checkpoint_is_refused(run_dir, tmp_path, content, match):
     refused_everywhere(run_dir, tmp_path, match)
 
 
-def test_checkpoint_that_does_not_restore_fails_before_writing(run_dir):
+@pytest.mark.parametrize("layout", ["replay_file", "single_file"])
+def test_checkpoint_that_does_not_restore_fails_before_writing(resumable, tmp_path, layout):
+    run_dir = Path(shutil.copytree(resumable, tmp_path / "run"))
     path = checkpoint_path(run_dir)
     state = torch.load(path, weights_only=True)
-    state["replay"]["len"] = 7  # the data holds 40 transitions
+    replay = load_replay(state, path)
+    replay["len"] = 7  # the data holds 40 transitions
+    if layout == "single_file":  # a checkpoint of itdt_rl before the replay had its own file
+        (path.parent / state["replay"]).unlink()
+        state["replay"] = replay
+    else:
+        file = path.parent / state["replay"]
+        torch.save({**torch.load(file, weights_only=True), "replay": replay}, file)
     torch.save(state, path)
     before = snapshot(run_dir)
     with pytest.raises(CheckpointError, match="replay state does not restore: .*not tensors of 7 transitions") as info:
