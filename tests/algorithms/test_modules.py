@@ -62,10 +62,13 @@ def test_shared_params_give_identical_outputs_for_identical_observations():
     assert mlp.params["0", "weight"].shape == (8, 5)  # one network: no agent dimension
     obs = torch.rand(4, 1, 5).expand(4, 3, 5).clone()
     out = actor(_obs_td("sensor", obs))["sensor", "action"]
-    assert torch.equal(out[:, 0], out[:, 1]) and torch.equal(out[:, 0], out[:, 2])
+    # rows of one batched matmul: BLAS may sum each row in another order (float rounding)
+    torch.testing.assert_close(out[:, 1], out[:, 0], rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(out[:, 2], out[:, 0], rtol=1e-5, atol=1e-6)
     obs[:, 2] += 1.0  # the same network on another observation gives another action
     out2 = actor(_obs_td("sensor", obs))["sensor", "action"]
-    assert torch.equal(out2[:, 0], out[:, 0]) and not torch.allclose(out2[:, 2], out[:, 2])
+    torch.testing.assert_close(out2[:, 0], out[:, 0], rtol=1e-5, atol=1e-6)
+    assert not torch.allclose(out2[:, 2], out[:, 2])
 
 
 def test_per_agent_params_give_different_nets():
@@ -80,7 +83,8 @@ def test_per_agent_params_give_different_nets():
     with torch.no_grad():  # agent 1's own parameters move agent 1's action only
         mlp.params["2", "bias"][1] += 0.3
     out2 = actor(_obs_td("sensor", obs))["sensor", "action"]
-    assert torch.equal(out2[:, 0], out[:, 0]) and torch.equal(out2[:, 2], out[:, 2])
+    torch.testing.assert_close(out2[:, 0], out[:, 0], rtol=1e-5, atol=1e-6)  # another batched matmul
+    torch.testing.assert_close(out2[:, 2], out[:, 2], rtol=1e-5, atol=1e-6)
     assert not torch.allclose(out2[:, 1], out[:, 1])
 
 
@@ -211,8 +215,10 @@ def test_joint_policy_rebuilds_the_uav_observation_from_its_sensor_actions():
     # every sensor scores UAV 0 above UAV 1
     set_constant_actor(policy.sensor_actor, [2.0, -2.0])
     td = policy(state.clone())
-    assert torch.equal(td["sensor", "action"],
-                       torch.tensor([math.tanh(2.0), math.tanh(-2.0)]).expand(3, R, N))
+    # torch's vectorized float32 tanh against math.tanh: equal up to rounding
+    torch.testing.assert_close(td["sensor", "action"],
+                               torch.tensor([math.tanh(2.0), math.tanh(-2.0)]).expand(3, R, N),
+                               rtol=1e-6, atol=1e-7)
     flags = td["uav", "observation"][..., 3::7]  # alpha_{n,r} at 3 + 7r
     assert torch.equal(flags[:, 0], torch.ones(3, R)) and torch.equal(flags[:, 1], torch.zeros(3, R))
     torch.testing.assert_close(td["uav", "observation"],

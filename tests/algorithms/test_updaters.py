@@ -114,12 +114,14 @@ def test_sequential_uav_unit_sees_the_updated_sensor_actor(monkeypatch):
     assert (after - before).abs().max() > 1e-2  # the sensor step changed the sensor policy
     assert [c["unit"] for c in rec.calls] == [("sensor",), ("uav",)]
     sensor_call, uav_call = rec.calls
-    assert torch.equal(sensor_call["joint"]["sensor", "action"], before)
-    assert torch.equal(uav_call["joint"]["sensor", "action"], after)  # fresh: after the step
+    # the actor's forward inside the update, against the test's own (no_grad) forward
+    torch.testing.assert_close(sensor_call["joint"]["sensor", "action"], before, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(uav_call["joint"]["sensor", "action"], after, rtol=1e-5, atol=1e-6)  # fresh
     # and the UAV observation it trained on is rebuilt from those new sensor actions
     rebuilt = batch.clone().set(("sensor", "action"), after)
     loss.policy.uav_observation(rebuilt)
-    assert torch.equal(uav_call["joint"]["uav", "observation"], rebuilt["uav", "observation"])
+    torch.testing.assert_close(uav_call["joint"]["uav", "observation"], rebuilt["uav", "observation"],
+                               rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("teammates", ["buffer", "policy"])
@@ -134,7 +136,7 @@ def test_simultaneous_uav_unit_sees_buffer_or_pre_update_sensor_actions(monkeypa
     uav_call = next(c for c in rec.calls if c["unit"] == ("uav",))
     seen = uav_call["joint"]["sensor", "action"]
     expected = batch["sensor", "action"] if teammates == "buffer" else before
-    assert torch.equal(seen, expected)
+    torch.testing.assert_close(seen, expected, rtol=1e-5, atol=1e-6)  # a copy (buffer) or another forward
     assert not torch.allclose(seen, after)
 
 

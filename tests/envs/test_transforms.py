@@ -36,7 +36,8 @@ def make(wrapper: str, batch: int = 4):
 def assert_own_uav_observations(data) -> None:
     """Every transition's root UAV observation is the one built from its sensor actions."""
     rebuilt = UAVObservation(CFG)(data.exclude("next", KEY))
-    assert torch.equal(rebuilt[KEY], data[KEY])
+    # rebuilt over the whole [B, T] batch, built by the env a step [B] at a time
+    torch.testing.assert_close(rebuilt[KEY], data[KEY], rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("wrapper", list(WRAPPERS))
@@ -90,5 +91,5 @@ def test_reset_outputs_the_observation_before_offloading():
     td = make("StepCounter").reset()
     expected = uav_observation_before_offloading(td["uav", "position"], td["uav", "frequency"],
                                                  CFG)
-    assert torch.equal(td[KEY], expected)
+    torch.testing.assert_close(td[KEY], expected, rtol=1e-5, atol=1e-6)
     assert not td[KEY][..., 3:].any()  # no sensor has offloaded yet: every alpha is zero
