@@ -208,6 +208,7 @@ def test_user_parts_plug_in_from_yaml_and_train(user_conf, tmp_path):
     assert algo.exploration.policy is algo.loss.policy is algo.policy
     assert type(algo.policy.uav_actor.module[0]).__name__ == "LinearBody"
     assert algo.loss.qvalue_network.module.mlp[1].__class__ is torch.nn.Tanh
+    container["train"] = {**container.get("train", {}), "keep_replay": True}  # to resume it below
     summary = train(container, run_dir=tmp_path / "run")
     assert (summary["iterations"], summary["updates"]) == (2, 4)
     resumed = train({"resume": str(tmp_path / "run")})  # config.yaml re-reads the targets

@@ -334,7 +334,8 @@ def test_hasac_and_masac_compose_from_yaml_and_train_two_iterations(name, update
     from .test_configs import CONF
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=[f"algo={name}", *TINY_OVERRIDES])
+        cfg = compose("config", overrides=[f"algo={name}", *TINY_OVERRIDES,
+                                           "train.keep_replay=true"])  # to resume it below
     assert cfg.algo.objective.kind == "sac" and cfg.algo.updater.policy_delay == 1
     assert cfg.algo.updater.kind == {"hasac": "sequential", "masac": "simultaneous"}[name]
     summary = train(cfg, run_dir=tmp_path)
