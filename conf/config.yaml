@@ -19,3 +19,6 @@ hydra:
     subdir: ${hydra.job.num}_${algo.name}_seed${seed}
   job:
     chdir: false
+  callbacks:
+    report_failed_jobs:  # each failed job of a sweep names its overrides (and failed_jobs.txt)
+      _target_: itdt_rl.utils.hydra_callbacks.ReportFailedJobs

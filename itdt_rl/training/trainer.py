@@ -33,8 +33,8 @@ def run_config_dict(run: RunConfig) -> dict:
     """A run config as plain data (for checkpoints, config.yaml and summaries).
 
     Examples:
-        >>> run_config_dict(RunConfig.from_mapping({}))["algo"]["updater"]["kind"]
-        'sequential'
+        >>> run_config_dict(RunConfig.from_mapping({}))["algo"]["updater"]["_target_"]
+        'itdt_rl.updaters.SequentialUpdater'
     """
     return {
         "env": run.env.to_dict(),

@@ -156,3 +156,7 @@ def test_sweep_with_one_diverging_job_finishes_the_others_and_fails(tmp_path):
     good, bad = (json.loads((tmp_path / "sweep" / d / "summary.json").read_text()) for d in "01")
     assert good["status"] == "finished" and good["iterations"] == 4
     assert bad["status"] == "diverged" and bad["iterations"] == 2
+    # every failed job names its overrides, on stderr and in the sweep's failed_jobs.txt
+    line = "job 1 failed, overrides ['algo.updater.critic_lr=1e+30'"
+    assert line in result.stderr
+    assert (tmp_path / "sweep" / "failed_jobs.txt").read_text().startswith(line)
