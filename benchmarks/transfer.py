@@ -46,6 +46,14 @@ def _warm_started(policy: str, out: Path, n: int, r: int, minutes: float, seed: 
     return str(run_dir)
 
 
+def _cell(column: str, value) -> str:
+    if value is None:
+        return "not run"
+    if isinstance(value, float):
+        return f"{value:.2f}" if "score" in column else f"{value:+.1f}"
+    return str(value)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="a run directory, checkpoint or policy file")
@@ -54,6 +62,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--minutes", type=float, default=None,
                         help="also a warm-started run of this many minutes per scale")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--references", nargs="+", default=list(REFERENCES), choices=REFERENCES,
+                        help="the references to score at each scale (the optimum costs minutes "
+                             "a scale at R=40 and about half an hour at R=80)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/transfer"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -61,24 +72,30 @@ def main(argv: list[str] | None = None) -> None:
     for n in args.uavs:
         for r in args.sensors:
             refs = {name: _evaluate(name, args.out / f"ref_{name}_N{n}_R{r}", n, r)["utility_mean"]
-                    for name in REFERENCES}
+                    for name in args.references}
             zero = _evaluate(args.policy, args.out / f"zero_shot_N{n}_R{r}", n, r)["utility_mean"]
-            row = {"num_uavs": n, "num_sensors": r, **refs, "zero_shot": zero,
-                   "zero_shot_score": score(zero, refs), "greedy_score": score(refs["greedy"], refs)}
+            row = {"num_uavs": n, "num_sensors": r, **{k: refs.get(k) for k in REFERENCES},
+                   "zero_shot": zero, "zero_shot_minus_greedy": zero - refs["greedy"]}
+            if "optimum" in refs:
+                row.update({"zero_shot_score": score(zero, refs),
+                            "greedy_score": score(refs["greedy"], refs)})
             if args.minutes is not None:
                 run = _warm_started(args.policy, args.out, n, r, args.minutes, args.seed)
                 warm = _evaluate(run, args.out / f"warm_N{n}_R{r}_score", n, r)["utility_mean"]
-                row.update({"warm_minutes": args.minutes, "warm": warm, "warm_score": score(warm, refs)})
+                row.update({"warm_minutes": args.minutes, "warm": warm,
+                            "warm_minus_greedy": warm - refs["greedy"]})
+                if "optimum" in refs:
+                    row["warm_score"] = score(warm, refs)
             rows.append(row)
             print(json.dumps(row), flush=True)
-    cols = ["num_uavs", "num_sensors", "random", "greedy", "optimum", "zero_shot",
-            "zero_shot_score", "greedy_score"] + (["warm", "warm_score"] if args.minutes else [])
+    cols = ["num_uavs", "num_sensors", *REFERENCES, "zero_shot", "zero_shot_minus_greedy",
+            "zero_shot_score", "greedy_score"]
+    if args.minutes is not None:
+        cols += ["warm", "warm_minus_greedy", "warm_score"]
     lines = [f"policy {args.policy}; utility per slot on the 16 scoring episodes (seed 12345)", "",
              "| " + " | ".join(cols) + " |", "| " + " | ".join("---" for _ in cols) + " |"]
     for row in rows:
-        lines.append("| " + " | ".join(f"{row[c]:+.1f}" if isinstance(row[c], float) and "score" not in c
-                                       else (f"{row[c]:.2f}" if "score" in c else str(row[c]))
-                                       for c in cols) + " |")
+        lines.append("| " + " | ".join(_cell(c, row.get(c)) for c in cols) + " |")
     (args.out / "transfer.md").write_text("\n".join(lines) + "\n")
     (args.out / "transfer.json").write_text(json.dumps({"policy": args.policy, "rows": rows}, indent=1))
     print("\n".join(lines))
