@@ -20,6 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from itdt_rl.config.store import register
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
 from itdt_rl.utils.performance import keep_freed_memory
@@ -41,6 +42,7 @@ def run_config(algo: str, num_envs: int, updates: int, threads: int,
     sizes = [f"algo={algo}", "algo.exploration.warmup_frames=0", f"train.num_envs={num_envs}",
              "train.total_frames=1000000000", f"train.updates_per_iteration={updates}",
              "train.progress=false", f"train.threads={threads}", "replay.capacity=200000"]
+    register()  # the parts' defaults, which conf/ composes
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=[*sizes, *overrides])
     return RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))

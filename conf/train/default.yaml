@@ -7,7 +7,7 @@ eval_every: 10
 eval_episodes: 16
 eval_seed: 777             # the validation episodes (not evaluate's scoring seed 12345)
 checkpoint_every: 25       # a checkpoint (networks, optimizers: MBs; the replay in its own file: up to GBs) every this many iterations
-threads: 2
+threads: 1                 # a second thread buys 1.3x (docs/learning.md): run two seeds at once instead
 progress: true
 max_minutes: 27           # a wall-clock budget in minutes, checkpoints included (the iteration crossing it is the last); null: none
 eval_policy: target       # what a run evaluates and saves: target (the actors' Polyak average) | online

@@ -43,7 +43,9 @@ class TrainConfig:
             target copies), and from a run directory or checkpoint its critics too. A
             set-based policy may come from another N and R. ``None``: a fresh start.
         checkpoint_every: a checkpoint every this many iterations (and at the end).
-        threads: torch intra-op threads.
+        threads: torch intra-op threads. One by default: a second makes an iteration
+            only 1.3x faster at the defaults (``benchmarks/profile_training.py``), while
+            a second one-thread run on the other core doubles what the machine trains.
         progress: show a tqdm progress bar.
         max_minutes: a wall-clock budget (minutes of the training loop, collection,
             updates, evaluations and checkpoints included, summed over resumes): the
@@ -87,7 +89,7 @@ class TrainConfig:
     eval_episodes: int = 16
     eval_seed: int = VALIDATION_SEED
     checkpoint_every: int = 25
-    threads: int = 2
+    threads: int = 1
     progress: bool = True
     max_minutes: float | None = 27.0
     eval_policy: str = "target"
