@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
@@ -24,7 +23,7 @@ from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
-from itdt_rl.training.warm_start import warm_start
+from itdt_rl.training.warm_start import target_actors, warm_start
 
 logger = logging.getLogger(__name__)
 
@@ -247,10 +246,7 @@ class Trainer:
             >>> trainer.algo.policy.sensor_actor.module[0].distance_weight.item()  # the online
             -20.0
         """
-        target = getattr(self.algo.loss, "target_actor_network_params", None)
-        if target is not None:  # a loss without target actors (SAC) has none of its keys
-            own = TensorDict.from_module(self.algo.policy).keys(True, True)
-            target = target if set(target.keys(True, True)) == set(own) else None
+        target = target_actors(self.algo)
         if self.run.train.eval_policy == "target" and target is not None:
             with target.to_module(self.algo.policy):
                 yield self.algo.policy

@@ -18,12 +18,32 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from tensordict import TensorDict
+from tensordict import TensorDict, TensorDictBase
 
 from itdt_rl.training import checkpoint as ckpt
 
 #: The loss entries that hold the critics' weights.
 CRITIC_PREFIXES = ("qvalue_network_params.", "target_qvalue_network_params.")
+
+
+def target_actors(algo) -> TensorDictBase | None:
+    """The loss's target actor parameters when they mirror the joint policy's (TD3,
+    DDPG), else None (a loss without target actors, such as SAC's).
+
+    Examples:
+        >>> from itdt_rl.assembly import AlgoConfig, build_algorithm
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules import ModelConfig
+        >>> algo = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2), ModelConfig([8], [8]),
+        ...                        AlgoConfig())
+        >>> target_actors(algo) is algo.loss.target_actor_network_params
+        True
+    """
+    target = getattr(algo.loss, "target_actor_network_params", None)
+    if target is None:
+        return None
+    own = TensorDict.from_module(algo.policy).keys(True, True)
+    return target if set(target.keys(True, True)) == set(own) else None
 
 
 def _load(module: torch.nn.Module, weights: dict, what: str, source: str) -> None:
@@ -77,12 +97,10 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
                          f"N={here.num_uavs}, R={here.num_sensors}")
     weights = dict(state["policy"])
     _load(policy, weights, "actor weights", name)
-    target = getattr(algo.loss, "target_actor_network_params", None)
-    if target is not None:  # a loss without target actors (SAC) has none of its keys
-        own = TensorDict.from_module(policy)
-        if set(target.keys(True, True)) == set(own.keys(True, True)):
-            with torch.no_grad():
-                target.update_(own.detach())
+    target = target_actors(algo)
+    if target is not None:
+        with torch.no_grad():
+            target.update_(TensorDict.from_module(policy).detach())
     critics = 0
     if state.get("format") == ckpt.CHECKPOINT_FORMAT:
         saved = {k: v for k, v in state["loss"].items() if k.startswith(CRITIC_PREFIXES)}
