@@ -16,9 +16,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import torch
+from torch import nn
 
 from itdt_rl.config import PARTS, REWARD_KEYS, TargetConfig, build_part, is_target, target_config
 from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.utils.config import from_mapping, to_container
@@ -105,6 +107,21 @@ class Algorithm:
     exploration: Any
     loss: Any
     updater: Any
+
+    def networks(self) -> list[nn.Module]:
+        """The networks an update runs forward: each group's actor body, then the critic
+        (one module: the loss holds every critic's weights, online and target, as
+        parameter sets of it).
+
+        Examples:
+            >>> algo = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2),
+            ...                        ModelConfig([8], [8]), AlgoConfig())
+            >>> [type(n).__name__ for n in algo.networks()]
+            ['PerUAVScoreActor', 'PerSensorStepActor', 'PooledCritic']
+        """
+        bodies = [actor_network(getattr(self.policy, f"{g}_actor"), g).body
+                  for g in ("sensor", "uav")]
+        return [*bodies, self.loss.qvalue_network.module]
 
 
 def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Algorithm:

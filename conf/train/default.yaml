@@ -15,3 +15,4 @@ deliver: best             # the saved policy: best (highest validation return) |
 init_from: null           # a run dir / checkpoint / policy file to warm-start from (any N, R if set-based)
 device: cpu               # cpu | cuda | cuda:1 ...: the networks, the replay storage and the updates
 keep_replay: false        # keep the replay file when the run finishes (GBs), so that it can be resumed past its end
+compile: false            # torch.compile the forwards that need no gradient (about 1.1x an update on CPU: benchmarks/update_cost.py)

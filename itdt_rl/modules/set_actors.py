@@ -25,6 +25,7 @@ import torch
 from torch import Tensor, nn
 from torchrl.modules import MLP
 
+from itdt_rl.modules.chunked import chunked
 from itdt_rl.modules.entities import (
     SENSOR_OWN,
     UAV_OWN,
@@ -49,6 +50,10 @@ class PerUAVScoreActor(nn.Module):
             its nearest UAV, which spreads the load over the UAVs; without it every
             sensor starts from nearly the same preference, herds onto one UAV, and the
             critic's congestion signal then moves the herd as a whole.
+        pair_chunks: compute the ``[*, R, N, cells]`` pair path on this many slices of
+            the leading dimension, recomputed in the backward pass
+            (:func:`~itdt_rl.modules.chunked.chunked`): the same scores and gradients,
+            less peak memory, more time. 1: in one piece.
 
     Examples:
         >>> actor = PerUAVScoreActor(num_uavs=2, uav_features=4, num_cells=[8])
@@ -67,9 +72,10 @@ class PerUAVScoreActor(nn.Module):
         num_cells: Sequence[int] = (64, 64),
         activation_class: type[nn.Module] = nn.ReLU,
         distance_prior: float = 0.0,
+        pair_chunks: int = 1,
     ) -> None:
         super().__init__()
-        self.num_uavs = num_uavs
+        self.num_uavs, self.pair_chunks = num_uavs, pair_chunks
         has_distance = uav_features > UAV_OWN
         if distance_prior and not has_distance:
             raise ValueError("distance_prior needs the distance features (distance_features=true)")
@@ -79,6 +85,9 @@ class PerUAVScoreActor(nn.Module):
         self.out = nn.Linear(self.encoder.out_features, 1)
 
     def forward(self, observation: Tensor) -> Tensor:
+        return chunked(self._scores, observation, chunks=self.pair_chunks)
+
+    def _scores(self, observation: Tensor) -> Tensor:
         own, uavs = split_sensor_observation(observation, self.num_uavs)
         uav_own, pair = split_uav_blocks(uavs)  # the pair part (d_n,r) is one feature
         context = uavs.mean(-2, keepdim=True)

@@ -61,6 +61,11 @@ class TrainConfig:
             storage and the gradient updates live: ``"cpu"`` or a CUDA device
             (``"cuda"``, ``"cuda:1"``); the environments always step on the CPU. Checked
             when the config is read: a CUDA device needs ``torch.cuda.is_available()``.
+        compile: run the networks' forwards that need no gradient (the targets, the
+            other group's actor in each actor loss, collection and evaluation) through
+            ``torch.compile`` (:mod:`itdt_rl.utils.compiled`): an update about 1.1x
+            faster on CPU (``benchmarks/update_cost.py``), the first iterations slower while it compiles, floats equal
+            to eager's only to rounding.
         keep_replay: keep the replay buffer's file when the run finishes (gigabytes at
             the defaults), so that a finished run can be resumed past its end; by default
             it is kept only while the run can be interrupted and resumed, and a finished
@@ -97,6 +102,7 @@ class TrainConfig:
     deliver: str = "best"
     init_from: str | None = None
     keep_replay: bool = False
+    compile: bool = False
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
@@ -125,8 +131,9 @@ class TrainConfig:
                 "train.updates_per_iteration must be a non-negative integer, got "
                 f"{self.updates_per_iteration!r}"
             )
-        if not isinstance(self.keep_replay, bool):
-            raise ValueError(f"train.keep_replay must be true or false, got {self.keep_replay!r}")
+        for name in ("keep_replay", "compile"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"train.{name} must be true or false, got {getattr(self, name)!r}")
         self._check_device()
 
     def _check_device(self) -> None:

@@ -24,6 +24,7 @@ from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
 from itdt_rl.training.warm_start import target_actors, warm_start
+from itdt_rl.utils.compiled import compile_networks
 
 logger = logging.getLogger(__name__)
 
@@ -110,6 +111,8 @@ class Trainer:
         self.env = ITDTEnv(run.env, batch_size=[t.num_envs], seed=run.seed)
         with self.device:  # every parameter and buffer is created there
             self.algo = build_algorithm(run.env, run.model, run.algo)
+        if t.compile:
+            compile_networks(self.algo.networks())
         self.replay = build_replay(run.replay, run.env, device=self.device)
         self.iteration, self.frames, self.elapsed = 0, 0, 0.0
         self.best_eval: float | None = None
