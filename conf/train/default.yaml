@@ -16,3 +16,6 @@ init_from: null           # a run dir / checkpoint / policy file to warm-start f
 device: cpu               # cpu | cuda | cuda:1 ...: the networks, the replay storage and the updates
 keep_replay: false        # keep the replay file when the run finishes (GBs), so that it can be resumed past its end
 compile: false            # torch.compile the forwards that need no gradient (about 1.1x an update on CPU: benchmarks/update_cost.py)
+clone_from: null          # fit the actors to a reference first: greedy | optimum (beyond the paper; off)
+clone_frames: 16000       # the reference frames of that fit (also put in the replay)
+clone_steps: 1000         # its Adam steps (batches of replay.batch_size slots)

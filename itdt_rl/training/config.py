@@ -13,6 +13,7 @@ from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED
 from itdt_rl.modules.builders import ModelConfig
 from itdt_rl.replay import ReplayConfig, replay_config
+from itdt_rl.training.behaviour_cloning import CLONE_REFERENCES
 from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 
 
@@ -66,6 +67,14 @@ class TrainConfig:
             ``torch.compile`` (:mod:`itdt_rl.utils.compiled`): an update about 1.1x
             faster on CPU (``benchmarks/update_cost.py``), the first iterations slower while it compiles, floats equal
             to eager's only to rounding.
+        clone_from: a reference whose decisions the actors are fitted to before the RL
+            updates (:mod:`itdt_rl.training.behaviour_cloning`): ``"greedy"`` or
+            ``"optimum"`` (the exact per-slot optimum: minutes of solver time per 1,000
+            frames at N=5, R=40). An option beyond the paper, off (``None``) by default;
+            its time counts in ``max_minutes``.
+        clone_frames: the reference's frames (whole episodes in ``num_envs``
+            environments) that the actors are fitted to; they also go into the replay.
+        clone_steps: the Adam steps of that fit (batches of ``replay.batch_size`` slots).
         keep_replay: keep the replay buffer's file when the run finishes (gigabytes at
             the defaults), so that a finished run can be resumed past its end; by default
             it is kept only while the run can be interrupted and resumed, and a finished
@@ -103,10 +112,14 @@ class TrainConfig:
     init_from: str | None = None
     keep_replay: bool = False
     compile: bool = False
+    clone_from: str | None = None
+    clone_frames: int = 16_000
+    clone_steps: int = 1_000
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
-                                      "eval_every", "eval_episodes", "checkpoint_every", "threads"))
+                                      "eval_every", "eval_episodes", "checkpoint_every", "threads",
+                                      "clone_frames", "clone_steps"))
         if self.max_minutes is not None and (
             isinstance(self.max_minutes, bool) or not isinstance(self.max_minutes, (int, float))
             or not self.max_minutes > 0
@@ -124,6 +137,9 @@ class TrainConfig:
                 f"train.deliver='best' selects on the evaluation episodes, and train.eval_seed="
                 f"{self.eval_seed} is the scoring episodes' seed: that would inflate every score; "
                 "use another train.eval_seed, or train.deliver=last")
+        if self.clone_from is not None and self.clone_from not in CLONE_REFERENCES:
+            raise ValueError(f"train.clone_from must be one of {list(CLONE_REFERENCES)} or null, "
+                             f"got {self.clone_from!r}")
         if self.init_from is not None and (not isinstance(self.init_from, str) or not self.init_from):
             raise ValueError(f"train.init_from must be a path or null, got {self.init_from!r}")
         if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:

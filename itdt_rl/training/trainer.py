@@ -23,7 +23,8 @@ from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
-from itdt_rl.training.warm_start import target_actors, warm_start
+from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
+from itdt_rl.training.warm_start import sync_target_actors, target_actors, warm_start
 from itdt_rl.utils.compiled import compile_networks
 
 logger = logging.getLogger(__name__)
@@ -120,12 +121,33 @@ class Trainer:
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         self.last_eval: dict[str, float] = {}
         self.warm_started: dict[str, int] | None = None  # tensors loaded by train.init_from
+        self.cloned: dict[str, float] | None = None  # train.clone_from's fit
         if resume:
             self._resume()
-        elif t.init_from is not None:
-            self.warm_started = warm_start(self.algo, t.init_from)
-            logger.info("warm start from %s: %s", t.init_from, self.warm_started)
+        else:
+            if t.init_from is not None:
+                self.warm_started = warm_start(self.algo, t.init_from)
+                logger.info("warm start from %s: %s", t.init_from, self.warm_started)
+            if t.clone_from is not None:
+                self.cloned = self._clone(t)
         self.logger = make_logger(self.run_dir)
+
+    def _clone(self, t) -> dict[str, float]:
+        """Fits the actors to ``train.clone_from``'s decisions, its frames into the
+        replay; the fit's losses, frames and seconds (counted in the time budget)."""
+        start = time.perf_counter()
+        data = reference_rollouts(t.clone_from, self.run.env, t.clone_frames,
+                                  num_envs=t.num_envs, seed=self.run.seed)
+        losses = clone_actors(self.algo.policy, data, steps=t.clone_steps,
+                              batch_size=self.run.replay.batch_size, seed=self.run.seed)
+        sync_target_actors(self.algo)
+        self.replay.extend(data.to(self.device))
+        seconds = time.perf_counter() - start
+        self.elapsed += seconds
+        logger.info("cloned %s: %d frames, %d steps, %.0f s, final losses %s", t.clone_from,
+                    data.numel(), t.clone_steps, seconds, losses)
+        return {"reference_frames": float(data.numel()), "seconds": seconds,
+                **{f"loss_{group}": v for group, v in losses.items()}}
 
     # ------------------------------------------------------------------ checkpoints
     def _resume(self) -> None:
@@ -149,6 +171,7 @@ class Trainer:
             if self.run.train.deliver == "best" and self.best_iteration is not None:
                 self.best_policy = dict(state["policy"])  # the delivered policy is the best
             self.warm_started = state.get("warm_start")
+            self.cloned = state.get("clone")
             self.last_eval = {str(k): float(v) for k, v in dict(state["last_eval"]).items()}
 
         # Everything is restored in memory before the run directory is touched (the CSV
@@ -205,6 +228,7 @@ class Trainer:
             "best_eval": self.best_eval,
             "best_iteration": self.best_iteration,
             "warm_start": self.warm_started,
+            "clone": self.cloned,
             "last_eval": self.last_eval,
             "policy": self._delivered_state_dict(),
             "loss": self.algo.loss.state_dict(),
@@ -354,6 +378,7 @@ class Trainer:
             "delivered_iteration": (self.best_iteration if self.run.train.deliver == "best"
                                     else self.iteration),
             "warm_start": self.warm_started,
+            "clone": self.cloned,
             **self.last_eval,
             **status,
         }

@@ -46,6 +46,29 @@ def target_actors(algo) -> TensorDictBase | None:
     return target if set(target.keys(True, True)) == set(own) else None
 
 
+def sync_target_actors(algo) -> None:
+    """Sets the loss's target actors (where they mirror the policy) to the policy's
+    weights: after the actors are loaded or fitted outside the updates.
+
+    Examples:
+        >>> from itdt_rl.assembly import AlgoConfig, build_algorithm
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules import ModelConfig
+        >>> algo = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2), ModelConfig([8], [8]),
+        ...                        AlgoConfig())
+        >>> with torch.no_grad():
+        ...     _ = [p.add_(1.0) for p in algo.policy.parameters()]
+        >>> sync_target_actors(algo)
+        >>> own = TensorDict.from_module(algo.policy)
+        >>> all(torch.equal(own[k], v) for k, v in target_actors(algo).items(True, True))
+        True
+    """
+    target = target_actors(algo)
+    if target is not None:
+        with torch.no_grad():
+            target.update_(TensorDict.from_module(algo.policy).detach())
+
+
 def _load(module: torch.nn.Module, weights: dict, what: str, source: str) -> None:
     try:
         module.load_state_dict(weights, strict=True)
@@ -97,10 +120,7 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
                          f"N={here.num_uavs}, R={here.num_sensors}")
     weights = dict(state["policy"])
     _load(policy, weights, "actor weights", name)
-    target = target_actors(algo)
-    if target is not None:
-        with torch.no_grad():
-            target.update_(TensorDict.from_module(policy).detach())
+    sync_target_actors(algo)
     critics = 0
     if state.get("format") == ckpt.CHECKPOINT_FORMAT:
         saved = {k: v for k, v in state["loss"].items() if k.startswith(CRITIC_PREFIXES)}

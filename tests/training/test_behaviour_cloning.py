@@ -1,0 +1,96 @@
+"""Behaviour cloning before the RL updates (train.clone_from): the fitted actors take the
+reference's decisions, which are worked out here from its rule (greedy offloads each task
+to its nearest UAV), not from the code's own output."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+import torch
+
+from itdt_rl.baselines.policies import nearest_uav
+from itdt_rl.envs import ITDTConfig, ITDTEnv
+from itdt_rl.modules import ModelConfig, actor_network, build_joint_policy
+from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
+from itdt_rl.training.config import RunConfig, TrainConfig
+from itdt_rl.training.trainer import Trainer
+
+ENV = ITDTConfig(num_uavs=3, num_sensors=6, episode_length=10)
+MODEL = ModelConfig([32], [32], sensor_actor_cells=[32])
+
+
+def _nearest_share(policy, seed: int) -> float:
+    """How often the sensor actor's highest score is the sensor's nearest UAV, on fresh
+    states of another seed (every slot of an episode)."""
+    env = ITDTEnv(ENV, batch_size=[8], seed=seed)
+    td, hits, total = env.reset(), 0, 0
+    body = actor_network(policy.sensor_actor, "sensor").body
+    for _ in range(ENV.episode_length):
+        with torch.no_grad():
+            choice = body(td["sensor", "observation"]).argmax(-1)
+        hits += int((choice == nearest_uav(td, ENV)).sum())
+        total += choice.numel()
+        td = env.rand_step(td)["next"]
+    return hits / total
+
+
+def test_the_cloned_sensors_offload_to_their_nearest_uav_as_greedy_does():
+    torch.manual_seed(0)
+    policy = build_joint_policy(ENV, ModelConfig([32], [32], sensor_actor_cells=[32],
+                                                 distance_prior=0.0))
+    before = _nearest_share(policy, seed=11)
+    data = reference_rollouts("greedy", ENV, 2_000, num_envs=16, seed=0)
+    assert data.numel() == 2_080  # whole episodes: 13 x 16 envs x 10 slots
+    losses = clone_actors(policy, data, steps=300, batch_size=64, seed=0)
+    after = _nearest_share(policy, seed=11)
+    assert before < 0.6 < 0.9 < after, (before, after)
+    assert losses["sensor"] < 0.5 * math.log(ENV.num_uavs)  # half a uniform choice's
+
+
+def test_the_cloned_uavs_take_greedys_actions():
+    torch.manual_seed(1)
+    policy = build_joint_policy(ENV, MODEL)
+    data = reference_rollouts("greedy", ENV, 2_000, num_envs=16, seed=0)
+    held_out = reference_rollouts("greedy", ENV, 400, num_envs=8, seed=5)
+    uav = actor_network(policy.uav_actor, "uav")
+
+    def error() -> float:
+        with torch.no_grad():
+            return float(((uav(held_out["uav", "observation"]) - held_out["uav", "action"]) ** 2).mean())
+
+    untrained = error()
+    clone_actors(policy, data, steps=300, batch_size=64, seed=0)
+    assert error() < 0.25 * untrained, (untrained, error())
+
+
+def test_a_run_cloned_from_greedy_starts_from_it_and_reports_the_fit(tmp_path):
+    run = RunConfig.from_mapping({
+        "env": {"num_uavs": 2, "num_sensors": 4, "episode_length": 5},
+        "model": {"actor_cells": [16], "sensor_actor_cells": [16], "critic_cells": [8],
+                  "pair_cells": [8]},
+        "algo": {"exploration": {"warmup_frames": 0}},
+        "replay": {"capacity": 1000, "batch_size": 16},
+        "train": {"num_envs": 4, "total_frames": 20, "updates_per_iteration": 2,
+                  "eval_every": 1, "eval_episodes": 2, "progress": False,
+                  "clone_from": "greedy", "clone_frames": 100, "clone_steps": 50}})
+    trainer = Trainer(run, tmp_path)
+    assert len(trainer.replay) == 100  # 5 episodes of 4 envs x 5 slots, before any collection
+    target = trainer.algo.loss.target_actor_network_params
+    own = dict(trainer.algo.policy.named_parameters())
+    for key, value in target.items(True, True):  # the target actors start at the fit
+        torch.testing.assert_close(value, own[".".join(key)].detach(), rtol=0, atol=0)
+    trainer.train()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["clone"]["reference_frames"] == 100
+    assert summary["clone"]["seconds"] > 0 and summary["clone"]["loss_sensor"] >= 0
+
+
+@pytest.mark.parametrize("bad, message", [
+    ({"clone_from": "random"}, "train.clone_from must be one of ['greedy', 'optimum'] or null, got 'random'"),
+    ({"clone_steps": 0}, "train.clone_steps must be a positive integer, got 0"),
+    ({"clone_frames": -5}, "train.clone_frames must be a positive integer, got -5"),
+])
+def test_a_bad_clone_setting_is_refused_by_name(bad, message):
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        TrainConfig(**bad)
