@@ -13,6 +13,12 @@ Usage::
     python benchmarks/learning.py                              # SU-HATD3, seeds 0 1 2, 27 min
     python benchmarks/learning.py --minutes 10 --seeds 0 --algo matd3
     python benchmarks/learning.py --minutes 5 -- model=paper algo.objective.reward=shared
+    python benchmarks/learning.py --minutes 13.5 --references docs/results/fig4a/references
+
+``--references DIR`` reads the references' scores from the records of
+``scripts/results_runs.py --references`` (``<DIR>/<policy>.json``, scored on the same 16
+seeded episodes at the same scenario) instead of scoring them again (the optimum takes
+minutes); a record of another scenario or episode set is refused.
 """
 from __future__ import annotations
 
@@ -61,6 +67,22 @@ def train_and_score(algo: str, seed: int, minutes: float, root: Path, episodes: 
             "return": scored["return_mean"]}
 
 
+def stored_references(folder: Path, episodes: int, overrides: list[str]) -> dict[str, float]:
+    """The references' utility per slot from ``folder``'s records, checked to be of this
+    scenario (its ``env.*`` overrides) and these episodes (16 at the scoring seed)."""
+    refs = {}
+    for name in REFERENCES:
+        path = folder / f"{name}.json"
+        if not path.exists():
+            raise SystemExit(f"--references {folder}: no {path.name}")
+        record = json.loads(path.read_text())
+        if record["episodes"] != episodes or sorted(record["overrides"]) != sorted(overrides):
+            raise SystemExit(f"{path}: scored on {record['episodes']} episodes with overrides "
+                             f"{record['overrides']}, not {episodes} with {overrides}")
+        refs[name] = record["score"]["utility_mean"]
+    return refs
+
+
 def score(utility: float, refs: dict[str, float]) -> float:
     """The optimality score of a utility per slot.
 
@@ -80,6 +102,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--episodes", type=int, default=16)
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/learning"))
+    parser.add_argument("--references", type=Path, default=None, metavar="DIR",
+                        help="read the references' scores from these records")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     args = parser.parse_args(argv)
     root = args.out / time.strftime("%Y-%m-%d_%H-%M-%S")
@@ -89,7 +113,8 @@ def main(argv: list[str] | None = None) -> None:
         runs = list(pool.map(
             lambda s: train_and_score(args.algo, s, args.minutes, root, args.episodes,
                                       args.overrides), args.seeds))
-    refs = reference_utilities(root, args.episodes, env_overrides)
+    refs = (stored_references(args.references, args.episodes, env_overrides) if args.references
+            else reference_utilities(root, args.episodes, env_overrides))
     lines = [f"{args.algo}, {args.minutes:g} min per run, overrides {args.overrides or 'none'}",
              "", "| policy | seed | wall (min) | frames | updates | utility per slot | score |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
