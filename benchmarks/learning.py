@@ -62,9 +62,46 @@ def train_and_score(algo: str, seed: int, minutes: float, root: Path, episodes: 
     wall = time.perf_counter() - start
     trained = json.loads((run_dir / "summary.json").read_text())
     scored = evaluate(str(run_dir), root / f"{algo}_seed{seed}_eval", episodes, [])
+    curve = dict(_scalars(run_dir, "eval_utility"))
     return {"seed": seed, "wall_minutes": wall / 60, "frames": trained["frames"],
-            "updates": trained["updates"], "utility": scored["utility_mean"],
-            "return": scored["return_mean"]}
+            "updates": trained["updates"], "iterations": trained["iterations"],
+            "utility": scored["utility_mean"], "return": scored["return_mean"],
+            "delivered_iteration": trained.get("delivered_iteration"),
+            "best_iteration": trained.get("best_iteration"),
+            # the validation utility (train.eval_seed's episodes) of the best evaluation
+            "best_validation_utility": (curve.get(trained["best_iteration"])
+                                        if trained.get("best_iteration") is not None else None),
+            "final_validation_utility": curve[max(curve)] if curve else None}
+
+
+def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
+    rows = (run_dir / "csv" / "scalars" / f"{name}.csv").read_text().split()
+    return [(int(a), float(b)) for a, b in (r.split(",") for r in rows)]
+
+
+def validation_references(folder: Path, episodes: int, seed: int,
+                          overrides: list[str]) -> dict[str, float]:
+    """The references' utility per slot on the validation episodes (the runs'
+    ``train.eval_seed``), read from ``folder``'s records or scored into them."""
+    folder.mkdir(parents=True, exist_ok=True)
+    refs = {}
+    for name in REFERENCES:
+        path = folder / f"{name}.json"
+        if not path.exists():
+            scored = evaluate(name, folder / f"work_{name}", episodes,
+                              [*overrides, f"seed={seed}"])
+            path.write_text(json.dumps({
+                "policy": name, "episodes": scored["episodes"], "seed": scored["seed"],
+                "overrides": overrides, "wall_seconds": round(scored["wall_time_s"], 1),
+                "score": {k: v for k, v in scored.items() if k.endswith(("_mean", "_ci95"))},
+            }, indent=1) + "\n")
+        record = json.loads(path.read_text())
+        if (record["episodes"], record["seed"], sorted(record["overrides"])) != (
+                episodes, seed, sorted(overrides)):
+            raise SystemExit(f"{path}: {record['episodes']} episodes at seed {record['seed']} "
+                             f"with {record['overrides']}, not {episodes} at {seed} with {overrides}")
+        refs[name] = record["score"]["utility_mean"]
+    return refs
 
 
 def stored_references(folder: Path, episodes: int, overrides: list[str]) -> dict[str, float]:
@@ -104,6 +141,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/learning"))
     parser.add_argument("--references", type=Path, default=None, metavar="DIR",
                         help="read the references' scores from these records")
+    parser.add_argument("--validation-references", type=Path, default=None, metavar="DIR",
+                        help="the references on the validation episodes (train.eval_seed), "
+                             "read from or scored into these records: the table then gives "
+                             "each run's best validation score beside its delivered score")
+    parser.add_argument("--validation-seed", type=int, default=777,
+                        help="the runs' train.eval_seed (the default's)")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     args = parser.parse_args(argv)
     root = args.out / time.strftime("%Y-%m-%d_%H-%M-%S")
@@ -115,20 +158,30 @@ def main(argv: list[str] | None = None) -> None:
                                       args.overrides), args.seeds))
     refs = (stored_references(args.references, args.episodes, env_overrides) if args.references
             else reference_utilities(root, args.episodes, env_overrides))
+    val_refs = (validation_references(args.validation_references, args.episodes,
+                                      args.validation_seed, env_overrides)
+                if args.validation_references else None)
     lines = [f"{args.algo}, {args.minutes:g} min per run, overrides {args.overrides or 'none'}",
-             "", "| policy | seed | wall (min) | frames | updates | utility per slot | score |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "", "| policy | seed | wall (min) | iterations | updates | utility per slot | score "
+             "| best validation score (iteration) | delivered - best |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for run in runs:
         run["score"] = score(run["utility"], refs)
+        best = ""
+        if val_refs and run["best_validation_utility"] is not None:
+            run["best_validation_score"] = score(run["best_validation_utility"], val_refs)
+            best = (f"{run['best_validation_score']:.3f} ({run['best_iteration']}) | "
+                    f"{run['score'] - run['best_validation_score']:+.3f}")
         lines.append(f"| {args.algo} | {run['seed']} | {run['wall_minutes']:.1f} | "
-                     f"{run['frames']:,} | {run['updates']:,} | {run['utility']:+.1f} | "
-                     f"{run['score']:.3f} |")
+                     f"{run['iterations']} | {run['updates']:,} | {run['utility']:+.1f} | "
+                     f"{run['score']:.3f} | {best or ' | '} |")
     for name, utility in refs.items():
-        lines.append(f"| {name} | | | | | {utility:+.1f} | {score(utility, refs):.3f} |")
+        lines.append(f"| {name} | | | | | {utility:+.1f} | {score(utility, refs):.3f} | | |")
     text = "\n".join(lines)
     print(text)
     (root / "learning.md").write_text(text + "\n")
-    (root / "learning.json").write_text(json.dumps({"runs": runs, "references": refs}, indent=2))
+    (root / "learning.json").write_text(json.dumps(
+        {"runs": runs, "references": refs, "validation_references": val_refs}, indent=2))
 
 
 if __name__ == "__main__":
