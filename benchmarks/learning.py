@@ -45,10 +45,11 @@ def evaluate(policy: str, out: Path, episodes: int, overrides: list[str]) -> dic
     return json.loads((out / "summary.json").read_text())
 
 
-def reference_utilities(root: Path, episodes: int, overrides: list[str]) -> dict[str, float]:
+def reference_utilities(root: Path, episodes: int, overrides: list[str],
+                        names: tuple[str, ...] = REFERENCES) -> dict[str, float]:
     """The references' utility per slot on the evaluation episodes, scored into ``root``."""
     return {name: evaluate(name, root / f"ref_{name}", episodes, overrides)["utility_mean"]
-            for name in REFERENCES}
+            for name in names}
 
 
 def train_and_score(algo: str, seed: int, minutes: float, root: Path, episodes: int,
@@ -121,12 +122,16 @@ def stored_references(folder: Path, episodes: int, overrides: list[str]) -> dict
 
 
 def score(utility: float, refs: dict[str, float]) -> float:
-    """The optimality score of a utility per slot.
+    """The optimality score of a utility per slot (NaN without the optimum).
 
     Examples:
         >>> score(424.0, {"random": -880.0, "optimum": 950.0})
         0.7125...
+        >>> score(424.0, {"random": -880.0, "greedy": 400.0})
+        nan
     """
+    if "optimum" not in refs or "random" not in refs:
+        return float("nan")
     return (utility - refs["random"]) / (refs["optimum"] - refs["random"])
 
 
@@ -139,6 +144,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--episodes", type=int, default=16)
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/learning"))
+    parser.add_argument("--skip-optimum", action="store_true",
+                        help="score random and greedy only (the optimum takes hours at N=10, "
+                             "R=80); the optimality score is then not given")
     parser.add_argument("--references", type=Path, default=None, metavar="DIR",
                         help="read the references' scores from these records")
     parser.add_argument("--validation-references", type=Path, default=None, metavar="DIR",
@@ -157,7 +165,8 @@ def main(argv: list[str] | None = None) -> None:
             lambda s: train_and_score(args.algo, s, args.minutes, root, args.episodes,
                                       args.overrides), args.seeds))
     refs = (stored_references(args.references, args.episodes, env_overrides) if args.references
-            else reference_utilities(root, args.episodes, env_overrides))
+            else reference_utilities(root, args.episodes, env_overrides,
+                                     REFERENCES[:2] if args.skip_optimum else REFERENCES))
     val_refs = (validation_references(args.validation_references, args.episodes,
                                       args.validation_seed, env_overrides)
                 if args.validation_references else None)
