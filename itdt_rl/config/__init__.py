@@ -2,6 +2,7 @@
 (:mod:`itdt_rl.config.parts`), and the defaults Hydra composes (:mod:`itdt_rl.config.store`)."""
 from itdt_rl.config.parts import (
     ALIASES,
+    DEFAULT_ALIAS,
     PARTS,
     REWARD_KEYS,
     TARGET,
@@ -18,6 +19,7 @@ from itdt_rl.config.parts import (
 
 __all__ = [
     "ALIASES",
+    "DEFAULT_ALIAS",
     "PARTS",
     "REWARD_KEYS",
     "TARGET",

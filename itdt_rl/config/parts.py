@@ -517,10 +517,18 @@ ALIASES: dict[str, dict[str, str]] = {
                      "simultaneous": "itdt_rl.updaters.SimultaneousUpdater"},
     "algo.exploration": {"gaussian": "itdt_rl.modules.ExplorationPolicy",
                          "sample": "itdt_rl.modules.SamplingPolicy"},
+    # the networks: ``model.sensor_actor: per_uav`` (ModelConfig's keys set their arguments)
+    "model.sensor_actor": {"per_uav": "itdt_rl.modules.set_actors.per_uav_score_actor",
+                           "mlp": "itdt_rl.modules.actors.mlp_actor"},
+    "model.uav_actor": {"per_sensor": "itdt_rl.modules.set_actors.per_sensor_step_actor",
+                        "mlp": "itdt_rl.modules.actors.mlp_actor"},
+    "model.critic": {"pooled": "itdt_rl.modules.pooled_critic.make_pooled_critic",
+                     "mlp": "itdt_rl.modules.critics.make_central_critic"},
 }
-#: The part a section without ``kind`` or ``_target_`` names.
+#: The part a section without ``kind`` or ``_target_`` names (a network: by default).
 DEFAULT_ALIAS = {"algo.objective": "td3", "algo.updater": "sequential",
-                 "algo.exploration": "gaussian"}
+                 "algo.exploration": "gaussian", "model.sensor_actor": "per_uav",
+                 "model.uav_actor": "per_sensor", "model.critic": "pooled"}
 
 #: The kinds of parts, by name; see the module docstring for the factory signatures.
 PARTS: dict[str, PartKind] = {

@@ -1,7 +1,8 @@
 """The defaults that Hydra composes, registered from their one source.
 
-Every default of a part is written once, in its class signature (an objective's, an
-updater's, an exploration's) or in its config dataclass (:class:`ModelConfig`,
+Every default of a part is written once, in the signature of its class or factory (an
+objective's, an updater's, an exploration's, a network's) or in its config dataclass
+(:class:`ModelConfig`, whose defaults are read from its networks' factories,
 :class:`ReplayConfig`). The yaml files of ``conf/`` hold only what an algorithm, a preset
 or an experiment changes; :func:`register` puts the parts' full defaults into Hydra's
 ConfigStore under the names that the yaml's defaults lists use (``algo/objective/td3``,
@@ -36,7 +37,9 @@ def part_defaults(section: str, alias: str) -> dict[str, Any]:
 
 
 def defaults() -> dict[str, dict[str, Any]]:
-    """Every registered node: ``"<group>/<name>"`` -> its config.
+    """Every registered node: ``"<group>/<name>"`` -> its config. The algorithm's parts
+    are groups of their own (``algo/updater=simultaneous``); the networks are chosen
+    inside ``model/default`` by short name (``model.critic=mlp``).
 
     Examples:
         >>> defaults()["algo/objective/ddpg"]["num_critics"]
@@ -48,7 +51,8 @@ def defaults() -> dict[str, dict[str, Any]]:
     from itdt_rl.replay import ReplayConfig
 
     nodes = {f"{section.replace('.', '/')}/{alias}": part_defaults(section, alias)
-             for section, aliases in ALIASES.items() for alias in aliases}
+             for section, aliases in ALIASES.items() if section.startswith("algo.")
+             for alias in aliases}
     nodes["model/default"] = asdict(ModelConfig())
     nodes["replay/default"] = asdict(ReplayConfig())
     return nodes

@@ -4,9 +4,10 @@ from itdt_rl.modules.actors import (
     StraightThroughGumbelHead,
     actor_network,
     make_group_actor,
+    mlp_actor,
 )
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
-from itdt_rl.modules.critics import CentralCritic, make_central_critic, make_twin_critics
+from itdt_rl.modules.critics import CentralCritic, make_central_critic
 from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
 from itdt_rl.modules.stochastic import (
     CategoricalOffloading,
@@ -33,5 +34,5 @@ __all__ = [
     "make_central_critic",
     "make_group_actor",
     "make_stochastic_policy",
-    "make_twin_critics",
+    "mlp_actor",
 ]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict.nn import TensorDictModule
@@ -11,7 +12,91 @@ from torchrl.modules import MultiAgentMLP
 
 from itdt_rl.modules.entities import one_hot_choice, softmax_over_choices
 
+if TYPE_CHECKING:
+    from itdt_rl.envs.config import ITDTConfig
+
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+#: The hidden activation of every library network by default (``model.activation``).
+ACTIVATION = "relu"
+#: Each group's actor widths by default, whatever the actor's architecture
+#: (``model.sensor_actor_cells``, ``model.actor_cells``). A sensor actor runs once per
+#: sensor (R x batch rows), so it is kept small: at R=40 a 256-wide one costs more than the
+#: critics.
+ACTOR_CELLS = {"sensor": (32,), "uav": (64,)}
+
+
+def activation_class(name: str) -> type[nn.Module]:
+    """The module class of a hidden activation named in config.
+
+    Examples:
+        >>> activation_class("tanh").__name__
+        'Tanh'
+        >>> activation_class("gelu")
+        Traceback (most recent call last):
+        ...
+        ValueError: activation must be one of ['elu', 'relu', 'tanh'], got 'gelu'
+    """
+    if name not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {name!r}")
+    return ACTIVATIONS[name]
+
+
+def group_dims(env_config: ITDTConfig, group: str) -> tuple[int, int, int]:
+    """``(n_agents, observation_dim, action_dim)`` of ``group`` in ``env_config``.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> group_dims(ITDTConfig(num_uavs=2, num_sensors=3), "sensor")  # 5 own + 2 x 4
+        (3, 13, 2)
+    """
+    if group == "sensor":
+        return env_config.num_sensors, env_config.sensor_obs_dim, env_config.sensor_action_dim
+    if group == "uav":
+        return env_config.num_uavs, env_config.uav_obs_dim, env_config.uav_action_dim
+    raise ValueError(f"group must be 'sensor' or 'uav', got {group!r}")
+
+
+def _mlp_body(group: str, n_agents: int, observation_dim: int, action_dim: int,
+              num_cells: Sequence[int] | None, activation: str, share_params: bool) -> MultiAgentMLP:
+    if num_cells is None:  # the group's widths
+        if group not in ACTOR_CELLS:
+            raise ValueError(f"num_cells must be given for a group other than "
+                             f"{sorted(ACTOR_CELLS)}, got {group!r}")
+        num_cells = ACTOR_CELLS[group]
+    return MultiAgentMLP(
+        n_agent_inputs=observation_dim,
+        n_agent_outputs=action_dim,
+        n_agents=n_agents,
+        centralized=False,
+        share_params=share_params,
+        depth=len(num_cells),
+        num_cells=list(num_cells),
+        activation_class=activation_class(activation),
+    )
+
+
+def mlp_actor(env_config: ITDTConfig, group: str, *, num_cells: Sequence[int] | None = None,
+              activation: str = ACTIVATION, share_params: bool = True) -> MultiAgentMLP:
+    """The paper's flat actor body of ``group`` (``model.<group>_actor=mlp``): a TorchRL
+    :class:`~torchrl.modules.MultiAgentMLP` over one agent's observation.
+
+    Args:
+        env_config: the environment.
+        group: ``"sensor"`` or ``"uav"``.
+
+    Keyword Args:
+        num_cells: hidden sizes; ``None``: the group's widths (:data:`ACTOR_CELLS`, those
+            of its structured actor), so that switching the architecture keeps them.
+        activation: hidden activation, one of ``relu``, ``tanh``, ``elu``.
+        share_params: one network for the whole group (default) or one per agent.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> body = mlp_actor(ITDTConfig(num_uavs=2, num_sensors=3), "sensor")
+        >>> body.num_cells, body(torch.rand(4, 3, 13)).shape
+        ([32], torch.Size([4, 3, 2]))
+    """
+    return _mlp_body(group, *group_dims(env_config, group), num_cells, activation, share_params)
 
 
 class StraightThroughGumbelHead(nn.Module):
@@ -101,8 +186,8 @@ def make_group_actor(
     observation_dim: int,
     action_dim: int,
     share_params: bool = True,
-    num_cells: Sequence[int] = (256, 256),
-    activation: str = "relu",
+    num_cells: Sequence[int] | None = None,
+    activation: str = ACTIVATION,
     head: str = "tanh",
     gumbel_temperature: float = 1.0,
     body: nn.Module | None = None,
@@ -118,7 +203,8 @@ def make_group_actor(
         action_dim: one agent's action length.
         share_params: one network for the whole group (default) or one per agent
             (TorchRL's :class:`~torchrl.modules.MultiAgentMLP` either way).
-        num_cells: hidden layer sizes.
+        num_cells: hidden layer sizes of the MultiAgentMLP built when no ``body`` is
+            given; ``None``: the group's (:data:`ACTOR_CELLS`).
         activation: hidden activation, one of ``relu``, ``tanh``, ``elu``.
         head: ``"tanh"`` (actions in [-1, 1]) or ``"gumbel"`` (a straight-through
             Gumbel-softmax one-hot, for the sensors' offloading choice).
@@ -139,8 +225,7 @@ def make_group_actor(
         >>> actor(td)["sensor", "action"].shape
         torch.Size([8, 3, 2])
     """
-    if activation not in ACTIVATIONS:
-        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    activation_class(activation)
     if head not in ("tanh", "gumbel"):
         raise ValueError(f"head must be 'tanh' or 'gumbel', got {head!r}")
     for name, value in (("n_agents", n_agents), ("observation_dim", observation_dim),
@@ -148,16 +233,8 @@ def make_group_actor(
         if not isinstance(value, int) or value <= 0:
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
     if body is None:
-        body = MultiAgentMLP(
-            n_agent_inputs=observation_dim,
-            n_agent_outputs=action_dim,
-            n_agents=n_agents,
-            centralized=False,
-            share_params=share_params,
-            depth=len(num_cells),
-            num_cells=list(num_cells),
-            activation_class=ACTIVATIONS[activation],
-        )
+        body = _mlp_body(group, n_agents, observation_dim, action_dim, num_cells, activation,
+                         share_params)
     if getattr(body, "bounded_output", False):  # the body's outputs are actions already
         out = nn.Identity()
     else:

@@ -9,32 +9,71 @@ import torch
 from torch import nn
 
 from itdt_rl.config import (
+    ALIASES,
+    DEFAULT_ALIAS,
     PARTS,
+    TARGET,
     TargetConfig,
     build_part,
     is_target,
+    locate,
     signature_defaults,
     target_config,
 )
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
-from itdt_rl.modules.actors import ACTIVATIONS, make_group_actor
-from itdt_rl.modules.critics import make_twin_critics
-from itdt_rl.modules.entities import SENSOR_OWN, UAV_OWN
+from itdt_rl.modules.actors import ACTIVATIONS, group_dims, make_group_actor
 from itdt_rl.modules.policy import JointPolicy
-from itdt_rl.modules.pooled_critic import PooledCritic, make_pooled_critic
-from itdt_rl.modules.set_actors import PerSensorStepActor, PerUAVScoreActor
 from itdt_rl.utils.config import from_mapping
 
-#: The architectures each network may take: the paper's flat MLP, or a structured one.
-SENSOR_ACTORS = ("per_uav", "mlp")
-UAV_ACTORS = ("per_sensor", "mlp")
-CRITICS = ("pooled", "mlp")
+#: How the keys of :class:`ModelConfig` set the arguments of each library network's
+#: factory (its ``_target_``, :data:`~itdt_rl.config.parts.ALIASES`): network -> short
+#: name -> {factory argument: ModelConfig key}. A key sets the same hyperparameter
+#: whatever the architecture (``sensor_actor_cells`` is the sensor actor's ``num_cells``,
+#: per-UAV or flat); a key that the chosen factory does not take is unused.
+MODEL_KEYS: dict[str, dict[str, dict[str, str]]] = {
+    "sensor_actor": {
+        "per_uav": {"num_cells": "sensor_actor_cells", "activation": "activation",
+                    "distance_prior": "distance_prior"},
+        "mlp": {"num_cells": "sensor_actor_cells", "activation": "activation",
+                "share_params": "share_params"},
+    },
+    "uav_actor": {
+        "per_sensor": {"num_cells": "actor_cells", "activation": "activation",
+                       "centroid_prior": "centroid_prior"},
+        "mlp": {"num_cells": "actor_cells", "activation": "activation",
+                "share_params": "share_params"},
+    },
+    "critic": {
+        "pooled": {"pair_cells": "pair_cells", "head_cells": "critic_cells",
+                   "activation": "activation", "temperature": "offloading_temperature"},
+        "mlp": {"num_cells": "critic_cells", "activation": "activation"},
+    },
+}
 
 
-def _pooled(name: str) -> Any:
-    """A default of the pooled critic, read from its signature (its one source)."""
-    return signature_defaults(PooledCritic, 2)[name]
+def _kind(network: str):
+    return PARTS["critic" if network == "critic" else "actor"]
+
+
+def _default(key: str) -> Any:
+    """The default of :class:`ModelConfig`'s ``key``: that of the argument it sets in the
+    first library factory that gives it one (each network's default part first), the one
+    place where it is written.
+
+    Examples:
+        >>> _default("sensor_actor_cells"), _default("share_params")
+        ([32], True)
+    """
+    for network, parts in MODEL_KEYS.items():
+        section = f"model.{network}"
+        for alias in sorted(parts, key=lambda a: a != DEFAULT_ALIAS[section]):
+            factory = locate(ALIASES[section][alias], section)
+            defaults = signature_defaults(factory, len(_kind(network).leading))
+            for argument, name in parts[alias].items():
+                if name == key and defaults.get(argument) is not None:
+                    return defaults[argument]
+    raise KeyError(f"no library network takes model.{key}")
 
 
 @dataclass
@@ -42,30 +81,36 @@ class ModelConfig:
     """Network shapes of the actors and critics (``model``; its defaults are registered as
     ``model/default`` by :mod:`itdt_rl.config.store`).
 
+    Each network is a library part named by its short name (``sensor_actor``,
+    ``uav_actor``, ``critic``; an alias of its factory's ``_target_``), whose arguments the
+    other keys set (:data:`MODEL_KEYS`), or any part named by ``_target_``. Every default
+    is read from the signature of a library network's factory: a key's value is written
+    once, there.
+
     Args:
         actor_cells: hidden layer sizes of the UAV actors.
         critic_cells: hidden layer sizes of every critic (of its per-UAV value head, for
             the pooled critic).
-        sensor_actor_cells: hidden layer sizes of the sensor actors. A sensor actor runs
-            once per sensor (R x batch rows), so it is kept small: at R=40 a 256-wide
-            sensor actor costs more than the critics.
+        sensor_actor_cells: hidden layer sizes of the sensor actors (kept small: see
+            :data:`~itdt_rl.modules.actors.ACTOR_CELLS`).
         sensor_actor: ``"per_uav"`` (one score head shared by all UAVs,
-            :class:`~itdt_rl.modules.set_actors.PerUAVScoreActor`) or ``"mlp"`` (the
-            paper's flat MLP over the observation).
+            :func:`~itdt_rl.modules.set_actors.per_uav_score_actor`) or ``"mlp"`` (the
+            paper's flat MLP over the observation, :func:`~itdt_rl.modules.actors.mlp_actor`).
         uav_actor: ``"per_sensor"`` (one step head shared by all sensor slots, over the
-            UAV's pooled load, :class:`~itdt_rl.modules.set_actors.PerSensorStepActor`)
+            UAV's pooled load, :func:`~itdt_rl.modules.set_actors.per_sensor_step_actor`)
             or ``"mlp"`` (flat).
         critic: ``"pooled"`` (sensor-UAV pairs pooled per UAV, one value per UAV,
-            :class:`~itdt_rl.modules.pooled_critic.PooledCritic`) or ``"mlp"`` (the
-            paper's flat MLP over the 2,825-long joint vector at N=5, R=40).
+            :func:`~itdt_rl.modules.pooled_critic.make_pooled_critic`) or ``"mlp"`` (the
+            paper's flat MLP over the 2,825-long joint vector at N=5, R=40,
+            :func:`~itdt_rl.modules.critics.make_central_critic`).
 
             Each of ``sensor_actor``, ``uav_actor`` and ``critic`` may instead name any
             class or factory by ``_target_`` with its arguments (see
-            :mod:`itdt_rl.config.parts`): an actor body ``factory(env_config, group,
-            **args)`` mapping ``[*B, n_agents, obs]`` to ``[*B, n_agents, action]`` (the
-            group's head is added), a critic ``factory(env_config, **args)`` returning a
-            TensorDictModule that writes ``"state_action_value"`` (``[*B, 1]``, or one
-            value per head).
+            :mod:`itdt_rl.config.parts`; the keys of this config do not reach it): an
+            actor body ``factory(env_config, group, **args)`` mapping ``[*B, n_agents,
+            obs]`` to ``[*B, n_agents, action]`` (the group's head is added), a critic
+            ``factory(env_config, **args)`` returning a TensorDictModule that writes
+            ``"state_action_value"`` (``[*B, 1]``, or one value per head).
         pair_cells: hidden sizes of the pooled critic's pair encoder.
         offloading_temperature: the softmax temperature through which the pooled
             critic passes gradient to the sensors' scores.
@@ -91,32 +136,29 @@ class ModelConfig:
         ValueError: model.offloading_head must be 'tanh' or 'gumbel', got 'softmax'
     """
 
-    actor_cells: list[int] = field(default_factory=lambda: [64])
-    critic_cells: list[int] = field(default_factory=lambda: _pooled("head_cells"))
-    sensor_actor_cells: list[int] = field(default_factory=lambda: [32])
-    activation: str = "relu"
-    share_params: bool = True
+    actor_cells: list[int] = field(default_factory=lambda: _default("actor_cells"))
+    critic_cells: list[int] = field(default_factory=lambda: _default("critic_cells"))
+    sensor_actor_cells: list[int] = field(default_factory=lambda: _default("sensor_actor_cells"))
+    activation: str = field(default_factory=lambda: _default("activation"))
+    share_params: bool = field(default_factory=lambda: _default("share_params"))
     offloading_head: str = "gumbel"
     gumbel_temperature: float = 1.0
-    sensor_actor: str = "per_uav"
-    uav_actor: str = "per_sensor"
-    critic: str = "pooled"
-    pair_cells: list[int] = field(default_factory=lambda: _pooled("pair_cells"))
-    offloading_temperature: float = field(default_factory=lambda: _pooled("temperature"))
-    distance_prior: float = 20.0
-    centroid_prior: float = 5.0
+    sensor_actor: str = DEFAULT_ALIAS["model.sensor_actor"]
+    uav_actor: str = DEFAULT_ALIAS["model.uav_actor"]
+    critic: str = DEFAULT_ALIAS["model.critic"]
+    pair_cells: list[int] = field(default_factory=lambda: _default("pair_cells"))
+    offloading_temperature: float = field(
+        default_factory=lambda: _default("offloading_temperature"))
+    distance_prior: float = field(default_factory=lambda: _default("distance_prior"))
+    centroid_prior: float = field(default_factory=lambda: _default("centroid_prior"))
 
     def __post_init__(self) -> None:
-        for name, choices in (("sensor_actor", SENSOR_ACTORS), ("uav_actor", UAV_ACTORS),
-                              ("critic", CRITICS)):
+        for name, parts in MODEL_KEYS.items():
             value = getattr(self, name)
             if is_target(value):
-                kind = PARTS["critic" if name == "critic" else "actor"]
-                setattr(self, name, target_config(value, f"model.{name}", kind))
-            elif value not in choices:
-                raise ValueError(
-                    f"model.{name} must be one of {list(choices)}, got {getattr(self, name)!r}"
-                )
+                setattr(self, name, target_config(value, f"model.{name}", _kind(name)))
+            elif value not in parts:
+                raise ValueError(f"model.{name} must be one of {list(parts)}, got {value!r}")
         for name in ("actor_cells", "critic_cells", "sensor_actor_cells", "pair_cells"):
             cells = list(getattr(self, name))
             if not cells or any(not isinstance(c, int) or c <= 0 for c in cells):
@@ -152,15 +194,29 @@ class ModelConfig:
         """Builds the config from a (Hydra) mapping; unknown keys are an error."""
         return from_mapping(cls, mapping, "model")
 
+    def part(self, network: str) -> TargetConfig:
+        """The config of ``network`` (``"sensor_actor"``, ``"uav_actor"`` or ``"critic"``):
+        a ``_target_`` part as given, or the library part that its short name aliases,
+        with the arguments that this config's keys set (:data:`MODEL_KEYS`).
 
-def _target_body(config: TargetConfig, env_config: ITDTConfig, group: str) -> nn.Module:
-    """A user's actor body, checked on a dummy batch: ``[1, n, obs] -> [1, n, action]``."""
+        Examples:
+            >>> part = ModelConfig(sensor_actor="mlp", sensor_actor_cells=[8]).part("sensor_actor")
+            >>> part.target, part.arguments()
+            ('itdt_rl.modules.actors.mlp_actor', {'num_cells': [8], 'activation': 'relu', 'share_params': True})
+        """
+        value = getattr(self, network)
+        if isinstance(value, TargetConfig):
+            return value
+        section = f"model.{network}"
+        arguments = {arg: getattr(self, key) for arg, key in MODEL_KEYS[network][value].items()}
+        return target_config({TARGET: ALIASES[section][value], **arguments}, section,
+                             _kind(network))
+
+
+def _built_body(config: TargetConfig, env_config: ITDTConfig, group: str) -> nn.Module:
+    """An actor body, checked on a dummy batch: ``[1, n, obs] -> [1, n, action]``."""
     body = build_part(config, env_config, group)
-    n, obs, act = (
-        (env_config.num_sensors, env_config.sensor_obs_dim, env_config.sensor_action_dim)
-        if group == "sensor"
-        else (env_config.num_uavs, env_config.uav_obs_dim, env_config.uav_action_dim)
-    )
+    n, obs, act = group_dims(env_config, group)
     with torch.no_grad():
         shape = tuple(body(torch.zeros(1, n, obs)).shape)
     if shape != (1, n, act):
@@ -170,7 +226,9 @@ def _target_body(config: TargetConfig, env_config: ITDTConfig, group: str) -> nn
 
 
 def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None) -> JointPolicy:
-    """The joint policy of both groups for ``env_config``.
+    """The joint policy of both groups for ``env_config``: each group's body
+    (:meth:`ModelConfig.part`), the sensors' first, then its head (the offloading head
+    for the sensors, tanh for the UAVs unless the body bounds its actions itself).
 
     Examples:
         >>> policy = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
@@ -178,48 +236,20 @@ def build_joint_policy(env_config: ITDTConfig, model: ModelConfig | None = None)
         'StraightThroughGumbelHead'
     """
     model = model or ModelConfig()
-    common = dict(share_params=model.share_params, activation=model.activation)
-    activation = ACTIVATIONS[model.activation]
-    n, r = env_config.num_uavs, env_config.num_sensors
-    sensor_body = uav_body = None
-    if isinstance(model.sensor_actor, TargetConfig):
-        sensor_body = _target_body(model.sensor_actor, env_config, "sensor")
-    elif model.sensor_actor == "per_uav":
-        uav_features = (env_config.sensor_obs_dim - SENSOR_OWN) // n
-        sensor_body = PerUAVScoreActor(n, uav_features, model.sensor_actor_cells, activation,
-                                       distance_prior=model.distance_prior)
-    if isinstance(model.uav_actor, TargetConfig):
-        uav_body = _target_body(model.uav_actor, env_config, "uav")
-    elif model.uav_actor == "per_sensor":
-        sensor_features = (env_config.uav_obs_dim - UAV_OWN) // r
-        uav_body = PerSensorStepActor(r, n, sensor_features, model.actor_cells, activation,
-                                      centroid_prior=model.centroid_prior)
-    sensor = make_group_actor(
-        "sensor",
-        n_agents=r,
-        observation_dim=env_config.sensor_obs_dim,
-        action_dim=env_config.sensor_action_dim,
-        num_cells=model.sensor_actor_cells,
-        head=model.offloading_head,
-        gumbel_temperature=model.gumbel_temperature,
-        body=sensor_body,
-        **common,
-    )
-    uav = make_group_actor(
-        "uav",
-        n_agents=n,
-        observation_dim=env_config.uav_obs_dim,
-        action_dim=env_config.uav_action_dim,
-        num_cells=model.actor_cells,
-        body=uav_body,
-        **common,
-    )
-    return JointPolicy(sensor, uav, UAVObservation(env_config))
+    heads = {"sensor": model.offloading_head, "uav": "tanh"}
+    actors = []
+    for group in ("sensor", "uav"):
+        n_agents, observation_dim, action_dim = group_dims(env_config, group)
+        body = _built_body(model.part(f"{group}_actor"), env_config, group)
+        actors.append(make_group_actor(
+            group, n_agents=n_agents, observation_dim=observation_dim, action_dim=action_dim,
+            head=heads[group], gumbel_temperature=model.gumbel_temperature, body=body))
+    return JointPolicy(*actors, UAVObservation(env_config))
 
 
 def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics: int) -> list[nn.Module]:
     """``num_critics`` centralized critics for ``env_config``, independently initialized
-    (a ``_target_`` critic's factory is called once for each).
+    (the factory of ``model.critic`` is called once for each).
 
     Examples:
         >>> len(build_critics(ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([8], [8]), 2))
@@ -228,17 +258,5 @@ def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics
     model = model or ModelConfig()
     if isinstance(num_critics, bool) or not isinstance(num_critics, int) or num_critics < 1:
         raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
-    if isinstance(model.critic, TargetConfig):
-        return [build_part(model.critic, env_config) for _ in range(num_critics)]
-    if model.critic == "mlp":
-        return make_twin_critics(
-            env_config, num_critics, num_cells=model.critic_cells, activation=model.activation
-        )
-    return [
-        make_pooled_critic(
-            env_config, pair_cells=model.pair_cells, head_cells=model.critic_cells,
-            activation_class=ACTIVATIONS[model.activation],
-            temperature=model.offloading_temperature,
-        )
-        for _ in range(num_critics)
-    ]
+    part = model.part("critic")
+    return [build_part(part, env_config) for _ in range(num_critics)]

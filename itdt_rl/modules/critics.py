@@ -9,7 +9,11 @@ from torch import nn
 from torchrl.modules import MLP
 
 from itdt_rl.envs.config import ITDTConfig
-from itdt_rl.modules.actors import ACTIVATIONS
+from itdt_rl.modules.actors import ACTIVATION, activation_class
+
+#: Every critic's hidden sizes by default, whatever its architecture (``model.critic_cells``:
+#: the pooled critic's per-UAV heads, the flat critic's MLP).
+CRITIC_CELLS = (64, 64)
 
 #: The joint input of a centralized critic, in order.
 CRITIC_IN_KEYS = [
@@ -28,26 +32,24 @@ class CentralCritic(nn.Module):
         num_cells: hidden layer sizes.
         activation: hidden activation, one of ``relu``, ``tanh``, ``elu``.
 
+    The library builds it with :func:`make_central_critic` (``model.critic=mlp``), whose
+    signature holds the defaults.
+
     Examples:
-        >>> critic = CentralCritic(input_dim=2 * 3 + 1 * 4 + 2 * 1 + 1 * 2, num_cells=(8,))
+        >>> critic = CentralCritic(input_dim=2 * 3 + 1 * 4 + 2 * 1 + 1 * 2, num_cells=(8,),
+        ...                        activation="relu")
         >>> critic(torch.rand(5, 2, 3), torch.rand(5, 1, 4), torch.rand(5, 2, 1),
         ...        torch.rand(5, 1, 2)).shape
         torch.Size([5, 1])
     """
 
-    def __init__(
-        self, input_dim: int, num_cells: Sequence[int] = (256, 256), activation: str = "relu"
-    ) -> None:
+    def __init__(self, input_dim: int, num_cells: Sequence[int], activation: str) -> None:
         super().__init__()
-        if activation not in ACTIVATIONS:
-            raise ValueError(
-                f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}"
-            )
         self.mlp = MLP(
             in_features=input_dim,
             out_features=1,
             num_cells=list(num_cells),
-            activation_class=ACTIVATIONS[activation],
+            activation_class=activation_class(activation),
         )
 
     def forward(self, *group_tensors: torch.Tensor) -> torch.Tensor:
@@ -71,9 +73,14 @@ def critic_input_dim(config: ITDTConfig) -> int:
 
 
 def make_central_critic(
-    config: ITDTConfig, *, num_cells: Sequence[int] = (256, 256), activation: str = "relu"
+    config: ITDTConfig, *, num_cells: Sequence[int] = CRITIC_CELLS, activation: str = ACTIVATION
 ) -> TensorDictModule:
-    """A centralized critic for the ITDT groups, writing ``"state_action_value"``.
+    """The critic of ``model.critic=mlp``, the paper's: a :class:`CentralCritic` for the
+    ITDT groups, writing ``"state_action_value"``, ``[*, 1]``.
+
+    Keyword Args:
+        num_cells: hidden layer sizes (``model.critic_cells``).
+        activation: hidden activation (``model.activation``).
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -87,25 +94,3 @@ def make_central_critic(
         in_keys=list(CRITIC_IN_KEYS),
         out_keys=["state_action_value"],
     )
-
-
-def make_twin_critics(
-    config: ITDTConfig,
-    num_critics: int = 2,
-    *,
-    num_cells: Sequence[int] = (256, 256),
-    activation: str = "relu",
-) -> list[TensorDictModule]:
-    """``num_critics`` independently initialized centralized critics (2 for TD3's twins).
-
-    Examples:
-        >>> critics = make_twin_critics(ITDTConfig(num_uavs=2, num_sensors=3), num_cells=(4,))
-        >>> len(critics), critics[0] is critics[1]
-        (2, False)
-    """
-    if not isinstance(num_critics, int) or num_critics < 1:
-        raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
-    return [
-        make_central_critic(config, num_cells=num_cells, activation=activation)
-        for _ in range(num_critics)
-    ]

@@ -44,6 +44,8 @@ from torch import Tensor, nn
 from torchrl.modules import MLP
 
 from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.modules.actors import ACTIVATION, activation_class
+from itdt_rl.modules.critics import CRITIC_CELLS
 from itdt_rl.modules.entities import (
     SENSOR_OWN,
     UAV_OWN,
@@ -74,10 +76,13 @@ class PooledCritic(nn.Module):
 
     The sensor observations must be laid out as the environment builds them: every
     sensor's block of UAV n holds the same ``x_n, y_n, f_n`` (read from the first
-    sensor's copy).
+    sensor's copy). The library builds it with :func:`make_pooled_critic`
+    (``model.critic=pooled``), whose signature holds the defaults.
 
     Examples:
-        >>> critic = PooledCritic(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8])
+        >>> critic = PooledCritic(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8],
+        ...                       activation_class=nn.ReLU, temperature=1.0,
+        ...                       speed_range=(0.07, 0.15))
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
         >>> obs = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[6],
         ...               seed=0).reset()["sensor", "observation"]
@@ -94,11 +99,11 @@ class PooledCritic(nn.Module):
         self,
         num_uavs: int,
         uav_features: int,
-        pair_cells: Sequence[int] = (64,),
-        head_cells: Sequence[int] = (64, 64),
-        activation_class: type[nn.Module] = nn.ReLU,
-        temperature: float = 1.0,
-        speed_range: tuple[float, float] = (0.07, 0.15),
+        pair_cells: Sequence[int],
+        head_cells: Sequence[int],
+        activation_class: type[nn.Module],
+        temperature: float,
+        speed_range: tuple[float, float],
     ) -> None:
         super().__init__()
         if not temperature > 0:
@@ -133,7 +138,7 @@ class PooledCritic(nn.Module):
         """Eq. 2-5 in the observation's units: ``clip(q + v tau (cos, sin) / l, 0, 1)``.
 
         Examples:
-            >>> critic = PooledCritic(1, 4, speed_range=(0.1, 0.1))
+            >>> critic = PooledCritic(1, 4, [8], [8], nn.ReLU, 1.0, speed_range=(0.1, 0.1))
             >>> critic.next_position(torch.tensor([[0.5, 0.95, 1.0]]), torch.tensor([[0.5, 0.0]]))
             tensor([[0.5000, 1.0000]])
         """
@@ -217,11 +222,19 @@ class PooledCritic(nn.Module):
         return pooled / (sensor_action.shape[-2] / self.num_uavs)
 
 
-def make_pooled_critic(config: ITDTConfig, **kwargs) -> TensorDictModule:
-    """A :class:`PooledCritic` for ``config``, writing ``"state_action_value"`` and
-    ``"reward_prediction"``, ``[*, N]`` each; ``kwargs`` are the critic's
-    (``pair_cells``, ``head_cells``, ``activation_class``, ``temperature``), its defaults
-    those of :class:`PooledCritic`.
+def make_pooled_critic(config: ITDTConfig, *, pair_cells: Sequence[int] = (64,),
+                       head_cells: Sequence[int] = CRITIC_CELLS, activation: str = ACTIVATION,
+                       temperature: float = 1.0) -> TensorDictModule:
+    """The critic of ``model.critic=pooled``: a :class:`PooledCritic` for ``config``,
+    writing ``"state_action_value"`` and ``"reward_prediction"``, ``[*, N]`` each.
+
+    Keyword Args:
+        pair_cells: hidden sizes of the pair encoder (``model.pair_cells``).
+        head_cells: hidden sizes of the reward heads, the flight encoder and the
+            continuation head (``model.critic_cells``).
+        activation: hidden activation (``model.activation``).
+        temperature: the softmax temperature of the offloading's backward pass
+            (``model.offloading_temperature``).
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
@@ -229,11 +242,12 @@ def make_pooled_critic(config: ITDTConfig, **kwargs) -> TensorDictModule:
         >>> td = env.rand_step(env.reset())
         >>> make_pooled_critic(env.config, pair_cells=[8])(td)["state_action_value"].shape
         torch.Size([4, 2])
+        >>> make_pooled_critic(env.config).module.speed_range  # (70, 150) m/s x 1 s / 1000 m
+        (0.07, 0.15)
     """
     uav_features = (config.sensor_obs_dim - SENSOR_OWN) // config.num_uavs
     speed = tuple(v * config.slot_length / config.area_size for v in config.uav_speed)
-    return TensorDictModule(
-        PooledCritic(config.num_uavs, uav_features, speed_range=speed, **kwargs),
-        in_keys=list(POOLED_CRITIC_IN_KEYS),
-        out_keys=["state_action_value", "reward_prediction"],
-    )
+    critic = PooledCritic(config.num_uavs, uav_features, pair_cells, head_cells,
+                          activation_class(activation), temperature, speed)
+    return TensorDictModule(critic, in_keys=list(POOLED_CRITIC_IN_KEYS),
+                            out_keys=["state_action_value", "reward_prediction"])

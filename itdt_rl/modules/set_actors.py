@@ -15,16 +15,23 @@
 :func:`~itdt_rl.modules.actors.make_group_actor` adds the head (tanh, or the
 straight-through Gumbel one-hot); :class:`PerSensorStepActor` returns actions in [-1, 1]
 (``bounded_output``), so no head is added.
+
+The library builds them through their factories, :func:`per_uav_score_actor`
+(``model.sensor_actor=per_uav``) and :func:`per_sensor_step_actor`
+(``model.uav_actor=per_sensor``), whose signatures hold the defaults; the classes take
+every hyperparameter explicitly.
 """
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor, nn
 from torchrl.modules import MLP
 
+from itdt_rl.modules.actors import ACTIVATION, ACTOR_CELLS, activation_class
 from itdt_rl.modules.entities import (
     SENSOR_OWN,
     UAV_OWN,
@@ -33,6 +40,9 @@ from itdt_rl.modules.entities import (
     split_uav_blocks,
     split_uav_observation,
 )
+
+if TYPE_CHECKING:
+    from itdt_rl.envs.config import ITDTConfig
 
 
 class PerUAVScoreActor(nn.Module):
@@ -51,7 +61,8 @@ class PerUAVScoreActor(nn.Module):
             critic's congestion signal then moves the herd as a whole.
 
     Examples:
-        >>> actor = PerUAVScoreActor(num_uavs=2, uav_features=4, num_cells=[8])
+        >>> actor = PerUAVScoreActor(num_uavs=2, uav_features=4, num_cells=[8],
+        ...                          activation_class=nn.ReLU, distance_prior=0.0)
         >>> actor(torch.rand(6, 3, 13)).shape    # [batch, R, N]
         torch.Size([6, 3, 2])
         >>> obs = torch.rand(1, 1, 13)  # one sensor
@@ -64,9 +75,9 @@ class PerUAVScoreActor(nn.Module):
         self,
         num_uavs: int,
         uav_features: int,
-        num_cells: Sequence[int] = (64, 64),
-        activation_class: type[nn.Module] = nn.ReLU,
-        distance_prior: float = 0.0,
+        num_cells: Sequence[int],
+        activation_class: type[nn.Module],
+        distance_prior: float,
     ) -> None:
         super().__init__()
         self.num_uavs = num_uavs
@@ -125,7 +136,7 @@ class PerSensorStepActor(nn.Module):
         >>> td["sensor", "action"] = torch.rand(6, 3, 2)
         >>> obs = UAVObservation(cfg)(td)["uav", "observation"]
         >>> actor = PerSensorStepActor(num_sensors=3, num_uavs=2, sensor_features=7,
-        ...                            num_cells=[8])
+        ...                            num_cells=[8], activation_class=nn.ReLU, centroid_prior=0.0)
         >>> actor(obs).shape    # [batch, N, 2 + R]
         torch.Size([6, 2, 5])
         >>> torch.allclose(actor(obs), actor.forward_all_slots(obs), atol=1e-6)
@@ -137,9 +148,9 @@ class PerSensorStepActor(nn.Module):
         num_sensors: int,
         num_uavs: int,
         sensor_features: int,
-        num_cells: Sequence[int] = (64, 64),
-        activation_class: type[nn.Module] = nn.ReLU,
-        centroid_prior: float = 0.0,
+        num_cells: Sequence[int],
+        activation_class: type[nn.Module],
+        centroid_prior: float,
     ) -> None:
         super().__init__()
         cells = list(num_cells)
@@ -209,3 +220,58 @@ class PerSensorStepActor(nn.Module):
         motion = self._motion(self._direction(own, slots, slots[..., 0]) + self.motion_head(
             torch.cat([own, load], -1)))
         return torch.cat([motion, steps], -1)
+
+
+def _only(group: str, expected: str, factory: str) -> None:
+    if group != expected:
+        raise ValueError(f"{factory} is a {expected} actor, got group {group!r}")
+
+
+def per_uav_score_actor(env_config: ITDTConfig, group: str, *,
+                        num_cells: Sequence[int] = ACTOR_CELLS["sensor"],
+                        activation: str = ACTIVATION,
+                        distance_prior: float = 20.0) -> PerUAVScoreActor:
+    """The sensor actor body of ``model.sensor_actor=per_uav``: a :class:`PerUAVScoreActor`
+    for ``env_config`` (``group`` must be ``"sensor"``).
+
+    Keyword Args:
+        num_cells: hidden sizes of the score network (``model.sensor_actor_cells``).
+        activation: hidden activation (``model.activation``).
+        distance_prior: the initial weight of ``-d_n,r`` in the scores
+            (``model.distance_prior``).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> actor = per_uav_score_actor(ITDTConfig(num_uavs=2, num_sensors=3), "sensor")
+        >>> actor.encoder.out_features, actor.distance_weight.item()
+        (32, -20.0)
+    """
+    _only(group, "sensor", "per_uav_score_actor")
+    uav_features = (env_config.sensor_obs_dim - SENSOR_OWN) // env_config.num_uavs
+    return PerUAVScoreActor(env_config.num_uavs, uav_features, num_cells,
+                            activation_class(activation), distance_prior)
+
+
+def per_sensor_step_actor(env_config: ITDTConfig, group: str, *,
+                          num_cells: Sequence[int] = ACTOR_CELLS["uav"],
+                          activation: str = ACTIVATION,
+                          centroid_prior: float = 5.0) -> PerSensorStepActor:
+    """The UAV actor body of ``model.uav_actor=per_sensor``: a :class:`PerSensorStepActor`
+    for ``env_config`` (``group`` must be ``"uav"``).
+
+    Keyword Args:
+        num_cells: hidden sizes of the slot encoder and both heads (``model.actor_cells``).
+        activation: hidden activation (``model.activation``).
+        centroid_prior: the initial weight of the direction toward the UAV's sensors
+            (``model.centroid_prior``).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> actor = per_sensor_step_actor(ITDTConfig(num_uavs=2, num_sensors=3), "uav")
+        >>> actor.encoder.out_features, actor.centroid_weight.item()
+        (64, 5.0)
+    """
+    _only(group, "uav", "per_sensor_step_actor")
+    sensor_features = (env_config.uav_obs_dim - UAV_OWN) // env_config.num_sensors
+    return PerSensorStepActor(env_config.num_sensors, env_config.num_uavs, sensor_features,
+                              num_cells, activation_class(activation), centroid_prior)

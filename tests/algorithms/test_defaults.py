@@ -1,7 +1,8 @@
 """One source for every default: a library part built by its short name, by its
-``_target_`` and by its Python constructor (no arguments) has the same hyperparameters;
-the default run builds the networks and hyperparameters written here; the config
-reference (docs/configuration.md) lists every key with its default."""
+``_target_`` and by its Python constructor (no arguments) has the same hyperparameters
+(the algorithm's parts and the networks: the keys of ``model`` set the networks'
+arguments); the default run builds the networks and hyperparameters written here; the
+config reference (docs/configuration.md) lists every key with its default."""
 from __future__ import annotations
 
 import math
@@ -17,8 +18,14 @@ from itdt_rl.assembly import AlgoConfig, build_algorithm, part_config
 from itdt_rl.config import ALIASES, PARTS, build_part, locate, target_config
 from itdt_rl.config.store import defaults
 from itdt_rl.envs import ITDTConfig
-from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy, make_stochastic_policy
-from itdt_rl.modules.pooled_critic import make_pooled_critic
+from itdt_rl.modules import (
+    ModelConfig,
+    actor_network,
+    build_critics,
+    build_joint_policy,
+    make_stochastic_policy,
+)
+from itdt_rl.modules.builders import MODEL_KEYS
 from itdt_rl.replay import ReplayConfig, build_replay, compact_replay, replay_config
 from itdt_rl.training.config import TrainConfig
 
@@ -30,7 +37,8 @@ DOC = Path(__file__).resolve().parents[2] / "docs" / "configuration.md"
 
 def hyperparameters(obj, seen=None) -> dict:
     """Every plain value a part holds: its attributes, those of its submodules, its
-    optimizers' settings and its target update's rate; tensors as their shapes."""
+    optimizers' settings and its target update's rate; tensors as their shapes (scalars,
+    such as a learnable prior's initial weight, as their values)."""
     seen = set() if seen is None else seen
     if id(obj) in seen:
         return {}
@@ -52,8 +60,9 @@ def hyperparameters(obj, seen=None) -> dict:
             out[key] = [repr(u) for u in value]
         elif key == "target_updater":
             out[key] = value.eps
-        elif key == "_parameters" or key == "_buffers":
-            out[key] = {k: list(v.shape) for k, v in value.items() if v is not None}
+        elif key == "_parameters" or key == "_buffers":  # a scalar (a prior): its value
+            out[key] = {k: list(v.shape) if v.dim() else v.item()
+                        for k, v in value.items() if v is not None}
         elif key == "_modules":
             out[key] = {k: hyperparameters(m, seen) for k, m in value.items() if m is not None}
     return out
@@ -86,7 +95,8 @@ def _python(section: str, path: str, *, seed: int = 0):
     return cls(policy)
 
 
-PARTS_BY_ALIAS = [(section, alias) for section, aliases in ALIASES.items() for alias in aliases]
+PARTS_BY_ALIAS = [(section, alias) for section, aliases in ALIASES.items()
+                  if section.startswith("algo.") for alias in aliases]
 
 
 @pytest.mark.parametrize("section,alias", PARTS_BY_ALIAS, ids=lambda v: v)
@@ -102,12 +112,70 @@ def test_short_name_target_and_constructor_build_the_same_part(section, alias):
     assert hyperparameters(by_target) == expected
 
 
-def test_the_pooled_critic_by_name_by_target_and_by_call_is_the_same():
-    by_name = build_critics(ENV, ModelConfig(critic="pooled"), 1)[0]
-    by_target = build_critics(ENV, ModelConfig(critic={
-        "_target_": "itdt_rl.modules.pooled_critic.make_pooled_critic"}), 1)[0]
-    by_call = make_pooled_critic(ENV)
-    assert hyperparameters(by_name) == hyperparameters(by_target) == hyperparameters(by_call)
+# ----------------------------------------------------------------------------- the networks
+NETWORKS = [(network, alias) for network, parts in MODEL_KEYS.items() for alias in parts]
+
+
+def _network(network: str, model: ModelConfig):
+    """The network ``network`` (an actor's body, or a critic) as the library builds it."""
+    torch.manual_seed(0)
+    if network == "critic":
+        return build_critics(ENV, model, 1)[0]
+    group = network.removesuffix("_actor")
+    return actor_network(build_joint_policy(ENV, model).actor(group), group).body
+
+
+def _called(network: str, alias: str, **arguments):
+    """The same network by a plain Python call of its factory."""
+    torch.manual_seed(0)
+    factory = locate(ALIASES[f"model.{network}"][alias], network)
+    if network == "critic":
+        return factory(ENV, **arguments)
+    return factory(ENV, network.removesuffix("_actor"), **arguments)
+
+
+@pytest.mark.parametrize("network,alias", NETWORKS, ids=lambda v: v)
+def test_a_network_by_short_name_by_target_and_by_call_is_the_same(network, alias):
+    path = ALIASES[f"model.{network}"][alias]
+    by_alias = _network(network, ModelConfig(**{network: alias}))
+    by_target = _network(network, ModelConfig(**{network: {"_target_": path}}))
+    expected = hyperparameters(_called(network, alias))
+    assert hyperparameters(by_alias) == expected
+    assert hyperparameters(by_target) == expected
+
+
+#: A value other than the default for every key of ``model`` that sets a network argument.
+CHANGED = {"sensor_actor_cells": [7], "actor_cells": [9], "critic_cells": [11, 5],
+           "pair_cells": [6], "activation": "tanh", "distance_prior": 3.0,
+           "centroid_prior": 2.0, "offloading_temperature": 0.5}
+
+
+@pytest.mark.parametrize("network,alias", NETWORKS, ids=lambda v: v)
+def test_the_model_keys_set_the_arguments_they_name(network, alias):
+    model = ModelConfig(**{network: alias}, **CHANGED)
+    arguments = {arg: getattr(model, key) for arg, key in MODEL_KEYS[network][alias].items()}
+    assert model.part(network).arguments() == arguments
+    by_alias = hyperparameters(_network(network, model))
+    by_target = hyperparameters(_network(network, ModelConfig(**{network: {
+        "_target_": ALIASES[f"model.{network}"][alias], **arguments}})))
+    assert by_alias == by_target == hyperparameters(_called(network, alias, **arguments))
+    assert by_alias != hyperparameters(_network(network, ModelConfig(**{network: alias})))
+
+
+def test_the_flat_networks_have_the_widths_worked_out_by_hand():
+    """N=2, R=3: a sensor observes 5 + 2 x 4 = 13 values and acts on 2, a UAV observes
+    3 + 3 x 7 = 24 and acts on 2 + 3; the flat critic reads 3 x 13 + 2 x 24 + 3 x 2 + 2 x 5
+    = 103. The flat networks keep the widths of the structured ones: [32], [64], [64, 64]."""
+    def count(module):
+        return sum(p.numel() for p in module.parameters())
+
+    flat = ModelConfig(sensor_actor="mlp", uav_actor="mlp", critic="mlp")
+    assert count(_network("sensor_actor", flat)) == 13 * 32 + 32 + 32 * 2 + 2
+    assert count(_network("uav_actor", flat)) == 24 * 64 + 64 + 64 * 5 + 5
+    assert count(_network("critic", flat)) == 103 * 64 + 64 + 64 * 64 + 64 + 64 + 1
+    per_agent = ModelConfig(sensor_actor="mlp", uav_actor="mlp", share_params=False,
+                            sensor_actor_cells=[7])
+    assert count(_network("sensor_actor", per_agent)) == 3 * (13 * 7 + 7 + 7 * 2 + 2)
 
 
 def test_the_replay_by_default_by_target_and_by_call_is_the_same():
@@ -194,6 +262,24 @@ def test_the_config_reference_lists_every_key_with_its_default():
         for key, value in node.items():
             assert rows[section][key] == _written(value), f"{section}.{key}"
     assert set(rows) == set(sources())
+
+
+def network_rows() -> dict[tuple[str, str], tuple[str, dict[str, str]]]:
+    """The networks' table of docs/configuration.md: (network, short name) -> its
+    ``_target_`` and {argument: key}."""
+    rows = {}
+    for line in DOC.read_text().splitlines():
+        row = re.match(r"^\| (\w+) \| (\w+) \| `([\w.]+)` \| (.+) \|$", line)
+        if row and row.group(1) in MODEL_KEYS:
+            arguments = dict(re.findall(r"(\w+): `(\w+)`", row.group(4)))
+            rows[row.group(1), row.group(2)] = (row.group(3), arguments)
+    return rows
+
+
+def test_the_config_reference_names_every_network_its_target_and_keys():
+    assert network_rows() == {
+        (network, alias): (ALIASES[f"model.{network}"][alias], arguments)
+        for network, parts in MODEL_KEYS.items() for alias, arguments in parts.items()}
 
 
 def test_the_composed_default_run_is_the_reference():

@@ -186,7 +186,7 @@ def test_central_critic_joins_observations_then_actions_agent_by_agent():
     """A critic set to a linear function v . x + c reads x in the documented order."""
     cfg = tiny_config()
     assert critic_input_dim(cfg) == OBS_DIM + ACT_DIM
-    critic = CentralCritic(OBS_DIM + ACT_DIM, num_cells=(1,))
+    critic = CentralCritic(OBS_DIM + ACT_DIM, num_cells=(1,), activation="relu")
     v = torch.linspace(-0.05, 0.05, OBS_DIM + ACT_DIM)
     with torch.no_grad():
         critic.mlp[0].weight.copy_(v.unsqueeze(0))

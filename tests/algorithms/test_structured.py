@@ -10,6 +10,7 @@ import math
 import pytest
 import torch
 from tensordict import TensorDict
+from torch import nn
 
 from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -48,7 +49,8 @@ def _sensor_observation(seed=0):
 
 def test_pooled_critic_matches_a_loop_over_pairs():
     torch.manual_seed(0)
-    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5])
+    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5],
+                          activation_class=nn.ReLU, temperature=1.0, speed_range=(0.07, 0.15))
     obs, scores, uav_action = _sensor_observation(), torch.rand(R, N), torch.rand(N, 2 + R)
     values = critic(obs, scores, uav_action)
     chosen = scores.argmax(-1)
@@ -94,7 +96,7 @@ def _mlp_last_active(mlp, x):
 def test_pooled_critic_passes_the_softmax_gradient_to_the_scores():
     torch.manual_seed(1)
     critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5],
-                          temperature=0.5)
+                          activation_class=nn.ReLU, temperature=0.5, speed_range=(0.07, 0.15))
     obs, uav_action = _sensor_observation(1), torch.rand(N, 2 + R)
     scores = torch.rand(R, N, requires_grad=True)
     critic(obs, scores, uav_action)[0].sum().backward()
@@ -165,7 +167,7 @@ def _env_uav_observation(seed=0):
 def test_step_actor_matches_a_loop_over_slots():
     torch.manual_seed(2)
     _, obs = _env_uav_observation()
-    actor = PerSensorStepActor(R, N, 7, num_cells=[6])
+    actor = PerSensorStepActor(R, N, 7, num_cells=[6], activation_class=nn.ReLU, centroid_prior=0.0)
     out = actor(obs)
     for b in range(obs.shape[0]):
         for n in range(N):
@@ -183,7 +185,7 @@ def test_step_actor_matches_a_loop_over_slots():
 
 def test_score_actor_matches_a_loop_over_uavs():
     torch.manual_seed(3)
-    actor = PerUAVScoreActor(N, 4, num_cells=[6])
+    actor = PerUAVScoreActor(N, 4, num_cells=[6], activation_class=nn.ReLU, distance_prior=0.0)
     obs = _sensor_observation(2)
     out = actor(obs)
     for r in range(R):
@@ -268,7 +270,7 @@ def test_structured_defaults_run_a_sequential_update():
 
 
 def test_distance_prior_scores_the_nearest_uav_highest():
-    actor = PerUAVScoreActor(N, 4, num_cells=[6], distance_prior=4.0)
+    actor = PerUAVScoreActor(N, 4, num_cells=[6], activation_class=nn.ReLU, distance_prior=4.0)
     with torch.no_grad():
         actor.out.weight.zero_()
         actor.out.bias.fill_(0.3)
@@ -285,7 +287,8 @@ def test_centroid_prior_heads_for_the_centroid_of_the_uavs_own_sensors():
     td["sensor", "position"] = torch.tensor([[[300.0, 100.0], [300.0, 500.0], [0.0, 0.0]]])
     td["sensor", "action"] = torch.tensor([[[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]])  # 0, 0, 1
     obs = UAVObservation(cfg)(td)["uav", "observation"]
-    actor = PerSensorStepActor(R, N, 7, num_cells=[6], centroid_prior=5.0)
+    actor = PerSensorStepActor(R, N, 7, num_cells=[6], activation_class=nn.ReLU,
+                               centroid_prior=5.0)
     with torch.no_grad():
         actor.motion_head[-1].weight.zero_()
         actor.motion_head[-1].bias.zero_()
@@ -299,7 +302,8 @@ def test_pooled_critic_passes_a_one_hot_gradient_straight_through():
     """A +-1 one-hot offloading (the Gumbel head's output) enters as (a + 1) / 2: the
     gradient of sum(Q) to a_{r,n} is half the marginal value of p_{r,n}."""
     torch.manual_seed(4)
-    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5])
+    critic = PooledCritic(num_uavs=N, uav_features=4, pair_cells=[6], head_cells=[5],
+                          activation_class=nn.ReLU, temperature=1.0, speed_range=(0.07, 0.15))
     obs, uav_action = _sensor_observation(2), torch.rand(N, 2 + R)
     one_hot = torch.tensor([[1.0, -1.0], [-1.0, 1.0], [1.0, -1.0]], requires_grad=True)
     critic(obs, one_hot, uav_action)[0].sum().backward()
