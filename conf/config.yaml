@@ -1,10 +1,12 @@
-# The run config of `python -m itdt_rl.train`: one group per part of the library.
+# The run config of `python -m itdt_rl.train`: one group per part of the library. The
+# defaults are registered from the code (itdt_rl.config.store); docs/configuration.md
+# lists every key.
 defaults:
   - env: itdt            # itdt_rl/envs        (ITDTConfig)
   - algo: su_hatd3       # itdt_rl/assembly    (objective + updater + exploration)
   - model: default       # itdt_rl/modules     (ModelConfig: actor and critic networks)
   - replay: default      # itdt_rl/replay      (ReplayConfig)
-  - train: default       # itdt_rl/training
+  - train: default       # itdt_rl/training    (TrainConfig)
   - _self_
 
 seed: 0

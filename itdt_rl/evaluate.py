@@ -42,6 +42,7 @@ from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
+from itdt_rl.config.store import register
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, evaluate_policy, rollout_metrics
 from itdt_rl.training.checkpoint import (
@@ -54,6 +55,8 @@ from itdt_rl.training.checkpoint import (
 from itdt_rl.utils.config import to_container
 
 logger = logging.getLogger(__name__)
+
+register()  # the defaults of conf/evaluate.yaml's defaults list (env/itdt: itdt_rl.config.store)
 
 COLUMNS = ("episode", *METRICS)
 #: The metrics that the upper bound reports (a bound on the return and per-slot reward).

@@ -1,15 +1,17 @@
 """The defaults that Hydra composes, registered from their one source.
 
-Every default of a part is written once, in the signature of its class or factory (an
-objective's, an updater's, an exploration's, a network's) or in its config dataclass
-(:class:`ModelConfig`, whose defaults are read from its networks' factories,
-:class:`ReplayConfig`). The yaml files of ``conf/`` hold only what an algorithm, a preset
-or an experiment changes; :func:`register` puts the parts' full defaults into Hydra's
-ConfigStore under the names that the yaml's defaults lists use (``algo/objective/td3``,
-``algo/updater/sequential``, ``algo/exploration/gaussian``, ``model/default``,
-``replay/default``, ...), so that ``python -m itdt_rl.train --cfg job`` shows every
-resolved value. The apps call it on import; so must any code that composes ``conf/``
-itself (``import itdt_rl.train`` does).
+Every default is written once: a part's in the signature of its class or factory (an
+objective's, an updater's, an exploration's, a network's), the rest in a config dataclass
+(:class:`~itdt_rl.modules.builders.ModelConfig`, whose defaults are read from its
+networks' factories, :class:`~itdt_rl.replay.ReplayConfig`,
+:class:`~itdt_rl.training.config.TrainConfig`, :class:`~itdt_rl.envs.ITDTConfig`). The
+yaml files of ``conf/`` hold only what an algorithm, a preset or an experiment changes;
+:func:`register` puts the full defaults into Hydra's ConfigStore under the names that the
+yaml's defaults lists use (``algo/objective/td3``, ``algo/updater/sequential``,
+``algo/exploration/gaussian``, ``model/default``, ``replay/default``, ``train/default``,
+``env/itdt``, ...), so that ``python -m itdt_rl.train --cfg job`` shows every resolved
+value. The apps call it on import; so must any code that composes ``conf/`` itself
+(``import itdt_rl.train`` does).
 
 This is the one module of :mod:`itdt_rl.config` that reads the parts themselves (it is
 imported by the apps only, never by the parts).
@@ -44,17 +46,21 @@ def defaults() -> dict[str, dict[str, Any]]:
     Examples:
         >>> defaults()["algo/objective/ddpg"]["num_critics"]
         1
-        >>> defaults()["model/default"]["critic"]
-        'pooled'
+        >>> defaults()["model/default"]["critic"], defaults()["env/itdt"]["num_uavs"]
+        ('pooled', 5)
     """
+    from itdt_rl.envs import ITDTConfig
     from itdt_rl.modules.builders import ModelConfig
     from itdt_rl.replay import ReplayConfig
+    from itdt_rl.training.config import TrainConfig
 
     nodes = {f"{section.replace('.', '/')}/{alias}": part_defaults(section, alias)
              for section, aliases in ALIASES.items() if section.startswith("algo.")
              for alias in aliases}
     nodes["model/default"] = asdict(ModelConfig())
     nodes["replay/default"] = asdict(ReplayConfig())
+    nodes["train/default"] = asdict(TrainConfig())
+    nodes["env/itdt"] = ITDTConfig().to_dict()
     return nodes
 
 

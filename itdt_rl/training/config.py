@@ -18,7 +18,8 @@ from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 
 @dataclass
 class TrainConfig:
-    """How long and how a run trains (``conf/train/default.yaml``).
+    """How long and how a run trains (``train``; its defaults are registered as
+    ``train/default`` by :mod:`itdt_rl.config.store`).
 
     One iteration collects ``episodes_per_iteration`` whole episodes in each of the
     ``num_envs`` parallel environments, then (after warm-up) makes

@@ -1,5 +1,6 @@
-"""Hydra configs: the four algorithms compose and train, yaml and dataclasses agree, bad
-values fail before any work with an error that names the key and the value."""
+"""Hydra configs: the four algorithms compose and train, the composed defaults are the
+dataclasses', bad values fail before any work with an error that names the key and the
+value."""
 from __future__ import annotations
 
 import json
@@ -39,11 +40,6 @@ TABLE = {
 def composed(*overrides: str):
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         return compose("config", overrides=list(overrides))
-
-
-def load_yaml(relative: str) -> dict:
-    """A component yaml as Hydra reads it (OmegaConf's loader: ``1.0e6`` is a float)."""
-    return OmegaConf.to_container(OmegaConf.load(CONF / relative), resolve=True)
 
 
 # ----------------------------------------------------------------------------- composition
@@ -96,23 +92,22 @@ def test_unknown_algorithm_name_is_a_clear_error():
 
 
 # ----------------------------------------------------------------------------- drift
-# The parts' defaults are not in yaml (their signatures hold them, registered by
-# itdt_rl.config.store; tests/algorithms/test_defaults.py holds their values); the train
-# and env yamls still repeat their dataclasses, so they are held together here.
-@pytest.mark.parametrize("relative,dataclass_value", [("train/default.yaml", TrainConfig())],
-                         ids=lambda v: v if isinstance(v, str) else "")
-def test_component_yaml_equals_its_dataclass(relative, dataclass_value):
-    assert load_yaml(relative) == asdict(dataclass_value)
-
-
-def test_composed_model_and_replay_are_their_dataclass_defaults():
+# No yaml repeats a default: the parts' signatures and the config dataclasses hold them,
+# registered by itdt_rl.config.store (tests/algorithms/test_defaults.py holds their values).
+def test_composed_sections_are_their_dataclass_defaults():
     container = OmegaConf.to_container(composed(), resolve=True)
     assert container["model"] == asdict(ModelConfig())
     assert container["replay"] == asdict(ReplayConfig())
+    assert container["train"] == asdict(TrainConfig())
+    assert container["env"] == ITDTConfig().to_dict()
 
 
-def test_env_yaml_equals_the_env_config_defaults():
-    assert load_yaml("env/itdt.yaml") == ITDTConfig().to_dict()
+def test_no_component_yaml_repeats_a_registered_default():
+    """Where a group's default node is registered, no yaml of the same name stands beside
+    it (a file would shadow or repeat the node)."""
+    from itdt_rl.config.store import defaults
+
+    assert [path for path in defaults() if (CONF / f"{path}.yaml").exists()] == []
 
 
 def test_spec_defaults_in_the_composed_config():

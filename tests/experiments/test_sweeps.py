@@ -215,19 +215,11 @@ def test_fig4b_ties_the_critic_to_the_actor_learning_rate() -> None:
 
 @pytest.mark.parametrize("name", REFERENCES)
 def test_reference_experiment_sweeps_the_policies(name: str) -> None:
-    raw = yaml.safe_load((CONF / "experiment" / f"{name}.yaml").read_text())
-    if (CONF / "evaluate.yaml").is_file():
-        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-            cfg = compose("evaluate", overrides=[f"+experiment={name}"], return_hydra_config=True)
-            params = cfg.hydra.sweeper.params
-            for key in params:
-                assert OmegaConf.select(cfg, key) is not None, f"{name}: no key {key}"
-    else:  # the evaluate app's config is not there yet: check the file itself
-        base = raw.get("defaults", [None])[0]
-        source = yaml.safe_load((CONF / "experiment" / f"{base}.yaml").read_text()) if base else raw
-        params = source["hydra"]["sweeper"]["params"]
-        env = yaml.safe_load((CONF / "env" / "itdt.yaml").read_text())
-        assert all(k.split(".", 1)[1] in env for k in params if k.startswith("env."))
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("evaluate", overrides=[f"+experiment={name}"], return_hydra_config=True)
+        params = cfg.hydra.sweeper.params
+        for key in params:
+            assert OmegaConf.select(cfg, key) is not None, f"{name}: no key {key}"
     assert params["policy"].split(",") == POLICIES
     assert (CONF / "experiment" / f"{name.removesuffix('_references')}.yaml").is_file()
 
