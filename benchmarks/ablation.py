@@ -27,19 +27,34 @@ import shlex
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from learning import reference_utilities, score, train_and_score
 
+from itdt_rl.modules import ModelConfig
 from itdt_rl.plotting.aggregate import mean_ci
 
+
+def default_model(*keys: str) -> list[str]:
+    """Overrides that set ``model.<key>`` back to its default (read from ModelConfig,
+    the one place it is written), over the paper-literal preset.
+
+    Examples:
+        >>> default_model("critic", "critic_cells")
+        ['model.critic=pooled', 'model.critic_cells=[64,64]']
+    """
+    defaults = asdict(ModelConfig())
+    written = {k: v if isinstance(v, str) else json.dumps(v).replace(" ", "")
+               for k, v in defaults.items()}
+    return [f"model.{k}={written[k]}" for k in keys]
+
+
 PAPER = ["+preset=paper_literal"]
-POOLED = ["model.critic=pooled", "model.critic_cells=[64,64]", "model.pair_cells=[64]",
-          "model.offloading_temperature=1.0"]
-STRUCTURED_ACTORS = ["model.sensor_actor=per_uav", "model.uav_actor=per_sensor",
-                     "model.actor_cells=[64]", "model.sensor_actor_cells=[32]",
-                     "model.distance_prior=20.0", "model.centroid_prior=5.0"]
+POOLED = default_model("critic", "critic_cells", "pair_cells", "offloading_temperature")
+STRUCTURED_ACTORS = default_model("sensor_actor", "uav_actor", "actor_cells",
+                                  "sensor_actor_cells", "distance_prior", "centroid_prior")
 
 #: name -> (what it is, train overrides). Order = the table's rows.
 VARIANTS: dict[str, tuple[str, list[str]]] = {

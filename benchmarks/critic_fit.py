@@ -39,7 +39,7 @@ from itdt_rl.utils.performance import keep_freed_memory
 MODELS = {
     "mlp": {"sensor_actor": "mlp", "uav_actor": "mlp", "critic": "mlp",
             "critic_cells": [256, 256], "offloading_head": "tanh"},
-    "pooled": {"pair_cells": [64], "critic_cells": [64, 64]},
+    "pooled": {},  # the defaults
 }
 
 

@@ -9,7 +9,7 @@ defaults:
 # flat policy is refused.
 policy: greedy
 episodes: 16             # parallel episodes, the same for every policy given the seed
-seed: 12345              # the episodes' seed (train.eval_seed's default)
+seed: 12345              # the scoring episodes' seed (metrics.SCORING_SEED; not train.eval_seed, 777)
 plot_trajectories: true  # trajectories.png: the UAV paths of episode 0 (Fig. 10)
 time_limit: null         # per-slot solver limit (s) of optimum / upper_bound; null: exact
 
