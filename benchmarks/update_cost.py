@@ -4,10 +4,9 @@ Each variant is the default trainer (``python -m itdt_rl.train``, N=5, R=40) wit
 overrides (``"train.compile=true"``, ``"replay.batch_size=128"``, ...). All variants are
 built in one process, filled with the same collected frames, and timed in alternating
 blocks of updates, so that every variant sees the same machine at the same moments: the
-ratios are what to read (absolute times vary with the machine and its load). Two
-pseudo-overrides name levers that are not config keys: ``autocast=bf16`` runs the
-updates under ``torch.autocast("cpu", torch.bfloat16)``, ``sensor_pair_chunks=K`` sets
-the sensor actor's ``pair_chunks`` (:func:`itdt_rl.modules.chunked.chunked`).
+ratios are what to read (absolute times vary with the machine and its load). The
+pseudo-override ``autocast=bf16``, not a config key, runs the updates under
+``torch.autocast("cpu", torch.bfloat16)``.
 
 Prints, per variant: ms per update, updates/s, ms per frame trained (the updates of one
 iteration over its frames), and the speed-up over the first variant.
@@ -29,28 +28,23 @@ from itdt_rl.utils.performance import keep_freed_memory
 
 from train_throughput import run_config  # noqa: E402  (benchmarks/ is the script's folder)
 
-from itdt_rl.modules import actor_network  # noqa: E402
 from itdt_rl.training.trainer import Trainer  # noqa: E402
 
 #: The levers on the cost of an update, one at a time ("" is the defaults).
-LEVERS = ("", "train.compile=true", "autocast=bf16", "sensor_pair_chunks=4",
+LEVERS = ("", "train.compile=true", "autocast=bf16", "model.pair_chunks=4",
           "replay.batch_size=128",
           "algo.updater.policy_delay=4", "train.updates_per_iteration=32")
 
 
 def _trainer(variant: str, updates: int) -> tuple[Trainer, contextlib.AbstractContextManager]:
-    pseudo = {o.split("=", 1)[0]: o.split("=", 1)[1] for o in variant.split()
-              if o.startswith(("autocast=", "sensor_pair_chunks="))}
-    overrides = [o for o in variant.split() if o.split("=", 1)[0] not in pseudo]
-    autocast = pseudo.get("autocast")
+    overrides = [o for o in variant.split() if not o.startswith("autocast=")]
+    autocast = next((o.split("=", 1)[1] for o in variant.split() if o.startswith("autocast=")),
+                    None)
     if autocast not in (None, "bf16"):
         raise SystemExit(f"autocast takes bf16 only, got {autocast!r}")
     torch.manual_seed(0)
     trainer = Trainer(run_config("su_hatd3", 64, updates, 1, tuple(overrides)),
                       tempfile.mkdtemp())
-    if "sensor_pair_chunks" in pseudo:
-        body = actor_network(trainer.algo.policy.sensor_actor, "sensor").body
-        body.pair_chunks = int(pseudo["sensor_pair_chunks"])
     context = (torch.autocast("cpu", dtype=torch.bfloat16) if autocast
                else contextlib.nullcontext())
     return trainer, context

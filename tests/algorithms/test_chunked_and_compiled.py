@@ -63,7 +63,8 @@ def test_chunked_refuses_inputs_of_different_batch_sizes():
 
 def test_the_chunked_sensor_actor_equals_the_plain_one_in_value_and_gradient():
     torch.manual_seed(1)
-    plain = PerUAVScoreActor(ENV.num_uavs, 4, num_cells=[16, 8], distance_prior=2.0)
+    plain = PerUAVScoreActor(ENV.num_uavs, 4, num_cells=[16, 8], activation_class=torch.nn.ReLU,
+                             distance_prior=2.0)
     sliced = copy.deepcopy(plain)
     sliced.pair_chunks = 3
     obs = _batch()["sensor", "observation"]  # [10, 7, 5 + 4 * 3]
@@ -108,7 +109,8 @@ def test_a_chunked_algorithm_makes_the_plain_update():
 
 def test_a_compiled_network_runs_compiled_without_gradient_and_eager_with_it():
     torch.manual_seed(3)
-    net = PerUAVScoreActor(ENV.num_uavs, 4, num_cells=[8])
+    net = PerUAVScoreActor(ENV.num_uavs, 4, num_cells=[8], activation_class=torch.nn.ReLU,
+                           distance_prior=0.0)
     obs = _batch()["sensor", "observation"]
     eager = copy.deepcopy(net)
     compile_inference(net)
