@@ -1,6 +1,7 @@
 # The config of `python -m itdt_rl.evaluate`: score one policy on seeded episodes.
 defaults:
   - env: itdt            # itdt_rl/envs (ITDTConfig); a checkpoint brings its own env config
+  - evaluate_defaults    # episodes, seed, plot_trajectories, time_limit (metrics.ScoringConfig)
   - _self_
 
 # A reference (random | greedy | optimum | upper_bound) or a training checkpoint:
@@ -8,10 +9,6 @@ defaults:
 # checkpoint score a set-based policy zero-shot in that environment (another N, R, ...); a
 # flat policy is refused.
 policy: greedy
-episodes: 16             # parallel episodes, the same for every policy given the seed
-seed: 12345              # the scoring episodes' seed (metrics.SCORING_SEED; not train.eval_seed, 777)
-plot_trajectories: true  # trajectories.png: the UAV paths of episode 0 (Fig. 10)
-time_limit: null         # per-slot solver limit (s) of optimum / upper_bound; null: exact
 
 hydra:
   run:

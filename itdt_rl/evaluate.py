@@ -44,7 +44,7 @@ from scipy import stats
 from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
 from itdt_rl.config.store import register
 from itdt_rl.envs import ITDTConfig
-from itdt_rl.metrics import METRICS, SCORING_SEED, evaluate_policy, rollout_metrics
+from itdt_rl.metrics import METRICS, ScoringConfig, evaluate_policy, rollout_metrics
 from itdt_rl.training.checkpoint import (
     checkpoint_path,
     flat_parts,
@@ -197,9 +197,11 @@ def summarize(rows: list[dict[str, float]]) -> dict[str, float | None]:
     return out
 
 
-def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None, episodes: int = 16,
-             seed: int = SCORING_SEED, out_dir: Path | str = ".", *, plot_trajectories: bool = True,
-             time_limit: float | None = None) -> dict[str, Any]:
+def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None,
+             episodes: int = ScoringConfig.episodes, seed: int = ScoringConfig.seed,
+             out_dir: Path | str = ".", *,
+             plot_trajectories: bool = ScoringConfig.plot_trajectories,
+             time_limit: float | None = ScoringConfig.time_limit) -> dict[str, Any]:
     """Scores ``policy`` on ``episodes`` seeded episodes and writes its results to ``out_dir``.
 
     Everything is validated before any episode runs.

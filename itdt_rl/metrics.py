@@ -1,6 +1,8 @@
 """Episode metrics of a rollout, the same for training, evaluation and baselines."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -15,6 +17,30 @@ SCORING_SEED = 12345
 #: The seed of the validation episodes that a run evaluates during training (its curve,
 #: and the best policy it keeps), distinct from :data:`SCORING_SEED`.
 VALIDATION_SEED = 777
+
+
+@dataclass(frozen=True)
+class ScoringConfig:
+    """The scoring protocol's defaults: those of :func:`itdt_rl.evaluate.evaluate` and of
+    ``python -m itdt_rl.evaluate`` (registered as its ``evaluate_defaults`` by
+    :mod:`itdt_rl.config.store`), written once, here.
+
+    Args:
+        episodes: parallel episodes, the same for every policy given the seed.
+        seed: the episodes' seed (:data:`SCORING_SEED`: the 16 scoring episodes).
+        plot_trajectories: write ``trajectories.png``, the UAV paths of episode 0 (Fig. 10).
+        time_limit: the per-slot solver limit (s) of ``optimum`` and ``upper_bound``;
+            ``None``: exact.
+
+    Examples:
+        >>> ScoringConfig().episodes, ScoringConfig().seed
+        (16, 12345)
+    """
+
+    episodes: int = 16
+    seed: int = SCORING_SEED
+    plot_trajectories: bool = True
+    time_limit: float | None = None
 
 #: The metrics of :func:`rollout_metrics`, with their meaning (used for docs and CSVs).
 METRICS = {

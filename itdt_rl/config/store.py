@@ -4,13 +4,14 @@ Every default is written once: a part's in the signature of its class or factory
 objective's, an updater's, an exploration's, a network's), the rest in a config dataclass
 (:class:`~itdt_rl.modules.builders.ModelConfig`, whose defaults are read from its
 networks' factories, :class:`~itdt_rl.replay.ReplayConfig`,
-:class:`~itdt_rl.training.config.TrainConfig`, :class:`~itdt_rl.envs.ITDTConfig`). The
+:class:`~itdt_rl.training.config.TrainConfig`, :class:`~itdt_rl.envs.ITDTConfig`,
+:class:`~itdt_rl.metrics.ScoringConfig` for the scoring app). The
 yaml files of ``conf/`` hold only what an algorithm, a preset or an experiment changes;
 :func:`register` puts the full defaults into Hydra's ConfigStore under the names that the
 yaml's defaults lists use (``algo/objective/td3``, ``algo/updater/sequential``,
 ``algo/exploration/gaussian``, ``model/default``, ``replay/default``, ``train/default``,
-``env/itdt``, ...), so that ``python -m itdt_rl.train --cfg job`` shows every resolved
-value. The apps call it on import; so must any code that composes ``conf/`` itself
+``env/itdt``, ``evaluate_defaults``, ...), so that ``python -m itdt_rl.train --cfg job``
+(and ``python -m itdt_rl.evaluate --cfg job``) shows every resolved value. The apps call it on import; so must any code that composes ``conf/`` itself
 (``import itdt_rl.train`` does).
 
 This is the one module of :mod:`itdt_rl.config` that reads the parts themselves (it is
@@ -39,7 +40,8 @@ def part_defaults(section: str, alias: str) -> dict[str, Any]:
 
 
 def defaults() -> dict[str, dict[str, Any]]:
-    """Every registered node: ``"<group>/<name>"`` -> its config. The algorithm's parts
+    """Every registered node: ``"<group>/<name>"`` -> its config (``evaluate_defaults``,
+    the scoring app's, has no group). The algorithm's parts
     are groups of their own (``algo/updater=simultaneous``); the networks are chosen
     inside ``model/default`` by short name (``model.critic=mlp``).
 
@@ -50,6 +52,7 @@ def defaults() -> dict[str, dict[str, Any]]:
         ('pooled', 5)
     """
     from itdt_rl.envs import ITDTConfig
+    from itdt_rl.metrics import ScoringConfig
     from itdt_rl.modules.builders import ModelConfig
     from itdt_rl.replay import ReplayConfig
     from itdt_rl.training.config import TrainConfig
@@ -57,6 +60,7 @@ def defaults() -> dict[str, dict[str, Any]]:
     nodes = {f"{section.replace('.', '/')}/{alias}": part_defaults(section, alias)
              for section, aliases in ALIASES.items() if section.startswith("algo.")
              for alias in aliases}
+    nodes["evaluate_defaults"] = asdict(ScoringConfig())
     nodes["model/default"] = asdict(ModelConfig())
     nodes["replay/default"] = asdict(ReplayConfig())
     nodes["train/default"] = asdict(TrainConfig())
@@ -74,5 +78,5 @@ def register() -> None:
     """
     store = ConfigStore.instance()
     for path, node in defaults().items():
-        group, name = path.rsplit("/", 1)
-        store.store(group=group, name=name, node=node)
+        group, _, name = path.rpartition("/")
+        store.store(group=group or None, name=name, node=node)

@@ -251,6 +251,7 @@ def sources() -> dict[str, dict]:
     nodes["replay"] = defaults()["replay/default"]
     nodes["train"] = asdict(TrainConfig())
     nodes["env"] = ITDTConfig().to_dict()
+    nodes["evaluate"] = {"policy": "greedy", **defaults()["evaluate_defaults"]}
     return nodes
 
 
