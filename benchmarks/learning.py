@@ -26,6 +26,7 @@ import argparse
 import json
 import subprocess
 import sys
+import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -89,7 +90,7 @@ def validation_references(folder: Path, episodes: int, seed: int,
     for name in REFERENCES:
         path = folder / f"{name}.json"
         if not path.exists():
-            scored = evaluate(name, folder / f"work_{name}", episodes,
+            scored = evaluate(name, Path(tempfile.mkdtemp()) / name, episodes,
                               [*overrides, f"seed={seed}"])
             path.write_text(json.dumps({
                 "policy": name, "episodes": scored["episodes"], "seed": scored["seed"],
