@@ -31,6 +31,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from itdt_rl.metrics import SCORING_SEED
+
 REFERENCES = ("random", "greedy", "optimum")
 
 
@@ -81,12 +83,22 @@ def _scalars(run_dir: Path, name: str) -> list[tuple[int, float]]:
     return [(int(a), float(b)) for a, b in (r.split(",") for r in rows)]
 
 
+def _checked_utility(path: Path, episodes: int, seed: int, overrides: list[str]) -> float:
+    """The utility per slot of the reference record at ``path``, refused unless it was
+    scored on ``episodes`` episodes at ``seed`` with these ``env.*`` overrides."""
+    record = json.loads(path.read_text())
+    if (record["episodes"], record["seed"], sorted(record["overrides"])) != (
+            episodes, seed, sorted(overrides)):
+        raise SystemExit(f"{path}: {record['episodes']} episodes at seed {record['seed']} "
+                         f"with {record['overrides']}, not {episodes} at {seed} with {overrides}")
+    return record["score"]["utility_mean"]
+
+
 def validation_references(folder: Path, episodes: int, seed: int,
                           overrides: list[str]) -> dict[str, float]:
     """The references' utility per slot on the validation episodes (the runs'
     ``train.eval_seed``), read from ``folder``'s records or scored into them."""
     folder.mkdir(parents=True, exist_ok=True)
-    refs = {}
     for name in REFERENCES:
         path = folder / f"{name}.json"
         if not path.exists():
@@ -97,29 +109,18 @@ def validation_references(folder: Path, episodes: int, seed: int,
                 "overrides": overrides, "wall_seconds": round(scored["wall_time_s"], 1),
                 "score": {k: v for k, v in scored.items() if k.endswith(("_mean", "_ci95"))},
             }, indent=1) + "\n")
-        record = json.loads(path.read_text())
-        if (record["episodes"], record["seed"], sorted(record["overrides"])) != (
-                episodes, seed, sorted(overrides)):
-            raise SystemExit(f"{path}: {record['episodes']} episodes at seed {record['seed']} "
-                             f"with {record['overrides']}, not {episodes} at {seed} with {overrides}")
-        refs[name] = record["score"]["utility_mean"]
-    return refs
+    return {name: _checked_utility(folder / f"{name}.json", episodes, seed, overrides)
+            for name in REFERENCES}
 
 
 def stored_references(folder: Path, episodes: int, overrides: list[str]) -> dict[str, float]:
     """The references' utility per slot from ``folder``'s records, checked to be of this
-    scenario (its ``env.*`` overrides) and these episodes (16 at the scoring seed)."""
-    refs = {}
-    for name in REFERENCES:
-        path = folder / f"{name}.json"
-        if not path.exists():
-            raise SystemExit(f"--references {folder}: no {path.name}")
-        record = json.loads(path.read_text())
-        if record["episodes"] != episodes or sorted(record["overrides"]) != sorted(overrides):
-            raise SystemExit(f"{path}: scored on {record['episodes']} episodes with overrides "
-                             f"{record['overrides']}, not {episodes} with {overrides}")
-        refs[name] = record["score"]["utility_mean"]
-    return refs
+    scenario (its ``env.*`` overrides) and these episodes (at the scoring seed)."""
+    missing = [n for n in REFERENCES if not (folder / f"{n}.json").exists()]
+    if missing:
+        raise SystemExit(f"--references {folder}: no {', '.join(f'{n}.json' for n in missing)}")
+    return {name: _checked_utility(folder / f"{name}.json", episodes, SCORING_SEED, overrides)
+            for name in REFERENCES}
 
 
 def score(utility: float, refs: dict[str, float]) -> float:
