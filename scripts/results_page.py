@@ -515,7 +515,10 @@ def grid(records: list[dict], refs: list[dict], label: Callable[[tuple], str]) -
                 "score": (optimality(s["mean"], rnd["score"]["utility_mean"],
                                      opt["score"]["utility_mean"]) if rnd and opt else None),
                 "frames": runs[0]["frames"], "updates": runs[0]["updates"],
-                "commits": sorted({r["commit"][:7] for r in runs})})
+                "commits": sorted({r["commit"][:7] for r in runs}),
+                # one policy's spread over its scoring episodes (for a one-seed column)
+                "episode_std": (runs[0]["score"].get("utility_std") if len(runs) == 1 else None),
+                "episodes": runs[0].get("episodes", 16)})
         out.append(entry)
     return {"points": out}
 
@@ -562,14 +565,40 @@ def columns_of(g: dict) -> tuple[list[tuple], list[tuple]]:
     return learned, refs
 
 
+def _column_runs(g: dict, column: tuple) -> list[dict]:
+    return [r for e in g["points"] for r in e["runs"]
+            if (r["algo"], tuple(r["setting"]), r["reading"]) == column]
+
+
+def one_policy(g: dict, column: tuple) -> bool:
+    """Whether every cell of a learned column is one seed's policy: its trend is then
+    tested over that policy's scoring episodes, as a reference's is, not over seeds."""
+    cells = _column_runs(g, column) if len(column) == 3 else []
+    return bool(cells) and all(r["utility"]["n"] == 1 and r.get("episode_std") is not None
+                               for r in cells)
+
+
+def run_stats(r: dict, episodes: bool) -> tuple[float, float | None, int]:
+    """``(mean, std, n)`` of a learned cell: over its seeds, or over its one policy's
+    scoring episodes (``episodes``)."""
+    if episodes:
+        return r["utility"]["mean"], r["episode_std"], r["episodes"]
+    return r["utility"]["mean"], r["std"], r["utility"]["n"]
+
+
+ONE_POLICY = " (one policy each: over its 16 episodes, not over seeds)"
+
+
 def series_of(g: dict, column: tuple) -> list[tuple[float, float | None, int]]:
-    """``(mean, std, n)`` of a column at each grid point that has it."""
+    """``(mean, std, n)`` of a column at each grid point that has it (a learned column of
+    one seed per point: over the policy's episodes, see :func:`one_policy`)."""
     out = []
+    episodes = one_policy(g, column)
     for e in g["points"]:
         if len(column) == 3:
             for r in e["runs"]:
                 if (r["algo"], tuple(r["setting"]), r["reading"]) == column:
-                    out.append((r["utility"]["mean"], r["std"], r["utility"]["n"]))
+                    out.append(run_stats(r, episodes))
         else:
             for r in e["references"]:
                 if (r["policy"], r["reading"]) == column:
@@ -578,8 +607,15 @@ def series_of(g: dict, column: tuple) -> list[tuple[float, float | None, int]]:
 
 
 def column_name(column: tuple) -> str:
+    """A column's label: the algorithm or reference, its settings, a reading other than
+    the default.
+
+    Examples:
+        >>> column_name(("su_hatd3", (ZERO_SHOT,), "makespan")), column_name(("greedy", "per_task"))
+        ('SU-HATD3 (zero-shot from N=5, R=40)', 'greedy (per_task)')
+    """
     name = LABELS.get(column[0], column[0])
-    extra = [*column[1]] if len(column) == 3 else []
+    extra = [SETTING_LABELS.get(o, o) for o in column[1]] if len(column) == 3 else []
     extra += [] if column[-1] == "makespan" else [column[-1]]
     return name + (f" ({', '.join(extra)})" if extra else "")
 
@@ -599,7 +635,8 @@ def grid_table(g: dict, *, trend: bool) -> str:
         for c in learned:
             r = runs.get(c)
             row += (["not yet run", ""] if r is None else
-                    [f"{fmt_ci(r['utility'])} ({r['utility']['n']})",
+                    [f"{fmt_ci(r['utility']) if r['utility']['n'] > 1 else fmt(r['utility']['mean'])}"
+                     f" ({r['utility']['n']})",
                      "" if r["score"] is None else f"{r['score']:.2f}"])
         have = {(r["policy"], r["reading"]): r for r in e["references"]}
         row += [fmt(have[c]["utility"]) if c in have else "not yet run" for c in refs]
@@ -658,6 +695,10 @@ def write_summary(folder: Path, summary: dict, rows: list[list], header: list[st
 
 
 #: What a figure costs at the release budget (800k frames, ~30 core-minutes a run).
+#: The setting of a zero-shot record (``scripts/results_runs.py --zero-shot``).
+ZERO_SHOT = "zero_shot_from=fig4a"
+#: How a setting reads in a column's label.
+SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40"}
 COST = {
     "fig4a": "20 runs, ~600 core-minutes",
     "fig4b": "3 rates x 3 seeds = 9 runs, ~270 core-minutes",
@@ -714,6 +755,17 @@ def summary_row(claim: str, paper: str, ours: str, runs: list[dict], seeds: str,
 
 def not_run(claim: str, paper: str, figure: str) -> list[str]:
     return [claim, paper, "not yet run", "", "", "", "", f"not yet run ({COST[figure]})"]
+
+
+def references_row(claim: str, verdicts: str) -> list[str]:
+    """A scale figure's row of the references (no training): each one's verdict."""
+    return [f"{claim} (references)", "rises", f"references only: {verdicts}",
+            "references (no training)", "", "", "16", "per reference, in the column before"]
+
+
+def not_trained_row(claim: str, figure: str) -> list[str]:
+    """A scale figure's row of the runs trained at each point, before any has run."""
+    return not_run(f"{claim} (trained at each point)", "rises", figure)
 
 
 def fig4a_summary(h: dict, runs: list[dict]) -> list[list[str]]:
@@ -799,33 +851,33 @@ def trend_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
     claim = f"Fig. {figure[3:]}: {PAPER_TRENDS[figure]}"
     learned, refs = columns_of(g)
     n = len(g["points"])
-    if not learned:
-        verdicts = [f"{column_name(c)}: {trend_verdict(series_of(g, c))}" for c in refs
-                    if len(series_of(g, c)) == n]
-        return [[claim, "rises", "references only: " + ("; ".join(verdicts) or "incomplete"),
-                 "references (no training)", "", "", "16",
-                 f"learned: not yet run ({COST[figure]})"]]
-    rows = []
+    verdicts = [f"{column_name(c)}: {trend_verdict(series_of(g, c))}" for c in refs
+                if len(series_of(g, c)) == n]
+    rows = [references_row(claim, "; ".join(verdicts) or "incomplete")]
+    if not any(ZERO_SHOT not in c[1] for c in learned):
+        rows.append(not_trained_row(claim, figure))
     for c in learned:
         s = series_of(g, c)
         these = [r for r in runs if (r["algo"], setting(r), reading(r)) == c]
+        seeds = [r["utility"]["n"] for r in _column_runs(g, c)]
         rows.append(summary_row(f"{claim} ({column_name(c)})", "rises",
                                 " -> ".join(fmt(m) for m, _, _ in s), these,
-                                "/".join(str(k) for _, _, k in s),
-                                trend_verdict(s) if len(s) == n else "incomplete grid"))
+                                "/".join(map(str, seeds)),
+                                (trend_verdict(s) + (ONE_POLICY if one_policy(g, c) else ""))
+                                if len(s) == n else "incomplete grid"))
     return rows
 
 
 def point_cells(g: dict, column: tuple) -> dict[tuple, tuple[float, float | None, int]]:
     """``{grid point: (mean, std, n)}`` of one learned or reference column."""
     out = {}
+    episodes = one_policy(g, column)
     for e in g["points"]:
         for r in (e["runs"] if len(column) == 3 else e["references"]):
             key = ((r["algo"], tuple(r["setting"]), r["reading"]) if len(column) == 3
                    else (r["policy"], r["reading"]))
             if key == column:
-                out[tuple(e["overrides"])] = ((r["utility"]["mean"], r["std"], r["utility"]["n"])
-                                              if len(column) == 3 else
+                out[tuple(e["overrides"])] = (run_stats(r, episodes) if len(column) == 3 else
                                               (r["utility"], r["std"], r["episodes"]))
     return out
 
@@ -879,18 +931,18 @@ def fig4c_summary(g: dict, runs: list[dict]) -> list[list[str]]:
         cells = point_cells(g, column)
         return "; ".join(v for lo, hi in pairs for v in pairwise_rises(cells, lo, hi)) or \
             "incomplete grid"
-    if not learned:
-        ours = " / ".join(f"{column_name(c)}: {verdicts(c)}" for c in refs)
-        return [[claim, "rises", "references only: " + ours, "references (no training)", "", "",
-                 "16", f"learned: not yet run ({COST['fig4c']})"]]
-    rows = []
+    rows = [references_row(claim, " / ".join(f"{column_name(c)}: {verdicts(c)}" for c in refs))]
+    if not any(ZERO_SHOT not in c[1] for c in learned):
+        rows.append(not_trained_row(claim, "fig4c"))
     for c in learned:
         cells = point_cells(g, c)
         these = [r for r in runs if (r["algo"], setting(r), reading(r)) == c]
         ours = ", ".join(f"{point_label(k)}: {fmt(v[0])}"
                          for k, v in sorted(cells.items(), key=lambda kv: point_order(kv[0])))
+        seeds = [r["utility"]["n"] for r in _column_runs(g, c)]
         rows.append(summary_row(f"{claim} ({column_name(c)})", "rises", ours, these,
-                                "/".join(str(v[2]) for v in cells.values()), verdicts(c)))
+                                "/".join(map(str, seeds)),
+                                verdicts(c) + (ONE_POLICY if one_policy(g, c) else "")))
     return rows
 
 
@@ -902,7 +954,8 @@ def fig10_summary(results: Path) -> list[str]:
         return not_run(claim, "yes", "fig10")
     s = json.loads(path.read_text())
     t, pol = s["policies"]["trained"], s["policies"]
-    ours = (f"distance to the served sensors {t['start_mean']:.0f} m -> {t['end_mean']:.0f} m "
+    ours = (f"coverage distance (sensor to nearest UAV) {t['start_mean']:.0f} m -> "
+            f"{t['end_mean']:.0f} m "
             f"(greedy {pol['greedy']['end_mean']:.0f} m, optimum "
             f"{pol['optimum']['end_mean']:.0f} m)" if "optimum" in pol else "")
     return [claim, "yes", ours, s["learner"], s.get("budget", ""), "1", str(s["episodes"]),
@@ -913,14 +966,19 @@ def fig10_summary(results: Path) -> list[str]:
 SHARED_POINT = {"fig6a": "env.num_uavs=5", "fig6b": "env.num_sensors=40"}
 
 
-def at_point(record: dict, override: str) -> dict:
-    """A Fig. 4a record placed at a grid point of another figure (its overrides + one).
+
+
+def at_point(record: dict, override: str, *extra: str) -> dict:
+    """A Fig. 4a record placed at a grid point of another figure (its overrides + one),
+    with ``extra`` settings (``ZERO_SHOT``: the source of that point's zero-shot column).
 
     Examples:
         >>> at_point({"overrides": ["env.delay=per_task"]}, "env.num_uavs=5")["overrides"]
         ['env.num_uavs=5', 'env.delay=per_task']
+        >>> at_point({"overrides": []}, "env.num_uavs=5", ZERO_SHOT)["overrides"]
+        ['env.num_uavs=5', 'zero_shot_from=fig4a']
     """
-    return {**record, "overrides": [override, *record.get("overrides", [])]}
+    return {**record, "overrides": [override, *record.get("overrides", []), *extra]}
 
 
 def build(results: Path) -> dict[str, str]:
@@ -950,10 +1008,14 @@ def build(results: Path) -> dict[str, str]:
         refs = fig4a_refs if name == "fig4b" else load_records(results / name / "references")
         runs = load_records(results / name / "runs") + load_records(results / name / "zero_shot")
         if name in SHARED_POINT:  # N=5, R=40 is Fig. 4a's point: its runs and references
-            algos = {r["algo"] for r in runs}
+            algos = {r["algo"] for r in runs if ZERO_SHOT not in setting(r)}  # trained there
+            # a zero-shot column's value at the source's own point is the source run itself
+            sources = {(r["algo"], r["seed"]) for r in runs if ZERO_SHOT in setting(r)}
             refs = refs + [at_point(r, SHARED_POINT[name]) for r in fig4a_refs]
             runs = runs + [at_point(r, SHARED_POINT[name]) for r in fig4a_runs
                            if r["algo"] in algos]
+            runs = runs + [at_point(r, SHARED_POINT[name], ZERO_SHOT) for r in fig4a_runs
+                           if (r["algo"], r["seed"]) in sources and not r.get("overrides")]
         g = grid(runs, refs, point_label)
         if name == "fig4b":
             summary.append(fig4b_summary(g, runs))

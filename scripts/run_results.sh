@@ -34,17 +34,29 @@ print(max(means, key=means.get) if means else "matd3")
 EOF
 }
 
-# zero_shot FIGURE TAG OVERRIDES...: Fig. 4a's SU-HATD3 policies (the seeds whose policy
-# files exist) scored at one grid point without training, with this tree's evaluate.
+# zero_shot FIGURE TAG OVERRIDES...: Fig. 4a's SU-HATD3 and best-simultaneous policies (the
+# seeds whose policy files exist) scored at one grid point without training, with this
+# tree's evaluate (seconds per policy).
 zero_shot() {
   local figure=$1 tag=$2; shift 2
-  local seeds=()
-  for s in 0 1 2 3 4; do
-    [ -f "docs/results/fig4a/runs/su_hatd3_seed$s.policy.pt" ] && seeds+=("$s")
+  local algo s
+  for algo in su_hatd3 "$(best_simultaneous)"; do
+    for s in 0 1 2 3 4; do
+      [ -f "docs/results/fig4a/runs/${algo}_seed$s.policy.pt" ] || continue
+      "$PYTHON" scripts/results_runs.py "$figure" --zero-shot --algos "$algo" --seeds "$s" \
+        --tag "$tag" -- "$@"
+    done
   done
-  [ ${#seeds[@]} -eq 0 ] && return 0
-  "$PYTHON" scripts/results_runs.py "$figure" --zero-shot --algos su_hatd3 --seeds "${seeds[@]}" \
-    --tag "$tag" -- "$@"
+}
+# zero_shots: zero_shot at every grid point of the scale figures (no training).
+zero_shots() {
+  local n r f
+  for n in "${GRID_6A[@]}"; do [ "$n" = 5 ] || zero_shot fig6a "_N$n" "env.num_uavs=$n"; done
+  for r in "${GRID_6B[@]}"; do [ "$r" = 40 ] || zero_shot fig6b "_R$r" "env.num_sensors=$r"; done
+  for f in "${GRID_6C[@]}"; do zero_shot fig6c "_f$f" "env.uav_frequency=[$f,$f]"; done
+  for n in 5 10; do for r in 20 50; do
+    zero_shot fig4c "_N${n}_R${r}" "env.num_uavs=$n" "env.num_sensors=$r"
+  done; done
 }
 
 # point FIGURE TAG OVERRIDES...: SU-HATD3 and the best simultaneous algorithm at one grid
@@ -102,7 +114,7 @@ page() {       # the figures, the page's tables and the per-figure summaries, fr
   "$PYTHON" scripts/results_page.py
 }
 
-ALL=(fig4a fig6a fig6b fig6c fig4c fig4a_per_task fig4b fig10 fig4a_sac page)
+ALL=(fig4a zero_shots fig6a fig6b fig6c fig4c fig4a_per_task fig4b fig10 fig4a_sac page)
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=("${ALL[@]}")
 for name in "${names[@]}"; do

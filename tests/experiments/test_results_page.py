@@ -140,6 +140,7 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     assert "| N=5 | -800 | +400 | +1,200 |" in text  # Fig. 4a's references
     assert "| rises along the grid? | reproduced | reproduced | reproduced |" in text
     assert "references only: random: reproduced" in text
+    assert "| Fig. 6a: utility rises with N (trained at each point) | rises | not yet run |" in text
     assert "| Fig. 4b: learning rate 0.005 is the best" in text and "~270 core-minutes" in text
     summary = json.loads((results / "fig4a" / "summary.json").read_text())
     assert summary["algos"]["maddpg"]["utility"]["mean"] == pytest.approx(50.0)
@@ -220,3 +221,29 @@ def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
     assert page.columns_of(g)[0] == [("su_hatd3", ("zero_shot_from=fig4a",), "makespan")]
     with pytest.raises(SystemExit):  # no such policy file
         runs_mod.main(["fig6a", "--zero-shot", "--seeds", "1", "--", "env.num_uavs=3"])
+
+
+def test_a_zero_shot_column_holds_its_source_run_at_the_source_point(tmp_path):
+    """Fig. 6a's N=5 point is Fig. 4a's: the zero-shot column there is the trained run."""
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    source = record("su_hatd3", 0, 700.0)
+    source["score"]["utility_std"] = 100.0  # over its 16 scoring episodes
+    write(results / "fig4a" / "runs", [source])
+    shot = record("su_hatd3", 0, -400.0, overrides=["env.num_uavs=3", page.ZERO_SHOT])
+    shot["score"]["utility_std"] = 100.0
+    write(results / "fig6a" / "zero_shot", [{**shot, "name": "su_hatd3_seed0_N3"}])
+    page.build(results)
+    g = json.loads((results / "fig6a" / "summary.json").read_text())
+    cells = {(e["point"], tuple(r["setting"])): r["utility"]["mean"]
+             for e in g["points"] for r in e["runs"]}
+    # and no trained column: Fig. 6a has no run trained at its own points
+    assert cells == {("N=3", (page.ZERO_SHOT,)): -400.0, ("N=5", (page.ZERO_SHOT,)): 700.0}
+    shot5 = {**source, "overrides": ["env.num_uavs=5", page.ZERO_SHOT]}
+    rows = {row[0]: row for row in page.trend_summary(
+        "fig6a", page.grid([shot, shot5], [], page.point_label), [shot, shot5])}
+    assert "Fig. 6a: utility rises with N (trained at each point)" in rows  # zero-shot only
+    row = rows["Fig. 6a: utility rises with N (SU-HATD3 (zero-shot from N=5, R=40))"]
+    # one seed a point: Welch over the 16 episodes, t = 1100 / (100 sqrt(2/16)) = 31.1
+    assert row[2] == "-400 -> +700" and row[5] == "1/1"
+    assert row[7] == "reproduced" + page.ONE_POLICY
