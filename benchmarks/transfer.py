@@ -64,7 +64,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--references", nargs="+", default=list(REFERENCES), choices=REFERENCES,
                         help="the references to score at each scale (the optimum costs minutes "
-                             "a scale at R=40 and about half an hour at R=80)")
+                             "a scale at R=40 and about half an hour at R=80); one that an "
+                             "earlier call scored is read from --out all the same")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/transfer"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -72,7 +73,8 @@ def main(argv: list[str] | None = None) -> None:
     for n in args.uavs:
         for r in args.sensors:
             refs = {name: _evaluate(name, args.out / f"ref_{name}_N{n}_R{r}", n, r)["utility_mean"]
-                    for name in args.references}
+                    for name in REFERENCES if name in args.references
+                    or (args.out / f"ref_{name}_N{n}_R{r}" / "summary.json").exists()}
             zero = _evaluate(args.policy, args.out / f"zero_shot_N{n}_R{r}", n, r)["utility_mean"]
             row = {"num_uavs": n, "num_sensors": r, **{k: refs.get(k) for k in REFERENCES},
                    "zero_shot": zero, "zero_shot_minus_greedy": zero - refs["greedy"]}
