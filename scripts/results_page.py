@@ -565,9 +565,14 @@ def columns_of(g: dict) -> tuple[list[tuple], list[tuple]]:
     return learned, refs
 
 
+def column_key(run: dict) -> tuple:
+    """The learned column ``(algo, setting, reading)`` of a grid's run entry."""
+    return run["algo"], tuple(run["setting"]), run["reading"]
+
+
 def _column_runs(g: dict, column: tuple) -> list[dict]:
-    return [r for e in g["points"] for r in e["runs"]
-            if (r["algo"], tuple(r["setting"]), r["reading"]) == column]
+    """A learned column's run entries, in the grid's point order."""
+    return [r for e in g["points"] for r in e["runs"] if column_key(r) == column]
 
 
 def one_policy(g: dict, column: tuple) -> bool:
@@ -592,18 +597,11 @@ ONE_POLICY = " (one policy each: over its 16 episodes, not over seeds)"
 def series_of(g: dict, column: tuple) -> list[tuple[float, float | None, int]]:
     """``(mean, std, n)`` of a column at each grid point that has it (a learned column of
     one seed per point: over the policy's episodes, see :func:`one_policy`)."""
-    out = []
-    episodes = one_policy(g, column)
-    for e in g["points"]:
-        if len(column) == 3:
-            for r in e["runs"]:
-                if (r["algo"], tuple(r["setting"]), r["reading"]) == column:
-                    out.append(run_stats(r, episodes))
-        else:
-            for r in e["references"]:
-                if (r["policy"], r["reading"]) == column:
-                    out.append((r["utility"], r["std"], r["episodes"]))
-    return out
+    if len(column) == 3:
+        episodes = one_policy(g, column)
+        return [run_stats(r, episodes) for r in _column_runs(g, column)]
+    return [(r["utility"], r["std"], r["episodes"]) for e in g["points"]
+            for r in e["references"] if (r["policy"], r["reading"]) == column]
 
 
 def column_name(column: tuple) -> str:
@@ -874,8 +872,7 @@ def point_cells(g: dict, column: tuple) -> dict[tuple, tuple[float, float | None
     episodes = one_policy(g, column)
     for e in g["points"]:
         for r in (e["runs"] if len(column) == 3 else e["references"]):
-            key = ((r["algo"], tuple(r["setting"]), r["reading"]) if len(column) == 3
-                   else (r["policy"], r["reading"]))
+            key = column_key(r) if len(column) == 3 else (r["policy"], r["reading"])
             if key == column:
                 out[tuple(e["overrides"])] = (run_stats(r, episodes) if len(column) == 3 else
                                               (r["utility"], r["std"], r["episodes"]))
