@@ -45,8 +45,8 @@ from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
 from itdt_rl.config.store import register
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, ScoringConfig, evaluate_policy, rollout_metrics
-from itdt_rl.training.checkpoint import (
-    checkpoint_path,
+from itdt_rl.training.checkpoint import checkpoint_path
+from itdt_rl.training.policy_file import (
     flat_parts,
     load_policy_state,
     policy_configs,
@@ -105,7 +105,7 @@ def policy_env(requested: ITDTConfig | Mapping | None, saved: ITDTConfig,
 
     ``requested`` env values (the command line's ``env.*``) override the ones the policy
     was trained with. A set-based policy (its actors shared over the agents of a group,
-    :func:`itdt_rl.training.checkpoint.flat_parts` empty) runs in any environment: the
+    :func:`itdt_rl.training.policy_file.flat_parts` empty) runs in any environment: the
     differing keys are returned as ``{key: [trained, evaluated]}`` (a zero-shot transfer).
     A flat policy's networks are sized for its N and R, so it is scored in its own
     environment only: other values are refused.

@@ -24,6 +24,7 @@ import logging
 from pathlib import Path
 
 from itdt_rl.training import checkpoint as ckpt
+from itdt_rl.training import policy_file
 
 logger = logging.getLogger(__name__)
 
@@ -78,7 +79,7 @@ def export_policy(source: Path | str, out: Path | str, *, overwrite: bool = Fals
         ...     "train": {"num_envs": 2, "total_frames": 6, "updates_per_iteration": 0,
         ...               "eval_episodes": 1, "progress": False}}, run_dir=run_dir)
         >>> path = export_policy(run_dir, run_dir / "policy.pt")
-        >>> policy, env = ckpt.load_policy(path)
+        >>> policy, env = policy_file.load_policy(path)
         >>> env.num_sensors, path.stat().st_size < ckpt.checkpoint_path(run_dir).stat().st_size
         (2, True)
         >>> export_policy(run_dir, path)  # doctest: +ELLIPSIS
@@ -94,9 +95,9 @@ def export_policy(source: Path | str, out: Path | str, *, overwrite: bool = Fals
     source = Path(source)
     checkpoint = ckpt.checkpoint_path(source) if source.is_dir() else source
     state = ckpt.load_checkpoint(checkpoint)
-    ckpt.policy_from_state(state, checkpoint)  # the weights fit the config
+    policy_file.policy_from_state(state, checkpoint)  # the weights fit the config
     ckpt.save_atomic(policy_file_state(state), out)
-    ckpt.load_policy(out)  # reads back
+    policy_file.load_policy(out)  # reads back
     logger.info("exported the policy of %s to %s (%d bytes)", source, out, out.stat().st_size)
     return out
 

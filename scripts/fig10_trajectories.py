@@ -28,7 +28,7 @@ from scipy import stats
 from itdt_rl.baselines import make_baseline
 from itdt_rl.metrics import evaluate_policy
 from itdt_rl.plotting.trajectories import plot_trajectories, rollout_trajectories
-from itdt_rl.training.checkpoint import load_policy
+from itdt_rl.training.policy_file import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 EPISODES, SEED, ALPHA = 16, 12345, 0.05
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.episodes < 2:
         parser.error(f"--episodes must be at least 2 (a paired test), got {args.episodes}")
     s = run(args.policy, args.out, episodes=args.episodes)
-    print(f"coverage distance, start -> end: " + ", ".join(
+    print("coverage distance, start -> end: " + ", ".join(
         f"{k} {v['start_mean']:.0f} -> {v['end_mean']:.0f} m" for k, v in s["policies"].items())
         + f"; {s['verdict']} (p={s['paired_p']:.3g})")
 

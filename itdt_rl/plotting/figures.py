@@ -370,7 +370,7 @@ def _trajectories(name: str, runs: Sequence[Run], out_dir: Path) -> tuple[Path, 
         return None
     from itdt_rl.metrics import evaluate_policy
     from itdt_rl.plotting.trajectories import plot_trajectories, rollout_trajectories
-    from itdt_rl.training.checkpoint import load_policy
+    from itdt_rl.training.policy_file import load_policy
 
     run = trained[0]
     policy, env = load_policy(run.path)

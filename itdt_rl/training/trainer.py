@@ -20,10 +20,10 @@ from itdt_rl.envs import ITDTEnv
 from itdt_rl.metrics import evaluate_policy, rollout_metrics
 from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
 from itdt_rl.training import checkpoint as ckpt
+from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
-from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
 from itdt_rl.training.warm_start import sync_target_actors, target_actors, warm_start
 from itdt_rl.utils.compiled import compile_networks
 

@@ -21,6 +21,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from itdt_rl.training import checkpoint as ckpt
+from itdt_rl.training import policy_file
 
 #: The loss entries that hold the critics' weights.
 CRITIC_PREFIXES = ("qvalue_network_params.", "target_qvalue_network_params.")
@@ -74,7 +75,7 @@ def _load(module: torch.nn.Module, weights: dict, what: str, source: str) -> Non
         module.load_state_dict(weights, strict=True)
     except (RuntimeError, KeyError, ValueError) as error:
         raise ValueError(f"train.init_from={source!r}: its {what} do not fit this run's "
-                         f"model: {ckpt._shorten(error)}") from error
+                         f"model: {policy_file.short_message(error)}") from error
 
 
 def warm_start(algo, source: str | Path) -> dict[str, int]:
@@ -109,10 +110,10 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
     """
     name = str(source)
     path = Path(source).expanduser()
-    state = ckpt.load_policy_state(path)
+    state = policy_file.load_policy_state(path)
     policy = algo.policy
-    env_map, model_map = ckpt.policy_configs(state)
-    flat, here = ckpt.flat_parts(model_map), policy.uav_observation.config
+    env_map, model_map = policy_file.policy_configs(state)
+    flat, here = policy_file.flat_parts(model_map), policy.uav_observation.config
     there = (env_map.get("num_uavs"), env_map.get("num_sensors"))
     if flat and there != (here.num_uavs, here.num_sensors):
         raise ValueError(f"train.init_from={name!r}: its policy is flat ({', '.join(flat)}): "

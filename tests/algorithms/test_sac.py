@@ -327,7 +327,7 @@ def test_hasac_and_masac_compose_from_yaml_and_train_two_iterations(name, update
     from hydra import compose, initialize_config_dir
 
     from itdt_rl.train import train
-    from itdt_rl.training.checkpoint import load_policy
+    from itdt_rl.training.policy_file import load_policy
     from itdt_rl.training.logs import read_scalars
 
     from .conftest import TINY_OVERRIDES

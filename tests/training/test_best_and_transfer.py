@@ -7,15 +7,15 @@ from pathlib import Path
 
 import pytest
 import torch
-from tensordict import TensorDict
 
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.evaluate import evaluate
 from itdt_rl.export import export_policy
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED
 from itdt_rl.training import trainer as trainer_module
-from itdt_rl.training.checkpoint import load_checkpoint, load_policy_state
+from itdt_rl.training.checkpoint import load_checkpoint
 from itdt_rl.training.config import RunConfig, TrainConfig
+from itdt_rl.training.policy_file import load_policy_state
 from itdt_rl.training.trainer import Trainer
 
 MODEL = {"actor_cells": [8], "sensor_actor_cells": [8], "critic_cells": [8], "pair_cells": [8]}

@@ -25,10 +25,10 @@ from itdt_rl.training.checkpoint import (
     CheckpointError,
     checkpoint_path,
     load_checkpoint,
-    load_policy,
     load_replay,
 )
 from itdt_rl.training.logs import scalar_dir
+from itdt_rl.training.policy_file import load_policy
 
 #: 4 iterations of 10 frames (2 envs, T=5), with updates, so the policy is trained.
 TINY = {

@@ -19,6 +19,7 @@ from itdt_rl.envs import ITDTConfig
 from itdt_rl.evaluate import evaluate
 from itdt_rl.train import train
 from itdt_rl.training import checkpoint as ckpt
+from itdt_rl.training import policy_file
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
 
@@ -159,7 +160,7 @@ def test_a_run_trained_on_cuda_evaluates_on_the_cpu(tmp_path, monkeypatch):
     # the file holds CPU tensors only: a plain torch.load, without map_location, reads it
     state = torch.load(ckpt.checkpoint_path(run_dir), weights_only=True)
     assert {t.device.type for t in _tensors(state)} == {"cpu"}
-    policy, _ = ckpt.load_policy(run_dir)
+    policy, _ = policy_file.load_policy(run_dir)
     assert {p.device.type for p in policy.parameters()} == {"cpu"}
     scored = evaluate(str(run_dir), episodes=2, seed=12345, out_dir=tmp_path / "scored",
                       plot_trajectories=False)

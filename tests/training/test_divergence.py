@@ -27,10 +27,10 @@ from itdt_rl.training.checkpoint import (
     CheckpointError,
     checkpoint_path,
     load_checkpoint,
-    load_policy,
 )
 from itdt_rl.training.divergence import DivergenceError
 from itdt_rl.training.logs import read_scalars
+from itdt_rl.training.policy_file import load_policy
 
 #: 4 iterations of 10 frames (2 envs, T=5); updates from iteration 2 on; a checkpoint each.
 TINY = {
