@@ -36,16 +36,18 @@ EOF
 
 # zero_shot FIGURE TAG OVERRIDES...: Fig. 4a's SU-HATD3 and best-simultaneous policies (the
 # seeds whose policy files exist) scored at one grid point without training, with this
-# tree's evaluate (seconds per policy).
+# tree's evaluate (seconds per policy; one process per algorithm, as starting one costs more).
 zero_shot() {
   local figure=$1 tag=$2; shift 2
-  local algo s
+  local algo s seeds
   for algo in su_hatd3 "$(best_simultaneous)"; do
+    seeds=()
     for s in 0 1 2 3 4; do
-      [ -f "docs/results/fig4a/runs/${algo}_seed$s.policy.pt" ] || continue
-      "$PYTHON" scripts/results_runs.py "$figure" --zero-shot --algos "$algo" --seeds "$s" \
-        --tag "$tag" -- "$@"
+      [ -f "docs/results/fig4a/runs/${algo}_seed$s.policy.pt" ] && seeds+=("$s")
     done
+    [ ${#seeds[@]} -gt 0 ] || continue
+    "$PYTHON" scripts/results_runs.py "$figure" --zero-shot --algos "$algo" --seeds "${seeds[@]}" \
+      --tag "$tag" -- "$@"
   done
 }
 # zero_shots: zero_shot at every grid point of the scale figures (no training).
