@@ -554,11 +554,11 @@ def columns_of(g: dict) -> tuple[list[tuple], list[tuple]]:
     learned, refs = [], []
     for e in g["points"]:
         for r in e["runs"]:
-            key = (r["algo"], tuple(r["setting"]), r["reading"])
+            key = column_key(r)
             if key not in learned:
                 learned.append(key)
         for r in e["references"]:
-            key = (r["policy"], r["reading"])
+            key = reference_key(r)
             if key not in refs and r["policy"] in REFERENCES:
                 refs.append(key)
     refs.sort(key=lambda k: (k[1] != "makespan", k[1], REFERENCES.index(k[0])))
@@ -568,6 +568,11 @@ def columns_of(g: dict) -> tuple[list[tuple], list[tuple]]:
 def column_key(run: dict) -> tuple:
     """The learned column ``(algo, setting, reading)`` of a grid's run entry."""
     return run["algo"], tuple(run["setting"]), run["reading"]
+
+
+def reference_key(reference: dict) -> tuple:
+    """The reference column ``(policy, reading)`` of a grid's reference entry."""
+    return reference["policy"], reference["reading"]
 
 
 def _column_runs(g: dict, column: tuple) -> list[dict]:
@@ -601,7 +606,7 @@ def series_of(g: dict, column: tuple) -> list[tuple[float, float | None, int]]:
         episodes = one_policy(g, column)
         return [run_stats(r, episodes) for r in _column_runs(g, column)]
     return [(r["utility"], r["std"], r["episodes"]) for e in g["points"]
-            for r in e["references"] if (r["policy"], r["reading"]) == column]
+            for r in e["references"] if reference_key(r) == column]
 
 
 def column_name(column: tuple) -> str:
@@ -629,14 +634,14 @@ def grid_table(g: dict, *, trend: bool) -> str:
     rows = []
     for e in g["points"]:
         row = [e["point"]]
-        runs = {(r["algo"], tuple(r["setting"]), r["reading"]): r for r in e["runs"]}
+        runs = {column_key(r): r for r in e["runs"]}
         for c in learned:
             r = runs.get(c)
             row += (["not yet run", ""] if r is None else
                     [f"{fmt_ci(r['utility']) if r['utility']['n'] > 1 else fmt(r['utility']['mean'])}"
                      f" ({r['utility']['n']})",
                      "" if r["score"] is None else f"{r['score']:.2f}"])
-        have = {(r["policy"], r["reading"]): r for r in e["references"]}
+        have = {reference_key(r): r for r in e["references"]}
         row += [fmt(have[c]["utility"]) if c in have else "not yet run" for c in refs]
         rows.append(row)
     if trend and len(g["points"]) > 1:
@@ -692,11 +697,11 @@ def write_summary(folder: Path, summary: dict, rows: list[list], header: list[st
         w.writerows(rows)
 
 
-#: What a figure costs at the release budget (800k frames, ~30 core-minutes a run).
 #: The setting of a zero-shot record (``scripts/results_runs.py --zero-shot``).
 ZERO_SHOT = "zero_shot_from=fig4a"
 #: How a setting reads in a column's label.
 SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40"}
+#: What a figure costs at the release budget (800k frames, ~30 core-minutes a run).
 COST = {
     "fig4a": "20 runs, ~600 core-minutes",
     "fig4b": "3 rates x 3 seeds = 9 runs, ~270 core-minutes",
@@ -872,7 +877,7 @@ def point_cells(g: dict, column: tuple) -> dict[tuple, tuple[float, float | None
     episodes = one_policy(g, column)
     for e in g["points"]:
         for r in (e["runs"] if len(column) == 3 else e["references"]):
-            key = column_key(r) if len(column) == 3 else (r["policy"], r["reading"])
+            key = column_key(r) if len(column) == 3 else reference_key(r)
             if key == column:
                 out[tuple(e["overrides"])] = (run_stats(r, episodes) if len(column) == 3 else
                                               (r["utility"], r["std"], r["episodes"]))
