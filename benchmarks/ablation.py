@@ -35,6 +35,7 @@ from learning import reference_utilities, score, train_and_score
 
 from itdt_rl.modules import ModelConfig
 from itdt_rl.plotting.aggregate import mean_ci
+from itdt_rl.utils.markdown import markdown_header, markdown_row
 
 
 def default_model(*keys: str) -> list[str]:
@@ -97,8 +98,8 @@ def table(out: Path, minutes: float | None, episodes: int) -> str:
     refs = references(out, episodes)
     budget = f"{minutes:g} min of training per run, " if minutes else ""
     lines = [f"SU-HATD3, {budget}utility per slot on {episodes} seeded episodes",
-             "", ("| variant | what | seeds | utility per slot (mean +- 95% CI) | per seed | "
-             "score | wall (min) |"), "| --- | --- | --- | --- | --- | --- | --- |"]
+             "", markdown_header(["variant", "what", "seeds", "utility per slot (mean +- 95% CI)",
+                                  "per seed", "score", "wall (min)"])]
     for name, (what, _) in VARIANTS.items():
         records = [json.loads(p.read_text()) for p in sorted((out / name).glob("seed*.json"))]
         if not records:
@@ -108,10 +109,11 @@ def table(out: Path, minutes: float | None, episodes: int) -> str:
         per_seed = ", ".join(f"{u:+.0f}" for u in utilities)
         wall = sum(r["wall_minutes"] for r in records) / n
         ci = f"+- {half:.0f}" if n > 1 else ""
-        lines.append(f"| {name} | {what} | {n} | {mean:+.0f} {ci} | {per_seed} | "
-                     f"{score(mean, refs):.3f} | {wall:.1f} |")
+        lines.append(markdown_row([name, what, n, f"{mean:+.0f} {ci}", per_seed,
+                                   f"{score(mean, refs):.3f}", f"{wall:.1f}"]))
     for name, utility in refs.items():
-        lines.append(f"| {name} | reference | | {utility:+.1f} | | {score(utility, refs):.3f} | |")
+        lines.append(markdown_row([name, "reference", "", f"{utility:+.1f}", "",
+                                   f"{score(utility, refs):.3f}", ""]))
     text = "\n".join(lines)
     (out / "ablation.md").write_text(text + "\n")
     return text

@@ -15,13 +15,12 @@ import tempfile
 import time
 
 import torch
-
-from itdt_rl.utils.performance import keep_freed_memory
-
 from train_throughput import run_config  # noqa: E402  (benchmarks/ is the script's folder)
 
 from itdt_rl.training.trainer import Trainer  # noqa: E402
 from itdt_rl.utils.compiled import CACHE_SIZE_LIMIT  # noqa: E402
+from itdt_rl.utils.markdown import markdown_header, markdown_row
+from itdt_rl.utils.performance import keep_freed_memory
 
 
 def _ms(fn, repeats: int) -> float:
@@ -76,10 +75,10 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     keep_freed_memory()
     torch.set_num_threads(1)
-    print("| network (batch 256, 1 thread; ms) | eager, no grad | compiled, no grad | "
-          "eager, fwd + bwd | compiled, fwd + bwd |\n| --- | --- | --- | --- | --- |")
+    print(markdown_header(["network (batch 256, 1 thread; ms)", "eager, no grad",
+                           "compiled, no grad", "eager, fwd + bwd", "compiled, fwd + bwd"]))
     for name, *values in network_table(args.repeats):
-        print(f"| {name} | " + " | ".join(f"{v:.1f}" for v in values) + " |")
+        print(markdown_row([name, *(f"{v:.1f}" for v in values)]), flush=True)
 
 
 if __name__ == "__main__":

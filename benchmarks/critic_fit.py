@@ -34,6 +34,7 @@ from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.physics import evaluate_slot
 from itdt_rl.modules import ModelConfig
 from itdt_rl.replay.buffer import RebuildObservations
+from itdt_rl.utils.markdown import markdown_header, markdown_row
 from itdt_rl.utils.performance import keep_freed_memory
 
 MODELS = {
@@ -159,16 +160,18 @@ def main(argv=None) -> None:
     config = ITDTConfig()
     train, test = collect(config, 64, 0, args.noise), collect(config, 16, 1, args.noise)
     print(f"{len(train)} training and {len(test)} held-out transitions, noise {args.noise}")
-    print("| critic | updates/s | value R^2 (held out) | R^2 of the effect of moving a sensor |")
-    print("| --- | --- | --- | --- |")
+    print(markdown_header(["critic", "updates/s", "value R^2 (held out)",
+                           "R^2 of the effect of moving a sensor"]))
     for name in args.critics:
         row = fit(name, config, train, test, args.updates, 0.01)
-        print(f"| {row['critic']} | {row['updates/s']:.1f} | {row['value R2']:.3f} | {row['move R2']:.3f} |")
+        print(markdown_row([row["critic"], f"{row['updates/s']:.1f}", f"{row['value R2']:.3f}",
+                            f"{row['move R2']:.3f}"]), flush=True)
     if args.actors:
-        print("\n| UAV actor | held-out tasks whose greedy step it gets right |\n| --- | --- |")
+        print("\n" + markdown_header(["UAV actor", "held-out tasks whose greedy step it gets right"]))
         for name in args.critics:
             row = fit_steps(name, config, train, test, args.updates)
-            print(f"| {'per_sensor' if name == 'pooled' else 'mlp'} | {row['right side']:.3f} |")
+            print(markdown_row(["per_sensor" if name == "pooled" else "mlp",
+                                f"{row['right side']:.3f}"]), flush=True)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ import numpy as np
 import torch
 
 from itdt_rl.envs import ITDTConfig, ITDTEnv
+from itdt_rl.utils.markdown import markdown_header, markdown_row
 from itdt_rl.utils.performance import keep_freed_memory
 
 
@@ -191,11 +192,12 @@ def main(argv=None) -> None:
     print(f"N={cfg.num_uavs}, R={cfg.num_sensors}, torch threads {torch.get_num_threads()}, "
           f"{os.cpu_count()} CPUs, allocator tuned: {tuned}, load average "
           f"{os.getloadavg()[0]:.2f}\n")
-    print("| B | env-steps/s (ITDTEnv) | env-steps/s (Python loop) | speed-up |")
-    print("| ---: | ---: | ---: | ---: |")
+    print(markdown_header(["B", "env-steps/s (ITDTEnv)", "env-steps/s (Python loop)", "speed-up"],
+                          align="right"))
     for batch in args.batch_sizes:
         rate = env_rate(cfg, batch, args.seconds)
-        print(f"| {batch} | {rate:,.0f} | {loop:,.0f} | {rate / loop:,.0f}x |", flush=True)
+        print(markdown_row([batch, f"{rate:,.0f}", f"{loop:,.0f}", f"{rate / loop:,.0f}x"]),
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from itdt_rl.metrics import SCORING_SEED
+from itdt_rl.utils.markdown import markdown_header, markdown_row
 
 REFERENCES = ("random", "greedy", "optimum")
 
@@ -173,21 +174,22 @@ def main(argv: list[str] | None = None) -> None:
                                       args.validation_seed, env_overrides)
                 if args.validation_references else None)
     lines = [f"{args.algo}, {args.minutes:g} min per run, overrides {args.overrides or 'none'}",
-             "", "| policy | seed | wall (min) | iterations | updates | utility per slot | score "
-             "| best validation score (iteration) | delivered - best |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "", markdown_header(["policy", "seed", "wall (min)", "iterations", "updates",
+                                  "utility per slot", "score",
+                                  "best validation score (iteration)", "delivered - best"])]
     for run in runs:
         run["score"] = score(run["utility"], refs)
-        best = ""
+        best = ["", ""]
         if val_refs and run["best_validation_utility"] is not None:
             run["best_validation_score"] = score(run["best_validation_utility"], val_refs)
-            best = (f"{run['best_validation_score']:.3f} ({run['best_iteration']}) | "
-                    f"{run['score'] - run['best_validation_score']:+.3f}")
-        lines.append(f"| {args.algo} | {run['seed']} | {run['wall_minutes']:.1f} | "
-                     f"{run['iterations']} | {run['updates']:,} | {run['utility']:+.1f} | "
-                     f"{run['score']:.3f} | {best or ' | '} |")
+            best = [f"{run['best_validation_score']:.3f} ({run['best_iteration']})",
+                    f"{run['score'] - run['best_validation_score']:+.3f}"]
+        lines.append(markdown_row([args.algo, run["seed"], f"{run['wall_minutes']:.1f}",
+                                   run["iterations"], f"{run['updates']:,}",
+                                   f"{run['utility']:+.1f}", f"{run['score']:.3f}", *best]))
     for name, utility in refs.items():
-        lines.append(f"| {name} | | | | | {utility:+.1f} | {score(utility, refs):.3f} | | |")
+        lines.append(markdown_row([name, "", "", "", "", f"{utility:+.1f}",
+                                   f"{score(utility, refs):.3f}", "", ""]))
     text = "\n".join(lines)
     print(text)
     (root / "learning.md").write_text(text + "\n")

@@ -22,6 +22,7 @@ import torch
 
 from itdt_rl.baselines.policies import make_baseline
 from itdt_rl.envs import ITDTConfig, ITDTEnv
+from itdt_rl.utils.markdown import markdown_header, markdown_row
 
 POLICIES = ("random", "greedy")
 
@@ -71,13 +72,13 @@ def main(argv=None) -> None:
     stats = {name: collect(name, cfg, args.envs, args.slots, args.seed) for name in POLICIES}
     print(f"defaults (N={cfg.num_uavs}, R={cfg.num_sensors}), {args.envs} envs x {args.slots} "
           f"slots, seed {args.seed}\n")
-    print("| quantity | policy | mean | 5% | 95% |")
-    print("| --- | --- | ---: | ---: | ---: |")
+    print(markdown_header(["quantity", "policy", "mean", "5%", "95%"],
+                          align=["left", "left", "right", "right", "right"]))
     for key, label in ROWS:
         for name, values in stats.items():
             v = values[key]
             q05, q95 = torch.quantile(v, torch.tensor([0.05, 0.95], dtype=v.dtype)).tolist()
-            print(f"| {label} | {name} | {v.mean():.4g} | {q05:.4g} | {q95:.4g} |")
+            print(markdown_row([label, name, f"{v.mean():.4g}", f"{q05:.4g}", f"{q95:.4g}"]))
 
 
 if __name__ == "__main__":

@@ -20,12 +20,11 @@ import time
 from collections import defaultdict
 
 import torch
-
-from itdt_rl.utils.performance import keep_freed_memory
-
 from train_throughput import run_config  # noqa: E402  (benchmarks/ is the script's folder)
 
 from itdt_rl.training.trainer import Trainer  # noqa: E402
+from itdt_rl.utils.markdown import markdown_table
+from itdt_rl.utils.performance import keep_freed_memory
 
 
 class Clock:
@@ -123,23 +122,20 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     keep_freed_memory()
     results = {t: profile(t, args.iterations, args.updates) for t in args.threads}
-    heads = " | ".join(f"{t} thread{'s' * (t > 1)}" for t in args.threads)
-    print(f"\nPer iteration (mean of {args.iterations}; seconds)\n\n| part | {heads} |")
-    print("| --- |" + " --- |" * len(args.threads))
-    for key in results[args.threads[0]][0]:
-        print(f"| {key} | " + " | ".join(f"{results[t][0].get(key, float('nan')):.2f}"
-                                         for t in args.threads) + " |")
+    heads = ["part", *(f"{t} thread{'s' * (t > 1)}" for t in args.threads)]
+    print(f"\nPer iteration (mean of {args.iterations}; seconds)\n")
+    print(markdown_table(heads, ([key, *(f"{results[t][0].get(key, float('nan')):.2f}"
+                                         for t in args.threads)]
+                                 for key in results[args.threads[0]][0])))
     print(f"\nPer update (mean of {args.iterations * args.updates}; milliseconds; indented: "
-          "inside the line above)\n\n| part | " + heads + " |")
-    print("| --- |" + " --- |" * len(args.threads))
+          "inside the line above)\n")
     order = ["replay sample", "critic loss forward", "actor losses forward",
              "backward + optimizer steps", "critic optimizer step", "sensor actor optimizer step",
              "uav actor optimizer step", "soft target update"]
     hooks = [k for k in results[args.threads[0]][1] if k.startswith("  ")]
+    print(markdown_table(heads, ([key, *(f"{1e3 * results[t][1].get(key, float('nan')):.1f}"
+                                         for t in args.threads)] for key in order + hooks)))
     print("(the indented networks' forwards are inside the two loss forwards)")
-    for key in order + hooks:
-        print(f"| {key} | " + " | ".join(f"{1e3 * results[t][1].get(key, float('nan')):.1f}"
-                                         for t in args.threads) + " |")
 
 
 if __name__ == "__main__":

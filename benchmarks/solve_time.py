@@ -20,6 +20,7 @@ import numpy as np
 
 from itdt_rl.baselines.slot_program import SlotInstance, rate_at_distance
 from itdt_rl.baselines.slot_solver import solve_slot
+from itdt_rl.utils.markdown import markdown_header, markdown_row
 
 
 def draw_slot(rng: np.random.Generator, num_uavs: int, num_sensors: int, **options) -> SlotInstance:
@@ -45,9 +46,8 @@ def main() -> None:
                         help="makespan solvers (per_task always uses the MILP)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    print("| N | R | delay | allocation | method | slots | mean ms | median ms | max ms "
-          "| optimal |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print(markdown_header(["N", "R", "delay", "allocation", "method", "slots", "mean ms",
+                           "median ms", "max ms", "optimal"]))
     for size in args.sizes:
         num_uavs, num_sensors = (int(v) for v in size.lower().split("x"))
         for delay in args.delays:
@@ -61,9 +61,9 @@ def main() -> None:
                     sol = solve_slot(inst, time_limit=args.time_limit, method=method)
                     times.append(1e3 * (time.perf_counter() - start))
                     optimal += sol.status == "optimal"
-                print(f"| {num_uavs} | {num_sensors} | {delay} | {args.allocation} | {method} "
-                      f"| {args.slots} | {np.mean(times):.0f} | {np.median(times):.0f} "
-                      f"| {np.max(times):.0f} | {optimal}/{args.slots} |", flush=True)
+                print(markdown_row([num_uavs, num_sensors, delay, args.allocation, method,
+                                    args.slots, f"{np.mean(times):.0f}", f"{np.median(times):.0f}",
+                                    f"{np.max(times):.0f}", f"{optimal}/{args.slots}"]), flush=True)
 
 
 if __name__ == "__main__":

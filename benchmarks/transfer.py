@@ -21,6 +21,8 @@ from pathlib import Path
 
 from learning import score
 
+from itdt_rl.utils.markdown import markdown_table
+
 REFERENCES = ("random", "greedy", "optimum")
 
 
@@ -95,9 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.minutes is not None:
         cols += ["warm", "warm_minus_greedy", "warm_score"]
     lines = [f"policy {args.policy}; utility per slot on the 16 scoring episodes (seed 12345)", "",
-             "| " + " | ".join(cols) + " |", "| " + " | ".join("---" for _ in cols) + " |"]
-    for row in rows:
-        lines.append("| " + " | ".join(_cell(c, row.get(c)) for c in cols) + " |")
+             markdown_table(cols, ([_cell(c, row.get(c)) for c in cols] for row in rows))]
     (args.out / "transfer.md").write_text("\n".join(lines) + "\n")
     (args.out / "transfer.json").write_text(json.dumps({"policy": args.policy, "rows": rows}, indent=1))
     print("\n".join(lines))

@@ -23,12 +23,11 @@ import tempfile
 import time
 
 import torch
-
-from itdt_rl.utils.performance import keep_freed_memory
-
 from train_throughput import run_config  # noqa: E402  (benchmarks/ is the script's folder)
 
 from itdt_rl.training.trainer import Trainer  # noqa: E402
+from itdt_rl.utils.markdown import markdown_table
+from itdt_rl.utils.performance import keep_freed_memory
 
 #: The levers on the cost of an update, one at a time ("" is the defaults).
 LEVERS = ("", "train.compile=true", "autocast=bf16", "model.pair_chunks=4",
@@ -101,11 +100,10 @@ def main(argv: list[str] | None = None) -> None:
     keep_freed_memory()
     torch.set_num_threads(1)
     rows = measure(args.variants, args.updates, args.blocks)
-    print("| variant | ms/update | updates/s | ms of updates per frame | speed-up per frame |")
-    print("| --- | --- | --- | --- | --- |")
-    for r in rows:
-        print(f"| `{r['variant']}` | {r['ms/update']:.1f} | {r['updates/s']:.2f} | "
-              f"{r['ms/frame']:.2f} | {r['speed-up per frame']:.2f}x |")
+    print(markdown_table(
+        ["variant", "ms/update", "updates/s", "ms of updates per frame", "speed-up per frame"],
+        ([f"`{r['variant']}`", f"{r['ms/update']:.1f}", f"{r['updates/s']:.2f}",
+          f"{r['ms/frame']:.2f}", f"{r['speed-up per frame']:.2f}x"] for r in rows)))
 
 
 if __name__ == "__main__":

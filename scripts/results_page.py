@@ -49,6 +49,7 @@ import numpy as np
 from scipy import stats
 
 from itdt_rl.plotting.aggregate import mean_ci
+from itdt_rl.utils.markdown import markdown_table as table
 
 ROOT = Path(__file__).resolve().parents[1]
 ALGOS = ("su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac")
@@ -293,20 +294,6 @@ def fmt_ci(s: dict, digits: int = 0, sign: bool = True) -> str:
 
 def fmt_p(p: float | None) -> str:
     return "" if p is None else (f"{p:.3f}" if p >= 0.001 else "<0.001")
-
-
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A markdown table.
-
-    Examples:
-        >>> print(table(["a", "b"], [["1", "2"]]))
-        | a | b |
-        | --- | --- |
-        | 1 | 2 |
-    """
-    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
 
 
 # ----------------------------------------------------------------------------- fig4a / fig5

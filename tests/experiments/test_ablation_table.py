@@ -39,7 +39,7 @@ def test_table_gives_mean_band_and_score_of_the_finished_runs(tmp_path):
     # score (200 + 800) / (1200 + 800) = 0.5; mean wall (5 + 6 + 7) / 3 = 6
     assert "| 3 | +200 +- 248 | +100, +200, +300 | 0.500 | 6.0 |" in row
     assert not any(line.startswith("| defaults") for line in text.splitlines())  # no runs
-    assert "| greedy | reference | | +400.0 | | 0.600 | |" in text
+    assert "| greedy | reference |  | +400.0 |  | 0.600 |  |" in text  # empty cells: "|  |"
     assert (tmp_path / "ablation.md").read_text() == text + "\n"
 
 
