@@ -25,11 +25,14 @@ Usage::
     python scripts/results_runs.py fig6a --algos su_hatd3 --seeds 0 --tag _N3 -- env.num_uavs=3
     python scripts/results_runs.py fig6a --references random greedy optimum --tag _N3 -- env.num_uavs=3
     python scripts/results_runs.py fig6a --zero-shot --algos su_hatd3 --seeds 0 1 2 --tag _N3 -- env.num_uavs=3
+    python scripts/results_runs.py fig6a --zero-shot --seeds 0 1 --point _N3 env.num_uavs=3 --point _N7 env.num_uavs=7
 
 With ``--zero-shot``, Fig. 4a's policy files (``--algos`` x ``--seeds``) are scored at the
 environment of the ``env.*`` overrides without training (``python -m itdt_rl.evaluate``'s
 zero-shot transfer of a set-based policy), one record each in
-``docs/results/<figure>/zero_shot/``, naming the source run's commit and budget.
+``docs/results/<figure>/zero_shot/``, naming the source run's commit and budget. Each
+``--point TAG OVERRIDE...`` is one more grid point scored in the same process (starting
+one costs more than scoring a policy).
 """
 from __future__ import annotations
 
@@ -210,6 +213,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--zero-shot", action="store_true",
                         help="score Fig. 4a's policy files of --algos and --seeds at the env "
                              "overrides instead of training (no --at: this tree's evaluate)")
+    parser.add_argument("--point", nargs="+", action="append", default=None,
+                        metavar="TAG OVERRIDE",
+                        help="with --zero-shot: a grid point, its tag and its env.* overrides "
+                             "(repeatable; instead of --tag and the overrides after --)")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     argv = list(sys.argv[1:] if argv is None else argv)
     # what follows "--" is overrides (argparse alone cannot take them after options)
@@ -217,16 +224,24 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv[:cut])
     args.overrides += argv[cut + 1:]
     global CODE
+    if args.point is not None and not args.zero_shot:
+        parser.error("--point goes with --zero-shot")
+    if args.point is not None and (args.overrides or args.tag):
+        parser.error(f"--point replaces --tag and the overrides after --, got --tag "
+                     f"{args.tag!r} and {args.overrides}")
     if args.zero_shot:
-        bad = [o for o in args.overrides if not o.startswith("env.")]
+        points = ([(p[0], p[1:]) for p in args.point] if args.point is not None
+                  else [(args.tag, args.overrides)])
+        bad = [o for _, overrides in points for o in overrides if not o.startswith("env.")]
         if bad or args.at is not None:
             parser.error(f"--zero-shot takes env.* overrides only and no --at, got {bad}")
-        for seed in args.seeds:
-            for algo in args.algos:
-                record = zero_shot_one(args.figure, algo, seed, args.overrides, args.tag,
-                                       args.work / args.figure)
-                print(f"{record['name']} zero-shot: {record['score']['utility_mean']:+.1f} "
-                      "per slot", flush=True)
+        for tag, overrides in points:
+            for seed in args.seeds:
+                for algo in args.algos:
+                    record = zero_shot_one(args.figure, algo, seed, overrides, tag,
+                                           args.work / args.figure)
+                    print(f"{record['name']} zero-shot: {record['score']['utility_mean']:+.1f} "
+                          "per slot", flush=True)
         return
     if args.at is not None:
         CODE = checkout(args.at, args.work)

@@ -34,12 +34,17 @@ print(max(means, key=means.get) if means else "matd3")
 EOF
 }
 
-# zero_shot FIGURE TAG OVERRIDES...: Fig. 4a's SU-HATD3 and best-simultaneous policies (the
-# seeds whose policy files exist) scored at one grid point without training, with this
-# tree's evaluate (seconds per policy; one process per algorithm, as starting one costs more).
+# zero_shot FIGURE "TAG OVERRIDE..." ...: Fig. 4a's SU-HATD3 and best-simultaneous policies
+# (the seeds whose policy files exist) scored without training at each grid point given (a
+# tag and its overrides, one word each), with this tree's evaluate: seconds per policy, one
+# process per algorithm and figure, as starting one costs more.
 zero_shot() {
-  local figure=$1 tag=$2; shift 2
-  local algo s seeds
+  local figure=$1; shift
+  local algo s seeds point words points=()
+  for point in "$@"; do
+    read -ra words <<< "$point"  # split into words, no globbing of [250,250]
+    points+=(--point "${words[@]}")
+  done
   for algo in su_hatd3 "$(best_simultaneous)"; do
     seeds=()
     for s in 0 1 2 3 4; do
@@ -47,18 +52,22 @@ zero_shot() {
     done
     [ ${#seeds[@]} -gt 0 ] || continue
     "$PYTHON" scripts/results_runs.py "$figure" --zero-shot --algos "$algo" --seeds "${seeds[@]}" \
-      --tag "$tag" -- "$@"
+      "${points[@]}"
   done
 }
 # zero_shots: zero_shot at every grid point of the scale figures (no training).
 zero_shots() {
-  local n r f
-  for n in "${GRID_6A[@]}"; do [ "$n" = 5 ] || zero_shot fig6a "_N$n" "env.num_uavs=$n"; done
-  for r in "${GRID_6B[@]}"; do [ "$r" = 40 ] || zero_shot fig6b "_R$r" "env.num_sensors=$r"; done
-  for f in "${GRID_6C[@]}"; do zero_shot fig6c "_f$f" "env.uav_frequency=[$f,$f]"; done
-  for n in 5 10; do for r in 20 50; do
-    zero_shot fig4c "_N${n}_R${r}" "env.num_uavs=$n" "env.num_sensors=$r"
+  local n r f points
+  points=(); for n in "${GRID_6A[@]}"; do [ "$n" = 5 ] || points+=("_N$n env.num_uavs=$n"); done
+  zero_shot fig6a "${points[@]}"
+  points=(); for r in "${GRID_6B[@]}"; do [ "$r" = 40 ] || points+=("_R$r env.num_sensors=$r"); done
+  zero_shot fig6b "${points[@]}"
+  points=(); for f in "${GRID_6C[@]}"; do points+=("_f$f env.uav_frequency=[$f,$f]"); done
+  zero_shot fig6c "${points[@]}"
+  points=(); for n in 5 10; do for r in 20 50; do
+    points+=("_N${n}_R${r} env.num_uavs=$n env.num_sensors=$r")
   done; done
+  zero_shot fig4c "${points[@]}"
 }
 
 # point FIGURE TAG OVERRIDES...: SU-HATD3 and the best simultaneous algorithm at one grid
@@ -68,7 +77,7 @@ point() {
   local figure=$1 tag=$2; shift 2
   "${RUNS[@]}" "$figure" --references "${REFS[@]}" --tag "$tag" -- "$@"
   "${RUNS[@]}" "$figure" --references "${REFS[@]}" --tag "${tag}_per_task" -- "$@" env.delay=per_task
-  zero_shot "$figure" "$tag" "$@"
+  zero_shot "$figure" "$tag $*"
   "${RUNS[@]}" "$figure" --algos su_hatd3 "$(best_simultaneous)" --seeds $SEEDS --jobs "$JOBS" \
     --tag "$tag" -- "$@"
   "${RUNS[@]}" "$figure" --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag "${tag}_per_task" \

@@ -221,6 +221,14 @@ def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
     assert page.columns_of(g)[0] == [("su_hatd3", ("zero_shot_from=fig4a",), "makespan")]
     with pytest.raises(SystemExit):  # no such policy file
         runs_mod.main(["fig6a", "--zero-shot", "--seeds", "1", "--", "env.num_uavs=3"])
+    # several grid points in one process: the existing record is kept, the new one written
+    runs_mod.main(["fig6a", "--zero-shot", "--seeds", "0", "--work", str(tmp_path / "work"),
+                   "--point", "_N3", "env.num_uavs=3", "--point", "_N4", "env.num_uavs=4"])
+    shots = tmp_path / "docs/results/fig6a/zero_shot"
+    assert json.loads((shots / "su_hatd3_seed0_N3.json").read_text()) == rec
+    assert json.loads((shots / "su_hatd3_seed0_N4.json").read_text())["env"]["num_uavs"] == 4
+    with pytest.raises(SystemExit):  # --point replaces --tag
+        runs_mod.main(["fig6a", "--zero-shot", "--tag", "_N5", "--point", "_N4", "env.num_uavs=4"])
 
 
 def test_a_zero_shot_column_holds_its_source_run_at_the_source_point(tmp_path):
