@@ -195,6 +195,34 @@ def convergence(record: dict, rnd: float, greedy: float) -> dict:
     return out
 
 
+#: The end of a run whose evaluations :func:`end_stability` reads: its last 40% of frames
+#: (iterations 150-250 of the headline's 250).
+END_WINDOW = 0.4
+#: The pairs that differ in the update order alone (sequential, simultaneous), for the
+#: paper's claim that the sequential update learns more stably (Sec. I and V-A).
+ORDER_PAIRS = (("su_hatd3", "matd3"), ("haddpg", "maddpg"))
+
+
+def end_stability(record: dict, window: float = END_WINDOW) -> dict:
+    """How much a run's evaluation still moves at its end: over the evaluations of its
+    last ``window`` of frames, the band (highest minus lowest utility) and how far the
+    last one lies below the highest (what delivering the last iterate gives away);
+    ``None`` for a run without evaluations there.
+
+    Examples:
+        >>> rec = {"frames": 100, "curve": [{"frames": f, "utility": u} for f, u in
+        ...        [(20, -500.0), (60, 300.0), (70, 420.0), (80, 250.0), (100, 380.0)]]}
+        >>> end_stability(rec)
+        {'band': 170.0, 'below_peak': 40.0, 'evaluations': 4}
+    """
+    start = (1.0 - window) * record["frames"]
+    late = [point["utility"] for point in record["curve"] if point["frames"] >= start]
+    if not late:
+        return {"band": None, "below_peak": None, "evaluations": 0}
+    return {"band": max(late) - min(late), "below_peak": max(late) - late[-1],
+            "evaluations": len(late)}
+
+
 def censored_frames(runs: list[dict], key: str, rnd: float, greedy: float) -> list[float]:
     """Frames to a level (``key``: ``greedy`` or ``final95``) per run, for a test: a run
     that never reaches it counts at its whole budget (right-censored, which can only
@@ -333,6 +361,10 @@ def headline(records: list[dict], refs: dict[str, dict]) -> dict:
                 vals = [c[f"{key}_{unit}"] for c in conv if c[f"{key}_{unit}"] is not None]
                 entry[f"to_{key}_{unit}"] = summary_stats(vals)
             entry[f"to_{key}_reached"] = sum(c[f"{key}_frames"] is not None for c in conv)
+        ends = [end_stability(r) for r in runs]
+        entry["end_band"] = summary_stats([e["band"] for e in ends if e["band"] is not None])
+        entry["end_below_peak"] = summary_stats([e["below_peak"] for e in ends
+                                                 if e["below_peak"] is not None])
         algos[algo] = entry
     comparisons = {}
     base = groups.get("su_hatd3", [])
@@ -364,7 +396,21 @@ def headline(records: list[dict], refs: dict[str, dict]) -> dict:
             comp[f"{key}_frames_verdict"] = verdict(mean(ca) - mean(cb), pc, n,
                                                     higher_is_claimed=False)
         comparisons[other] = comp
+    order = {}
+    for sequential, simultaneous in ORDER_PAIRS:
+        if sequential in groups and simultaneous in groups:
+            a, b = ([band for r in groups[x] if (band := end_stability(r)["band"]) is not None]
+                    for x in (sequential, simultaneous))
+            if not a or not b:
+                continue
+            p = welch(a, b)
+            order[f"{sequential}-{simultaneous}"] = {
+                "sequential": sequential, "simultaneous": simultaneous, "n": (len(a), len(b)),
+                "difference": mean(a) - mean(b), "welch_p": p,
+                "verdict": verdict(mean(a) - mean(b), p, (len(a), len(b)),
+                                   higher_is_claimed=False)}
     return {"references": {p: ref_value(refs, p) for p in REFERENCES},
+            "update_order": order,
             "reference_metrics": {p: {m: ref_value(refs, p, m) for m in ("fidelity", "delay")}
                                   for p in REFERENCES},
             "algos": algos, "comparisons": comparisons}
@@ -427,7 +473,17 @@ def fig4a_tables(h: dict) -> dict[str, str]:
               c["final95_frames_verdict"]] for o, c in h["comparisons"].items()]
     convv = table(["comparison", "frames to greedy: Welch p", "reaches greedy sooner",
                    "frames to 95%: Welch p", "reaches 95% of its final level sooner"], cvrow)
+    srow = [[LABELS.get(a, a), fmt_ci(e["end_band"], 0, sign=False),
+             fmt_ci(e["end_below_peak"], 0, sign=False)] for a, e in h["algos"].items()]
+    still = table(["algorithm", "band of the last 40% of evaluations (mean +- 95% CI)",
+                   "last evaluation below their highest"], srow)
+    orow = [[f"{LABELS[c['sequential']]} (sequential) against {LABELS[c['simultaneous']]} "
+             "(simultaneous)", fmt(c["difference"], 0), fmt_p(c["welch_p"]), c["verdict"]]
+            for c in h.get("update_order", {}).values()]
+    still += "\n\n" + table(["comparison", "difference of the bands", "Welch p",
+                              "the sequential band is narrower"], orow)
     return {"fig4a": main, "fig4a_percent": pct, "fig4a_convergence": conv + "\n\n" + convv,
+            "fig4a_stability": still,
             "fig5": fig5 + "\n\n" + fig5v}
 
 
@@ -708,7 +764,8 @@ FIGURE_FILES = {
     "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
 }
 #: The page's table blocks.
-TABLE_BLOCKS = ("fig4a", "fig4a_percent", "fig4a_convergence", "fig5", "fig4b", "fig4c",
+TABLE_BLOCKS = ("fig4a", "fig4a_percent", "fig4a_convergence", "fig4a_stability", "fig5",
+                "fig4b", "fig4c",
                 "fig6a", "fig6b", "fig6c")
 SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",
                   "budget: frames / updates / minutes per run", "seeds", "episodes", "verdict"]
@@ -790,6 +847,15 @@ def fig4a_summary(h: dict, runs: list[dict]) -> list[list[str]]:
             f"{fmt_ci(_kilo(o['to_final95_frames']), 0, sign=False)}k to 95% of the final level",
             pair, f"{c['n'][0]}/{c['n'][1]}",
             f"to greedy: {c['greedy_frames_verdict']}; to 95%: {c['final95_frames_verdict']}"))
+    for c in h.get("update_order", {}).values():
+        seq, sim = (h["algos"][c[k]] for k in ("sequential", "simultaneous"))
+        pair = [r for r in runs if r["algo"] in (c["sequential"], c["simultaneous"])]
+        rows.append(summary_row(
+            f"Sec. V-A: the sequential update learns more stably ({LABELS[c['sequential']]} "
+            f"against {LABELS[c['simultaneous']]})", "more stable",
+            f"band of the last 40% of evaluations {fmt_ci(seq['end_band'], 0, sign=False)} "
+            f"against {fmt_ci(sim['end_band'], 0, sign=False)} per slot", pair,
+            f"{c['n'][0]}/{c['n'][1]}", c["verdict"]))
     for metric, word, digits in (("fidelity", "highest fidelity", 1), ("delay", "lowest delay", 2)):
         claim = f"Fig. 5: SU-HATD3 has the {word}"
         if su is None:

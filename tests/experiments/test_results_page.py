@@ -203,6 +203,34 @@ def test_figures_are_drawn_from_the_records_and_shown_on_the_page(tmp_path):
     assert "![fig4a](results/fig4a/fig4a.png)" in doc.read_text()
 
 
+def test_update_order_stability_compares_the_late_bands_by_hand():
+    """The band of the last 40% of evaluations (frames >= 480k of 800k) per run, and
+    Welch's test of sequential against simultaneous on them."""
+    def late(band, last_below):  # evaluations at 480k..800k: peak 500, low 500 - band
+        tail = [(f, 0.0, u) for f, u in zip(range(480_000, 800_001, 80_000),
+                                            [500.0 - band, 500.0, 450.0, 480.0,
+                                             500.0 - last_below])]
+        return [(160_000, 0.0, -2_000.0), *tail]  # the early -2,000 lies outside the window
+    runs = [record("su_hatd3", s, 0.0, curve=late(b, 0.0)) for s, b in enumerate([90, 100, 110])]
+    runs += [record("matd3", s, 0.0, curve=late(b, 50.0)) for s, b in enumerate([280, 300, 320])]
+    h = page.headline(runs, REFS)
+    su, ma = h["algos"]["su_hatd3"], h["algos"]["matd3"]
+    assert su["end_band"]["mean"] == pytest.approx(100.0)
+    assert ma["end_band"]["mean"] == pytest.approx(300.0)
+    assert su["end_below_peak"]["mean"] == 0.0 and ma["end_below_peak"]["mean"] == 50.0
+    c = h["update_order"]["su_hatd3-matd3"]
+    # sample std 10 and 20, n 3 each: t = -200 / sqrt(100/3 + 400/3) = -15.49,
+    # Welch-Satterthwaite df = (500/3)^2 / ((100/3)^2/2 + (400/3)^2/2) = 2.94
+    t = -200.0 / math.sqrt(500.0 / 3)
+    df = (500.0 / 3) ** 2 / ((100.0 / 3) ** 2 / 2 + (400.0 / 3) ** 2 / 2)
+    assert c["difference"] == pytest.approx(-200.0)
+    assert c["welch_p"] == pytest.approx(2 * stats.t.sf(abs(t), df))
+    assert c["verdict"] == "reproduced" and "haddpg-maddpg" not in h["update_order"]
+    rows = {r[0]: r for r in page.fig4a_summary(h, runs)}
+    assert rows["Sec. V-A: the sequential update learns more stably (SU-HATD3 against "
+                "MATD3)"][-1] == "reproduced"
+
+
 def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
         tmp_path, monkeypatch, tiny_run):
     from itdt_rl.export import export_policy
