@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Sequence
 from typing import Literal
 
@@ -12,6 +13,29 @@ from torchrl.objectives import SoftUpdate
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
 from itdt_rl.updaters.units import Unit, make_units
+
+
+#: The learning-rate schedules (``lr_decay``) by name.
+LR_DECAYS = ("constant", "linear", "cosine")
+
+
+def decay_factor(kind: str, update: int, horizon: int | None, final: float) -> float:
+    """The factor on the initial learning rates at update ``update`` (0: the first):
+    ``constant`` 1; ``linear`` and ``cosine`` from 1 down to ``final`` over ``horizon``
+    updates, then ``final``.
+
+    Examples:
+        >>> [round(decay_factor("linear", u, 100, 0.1), 3) for u in (0, 50, 100, 500)]
+        [1.0, 0.55, 0.1, 0.1]
+        >>> [round(decay_factor("cosine", u, 100, 0.0), 3) for u in (0, 25, 50, 100)]
+        [1.0, 0.854, 0.5, 0.0]
+    """
+    if kind == "constant":
+        return 1.0
+    done = min(update / horizon, 1.0)
+    if kind == "linear":
+        return 1.0 - (1.0 - final) * done
+    return final + (1.0 - final) * 0.5 * (1.0 + math.cos(math.pi * done))
 
 
 def _adam(params, lr: float) -> torch.optim.Adam:
@@ -46,6 +70,14 @@ class ActorCriticUpdater(abc.ABC):
         teammates: where the non-live agents' actions come from: ``"policy"`` (current
             parameters) or ``"buffer"`` (the replay batch).
         max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
+        lr_decay: the schedule of the critics' and actors' rates over the updates
+            (:func:`decay_factor`): ``"constant"`` (the paper's), ``"linear"`` or
+            ``"cosine"`` from the rates above down to ``lr_final_fraction`` of them over
+            ``lr_decay_updates`` updates. It is a function of :attr:`num_updates`, so a
+            resumed run continues it; the entropy temperature's rate does not decay.
+        lr_decay_updates: the updates over which the rates decay (a positive integer,
+            needed by a schedule other than ``"constant"``).
+        lr_final_fraction: the rates' final fraction of their initial values, in [0, 1].
 
     Examples:
         Subclasses define :meth:`update_actors`; see
@@ -70,6 +102,9 @@ class ActorCriticUpdater(abc.ABC):
         shuffle: bool = False,
         teammates: Literal["policy", "buffer"] = "policy",
         max_grad_norm: float | None = None,
+        lr_decay: Literal["constant", "linear", "cosine"] = "constant",
+        lr_decay_updates: int | None = None,
+        lr_final_fraction: float = 0.1,
     ) -> None:
         lrs = {g: actor_lr for g in GROUPS}
         if sensor_actor_lr is not None:
@@ -89,6 +124,16 @@ class ActorCriticUpdater(abc.ABC):
         # clip_grad_norm_ with a negative norm flips the gradients' sign (ascent): refuse it
         if max_grad_norm is not None and not max_grad_norm > 0:
             raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
+        if lr_decay not in LR_DECAYS:
+            raise ValueError(f"lr_decay must be one of {list(LR_DECAYS)}, got {lr_decay!r}")
+        if lr_decay != "constant" and (isinstance(lr_decay_updates, bool) or not isinstance(
+                lr_decay_updates, int) or lr_decay_updates < 1):
+            raise ValueError(f"lr_decay_updates must be a positive integer with lr_decay="
+                             f"{lr_decay!r}, got {lr_decay_updates!r}")
+        if not 0.0 <= lr_final_fraction <= 1.0:
+            raise ValueError(f"lr_final_fraction must be in [0, 1], got {lr_final_fraction!r}")
+        self.lr_decay, self.lr_decay_updates = lr_decay, lr_decay_updates
+        self.lr_final_fraction = float(lr_final_fraction)
         self.loss = loss
         policy = loss.policy
         self.n_agents = {
@@ -107,6 +152,18 @@ class ActorCriticUpdater(abc.ABC):
             self.alpha_optimizer = _adam(loss.alpha_parameters(), getattr(loss, "alpha_lr", actor_lr))
         self.target_updater = SoftUpdate(loss, tau=tau)
         self.num_updates = 0
+        self._initial_lrs = {id(o): [g["lr"] for g in o.param_groups]
+                             for o in (self.critic_optimizer, *self.actor_optimizers.values())}
+
+    def _schedule_learning_rates(self) -> None:
+        """Sets the critics' and actors' rates for the next update (``lr_decay``)."""
+        if self.lr_decay == "constant":
+            return
+        factor = decay_factor(self.lr_decay, self.num_updates, self.lr_decay_updates,
+                              self.lr_final_fraction)
+        for optimizer in (self.critic_optimizer, *self.actor_optimizers.values()):
+            for group, lr in zip(optimizer.param_groups, self._initial_lrs[id(optimizer)]):
+                group["lr"] = lr * factor
 
     def _step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
         optimizer.zero_grad(set_to_none=True)
@@ -128,6 +185,7 @@ class ActorCriticUpdater(abc.ABC):
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update step on a replay batch; returns scalar metrics."""
+        self._schedule_learning_rates()
         value_loss, info = self.loss.value_loss(batch)
         self._step(self.critic_optimizer, value_loss)
         self.num_updates += 1
@@ -139,6 +197,9 @@ class ActorCriticUpdater(abc.ABC):
             "q_max": pred.max().item(),
             "target_mean": info["target_value"].mean().item(),
         }
+        if self.lr_decay != "constant":
+            metrics["lr_factor"] = decay_factor(self.lr_decay, self.num_updates - 1,
+                                                self.lr_decay_updates, self.lr_final_fraction)
         if self.num_updates % self.policy_delay == 0:
             metrics["loss_actor"] = self.update_actors(batch)
             if self.alpha_optimizer is not None:

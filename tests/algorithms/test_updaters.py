@@ -9,6 +9,8 @@ batch's, per-agent units move only their own slice, actors and targets move ever
 """
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 
@@ -301,5 +303,63 @@ def test_soft_update_after_an_actor_round(kind, loss_kind):
     ],
 )
 def test_updater_rejects_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        build("sequential", **kwargs)
+
+
+# ----------------------------------------------------------------------------- lr decay
+def _rates(updater):
+    return (updater.critic_optimizer.param_groups[0]["lr"],
+            updater.actor_optimizers["sensor"].param_groups[0]["lr"],
+            updater.actor_optimizers["uav"].param_groups[0]["lr"])
+
+
+@pytest.mark.parametrize("kind", ["sequential", "simultaneous"])
+def test_linear_lr_decay_sets_the_rates_of_every_update_by_hand(kind):
+    """Linear from 1 to 0.5 over 4 updates: update u (0-based) runs at 1 - 0.5 u / 4 of
+    each initial rate, and at 0.5 from update 4 on; the metrics carry the factor."""
+    torch.manual_seed(0)
+    _, updater = build(kind, actor_lr=0.01, sensor_actor_lr=0.03, critic_lr=0.1,
+                       lr_decay="linear", lr_decay_updates=4, lr_final_fraction=0.5)
+    batch = replay_batch()
+    for u, factor in enumerate([1.0, 0.875, 0.75, 0.625, 0.5, 0.5]):
+        metrics = updater.update(batch)
+        assert metrics["lr_factor"] == pytest.approx(factor)
+        assert _rates(updater) == pytest.approx((0.1 * factor, 0.03 * factor, 0.01 * factor)), u
+
+
+def test_cosine_lr_decay_resumes_where_its_checkpoint_left_it():
+    """Cosine from 1 to 0 over 4 updates: 1, 0.854, 0.5, 0.146, 0. A fresh updater that
+    loads the state after two updates runs its next update at the third factor, 0.5."""
+    torch.manual_seed(0)
+    kwargs = {"critic_lr": 0.1, "lr_decay": "cosine", "lr_decay_updates": 4,
+              "lr_final_fraction": 0.0}
+    _, updater = build("sequential", **kwargs)
+    batch = replay_batch()
+    updater.update(batch), updater.update(batch)
+    state = updater.state_dict()
+    _, resumed = build("sequential", **kwargs)
+    resumed.load_state_dict(state)
+    assert resumed.update(batch)["lr_factor"] == pytest.approx(0.5)
+    assert resumed.critic_optimizer.param_groups[0]["lr"] == pytest.approx(0.05)
+    assert resumed.update(batch)["lr_factor"] == pytest.approx((1 + math.cos(0.75 * math.pi)) / 2)
+
+
+def test_constant_rates_are_the_default_and_log_no_factor():
+    _, updater = build("sequential", critic_lr=0.1)
+    metrics = updater.update(replay_batch())
+    assert "lr_factor" not in metrics and _rates(updater)[0] == 0.1
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"lr_decay": "step"}, r"lr_decay must be one of \['constant', 'linear', 'cosine'\], got 'step'"),
+        ({"lr_decay": "linear"}, "lr_decay_updates must be a positive integer .* got None"),
+        ({"lr_decay": "cosine", "lr_decay_updates": 0}, "lr_decay_updates .* got 0"),
+        ({"lr_final_fraction": 1.5}, r"lr_final_fraction must be in \[0, 1\], got 1.5"),
+    ],
+)
+def test_lr_decay_rejects_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         build("sequential", **kwargs)
