@@ -155,15 +155,17 @@ class ActorCriticUpdater(abc.ABC):
         self._initial_lrs = {id(o): [g["lr"] for g in o.param_groups]
                              for o in (self.critic_optimizer, *self.actor_optimizers.values())}
 
-    def _schedule_learning_rates(self) -> None:
-        """Sets the critics' and actors' rates for the next update (``lr_decay``)."""
+    def _schedule_learning_rates(self) -> float:
+        """Sets the critics' and actors' rates for the next update (``lr_decay``); returns
+        their factor on the initial rates."""
         if self.lr_decay == "constant":
-            return
+            return 1.0
         factor = decay_factor(self.lr_decay, self.num_updates, self.lr_decay_updates,
                               self.lr_final_fraction)
         for optimizer in (self.critic_optimizer, *self.actor_optimizers.values()):
             for group, lr in zip(optimizer.param_groups, self._initial_lrs[id(optimizer)]):
                 group["lr"] = lr * factor
+        return factor
 
     def _step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
         optimizer.zero_grad(set_to_none=True)
@@ -185,7 +187,7 @@ class ActorCriticUpdater(abc.ABC):
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update step on a replay batch; returns scalar metrics."""
-        self._schedule_learning_rates()
+        lr_factor = self._schedule_learning_rates()
         value_loss, info = self.loss.value_loss(batch)
         self._step(self.critic_optimizer, value_loss)
         self.num_updates += 1
@@ -198,8 +200,7 @@ class ActorCriticUpdater(abc.ABC):
             "target_mean": info["target_value"].mean().item(),
         }
         if self.lr_decay != "constant":
-            metrics["lr_factor"] = decay_factor(self.lr_decay, self.num_updates - 1,
-                                                self.lr_decay_updates, self.lr_final_fraction)
+            metrics["lr_factor"] = lr_factor
         if self.num_updates % self.policy_delay == 0:
             metrics["loss_actor"] = self.update_actors(batch)
             if self.alpha_optimizer is not None:
