@@ -1,20 +1,30 @@
-"""Which lever makes the learner learn? The paper-literal learner, each lever alone, the defaults.
+"""Which lever makes the learner learn, and which makes it learn sooner? Sets of variants
+of SU-HATD3, each trained for the same wall-clock budget on the same seeds.
 
-Every variant is SU-HATD3 trained for the same wall-clock budget (``train.max_minutes``,
-one core per run) on the same seeds, then scored by ``python -m itdt_rl.evaluate`` on
-the 16 seeded evaluation episodes (see ``benchmarks/learning.py``, whose train-and-score
-step this reuses). The table gives, per variant, the mean utility per slot with its 95%
-confidence half-width over seeds (Student t), the optimality score
-``(J - J_random) / (J_optimum - J_random)`` of that mean, and the mean wall clock.
+Every variant is SU-HATD3 trained for ``train.max_minutes`` (one core per run), then
+scored by ``python -m itdt_rl.evaluate`` on the 16 seeded scoring episodes (see
+``benchmarks/learning.py``, whose train-and-score step this reuses). The table gives, per
+variant, the mean utility per slot with its 95% confidence half-width over seeds (Student
+t), the optimality score ``(J - J_random) / (J_optimum - J_random)`` of that mean, the
+mean updates and wall clock, and, with ``--validation-references``, how far each seed's
+delivered score lies from its best validation score (the stability target: within 0.05).
 
-A lever "alone" is the paper-literal learner (``+preset=paper_literal``: flat networks,
-shared reward, tanh scores, last iterate) with that one part switched to the default's
-choice. The per-UAV value heads need the pooled critic, so that row has both.
+Two sets (``--set``):
+
+- ``ablation`` (5 minutes a run by default): the paper-literal learner
+  (``+preset=paper_literal``: flat networks, shared reward, tanh scores, last iterate)
+  with one part switched to the default's choice, and the defaults. The per-UAV value
+  heads need the pooled critic, so that row has both.
+- ``levers`` (13.5 minutes, the "faster" target's budget): the defaults with one lever
+  on the time to a good policy changed, each alone, and together. The learning-rate
+  decay's horizon is in updates (``algo.updater.lr_decay_updates``); 2,400 is about what
+  a 13.5-minute run makes on the 2-core machine with two runs at once.
 
 Usage::
 
-    python benchmarks/ablation.py --minutes 5                 # every variant, seeds 0 1 2
+    python benchmarks/ablation.py --minutes 5                 # every ablation variant, seeds 0 1 2
     python benchmarks/ablation.py --variants paper_literal defaults --seeds 0
+    python benchmarks/ablation.py --set levers --validation-references docs/results/fig4a/references_validation
     python benchmarks/ablation.py commands --minutes 5 > runs.txt   # one run per line:
     xargs -P 2 -I{} sh -c {} < runs.txt                            # ... in any scheduler
     python benchmarks/ablation.py table --out outputs/benchmarks/ablation
@@ -31,7 +41,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning import reference_utilities, score, train_and_score
+from learning import reference_utilities, score, train_and_score, validation_references
 
 from itdt_rl.modules import ModelConfig
 from itdt_rl.plotting.aggregate import mean_ci
@@ -58,7 +68,7 @@ STRUCTURED_ACTORS = default_model("sensor_actor", "uav_actor", "actor_cells",
                                   "sensor_actor_cells", "distance_prior", "centroid_prior")
 
 #: name -> (what it is, train overrides). Order = the table's rows.
-VARIANTS: dict[str, tuple[str, list[str]]] = {
+ABLATION: dict[str, tuple[str, list[str]]] = {
     "paper_literal": ("flat actors and critics, shared reward, tanh scores, last iterate",
                       PAPER),
     "pooled_critic": ("+ the pooled critic (shared reward)", PAPER + POOLED),
@@ -72,12 +82,40 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "defaults": ("the defaults: every lever", []),
 }
 
+SMALL_BATCH = ["replay.batch_size=128"]
+HALF_UPDATES = ["train.updates_per_iteration=32"]
+FEWER_ACTOR_ROUNDS = ["algo.updater.policy_delay=4"]
+CLONE = ["train.clone_from=greedy"]
 
-def run_one(variant: str, seed: int, minutes: float, out: Path, episodes: int) -> dict:
+#: The levers on the time to a good policy, on the defaults (same layout as ABLATION).
+LEVERS: dict[str, tuple[str, list[str]]] = {
+    "defaults": ("the defaults", []),
+    "batch_128": ("batch 128 instead of 256 (1.3x faster an update)", SMALL_BATCH),
+    "half_updates": ("32 updates an iteration instead of 64 (half the update-to-data ratio)",
+                     HALF_UPDATES),
+    "policy_delay_4": ("an actor round every 4 critic updates, not 2", FEWER_ACTOR_ROUNDS),
+    "lr_cosine": ("the rates decay (cosine) to 0.1 of their start over 2,400 updates",
+                  ["algo.updater.lr_decay=cosine", "algo.updater.lr_decay_updates=2400"]),
+    "weak_prior": ("the sensors' distance prior at 12 instead of 20",
+                   ["model.distance_prior=12"]),
+    "compiled": ("torch.compile on the forwards that need no gradient (1.1x an update)",
+                 ["train.compile=true"]),
+    "clone_greedy": ("the actors first fitted to greedy's decisions (beyond the paper)", CLONE),
+    "together": ("batch 128, 32 updates an iteration, policy delay 4 and the greedy clone",
+                 SMALL_BATCH + HALF_UPDATES + FEWER_ACTOR_ROUNDS + CLONE),
+}
+
+#: --set: its variants and its default budget in minutes.
+SETS: dict[str, tuple[dict[str, tuple[str, list[str]]], float]] = {
+    "ablation": (ABLATION, 5.0), "levers": (LEVERS, 13.5)}
+
+
+def run_one(variant: str, seed: int, minutes: float, out: Path, episodes: int,
+            variants: dict = ABLATION) -> dict:
     """Trains and scores one (variant, seed); writes and returns its record."""
     root = out / variant
     root.mkdir(parents=True, exist_ok=True)
-    record = train_and_score("su_hatd3", seed, minutes, root, episodes, VARIANTS[variant][1])
+    record = train_and_score("su_hatd3", seed, minutes, root, episodes, variants[variant][1])
     record["variant"] = variant
     (root / f"seed{seed}.json").write_text(json.dumps(record, indent=2))
     return record
@@ -93,14 +131,29 @@ def references(out: Path, episodes: int) -> dict[str, float]:
     return refs
 
 
-def table(out: Path, minutes: float | None, episodes: int) -> str:
-    """The ablation table of every finished run under ``out`` (markdown)."""
+def delivered_minus_best(records: list[dict], refs: dict[str, float],
+                         validation_refs: dict[str, float]) -> list[float]:
+    """Per record, its delivered score (scoring episodes) minus its best validation score
+    (the validation episodes' references); records without a best evaluation are left out."""
+    return [score(r["utility"], refs) - score(r["best_validation_utility"], validation_refs)
+            for r in records if r.get("best_validation_utility") is not None]
+
+
+def table(out: Path, minutes: float | None, episodes: int, variant_set: str = "ablation",
+          validation_refs: dict[str, float] | None = None) -> str:
+    """The table of every finished run of ``variant_set`` under ``out`` (markdown, also
+    written to ``<out>/<variant_set>.md``); with ``validation_refs``, a column of each
+    seed's delivered minus best validation score."""
+    variants = SETS[variant_set][0]
     refs = references(out, episodes)
     budget = f"{minutes:g} min of training per run, " if minutes else ""
+    columns = ["variant", "what", "seeds", "utility per slot (mean +- 95% CI)", "per seed",
+               "score", "updates", "wall (min)"]
+    if validation_refs:
+        columns.append("delivered - best validation score (per seed)")
     lines = [f"SU-HATD3, {budget}utility per slot on {episodes} seeded episodes",
-             "", markdown_header(["variant", "what", "seeds", "utility per slot (mean +- 95% CI)",
-                                  "per seed", "score", "wall (min)"])]
-    for name, (what, _) in VARIANTS.items():
+             "", markdown_header(columns)]
+    for name, (what, _) in variants.items():
         records = [json.loads(p.read_text()) for p in sorted((out / name).glob("seed*.json"))]
         if not records:
             continue
@@ -108,14 +161,20 @@ def table(out: Path, minutes: float | None, episodes: int) -> str:
         mean, half, n = mean_ci(utilities)
         per_seed = ", ".join(f"{u:+.0f}" for u in utilities)
         wall = sum(r["wall_minutes"] for r in records) / n
+        updates = [r["updates"] for r in records if "updates" in r]
         ci = f"+- {half:.0f}" if n > 1 else ""
-        lines.append(markdown_row([name, what, n, f"{mean:+.0f} {ci}", per_seed,
-                                   f"{score(mean, refs):.3f}", f"{wall:.1f}"]))
+        row = [name, what, n, f"{mean:+.0f} {ci}", per_seed, f"{score(mean, refs):.3f}",
+               f"{sum(updates) / len(updates):,.0f}" if updates else "", f"{wall:.1f}"]
+        if validation_refs:
+            row.append(", ".join(f"{d:+.3f}" for d in
+                                 delivered_minus_best(records, refs, validation_refs)))
+        lines.append(markdown_row(row))
     for name, utility in refs.items():
+        blank = [""] * (len(columns) - 6)
         lines.append(markdown_row([name, "reference", "", f"{utility:+.1f}", "",
-                                   f"{score(utility, refs):.3f}", ""]))
+                                   f"{score(utility, refs):.3f}", *blank]))
     text = "\n".join(lines)
-    (out / "ablation.md").write_text(text + "\n")
+    (out / f"{variant_set}.md").write_text(text + "\n")
     return text
 
 
@@ -123,32 +182,53 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", nargs="?", default="all", choices=("all", "run", "commands",
                                                                      "table"))
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    parser.add_argument("--set", dest="variant_set", default="ablation", choices=list(SETS))
+    parser.add_argument("--variants", nargs="+", default=None,
+                        help="the set's variants to run (default: all of them)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--minutes", type=float, default=5.0, help="train.max_minutes per run")
+    parser.add_argument("--minutes", type=float, default=None,
+                        help="train.max_minutes per run (default: the set's, 5 or 13.5)")
     parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
     parser.add_argument("--episodes", type=int, default=16)
-    parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/ablation"))
+    parser.add_argument("--out", type=Path, default=None,
+                        help="default: outputs/benchmarks/<set>")
+    parser.add_argument("--validation-references", type=Path, default=None, metavar="DIR",
+                        help="the references on the validation episodes (the runs' "
+                             "train.eval_seed), read from or scored into these records")
+    parser.add_argument("--validation-seed", type=int, default=777,
+                        help="the runs' train.eval_seed (the default's)")
     args = parser.parse_args(argv)
-    unknown = [v for v in args.variants if v not in VARIANTS]
+    variants, default_minutes = SETS[args.variant_set]
+    names = args.variants or list(variants)
+    unknown = [v for v in names if v not in variants]
     if unknown:
-        parser.error(f"unknown variant(s) {unknown}; known: {list(VARIANTS)}")
+        parser.error(f"unknown variant(s) {unknown} of --set {args.variant_set}; "
+                     f"known: {list(variants)}")
+    minutes = default_minutes if args.minutes is None else args.minutes
+    if not minutes > 0:
+        parser.error(f"--minutes must be positive, got {minutes:g}")
+    out = args.out or Path("outputs/benchmarks") / args.variant_set
     if args.action == "commands":
-        for variant in args.variants:
+        for variant in names:
             for seed in args.seeds:
-                print(shlex.join([sys.executable, __file__, "run", "--variants", variant,
-                                  "--seeds", str(seed), "--minutes", f"{args.minutes:g}",
-                                  "--episodes", str(args.episodes), "--out", str(args.out)]))
+                print(shlex.join([sys.executable, __file__, "run", "--set", args.variant_set,
+                                  "--variants", variant, "--seeds", str(seed),
+                                  "--minutes", f"{minutes:g}", "--episodes", str(args.episodes),
+                                  "--out", str(out)]))
         return
-    args.out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    # read (and checked against these episodes) before any run starts
+    validation = (validation_references(args.validation_references, args.episodes,
+                                        args.validation_seed, [])
+                  if args.validation_references and args.action != "run" else None)
     if args.action in ("all", "run"):
         start = time.perf_counter()
-        pairs = [(v, s) for v in args.variants for s in args.seeds]
+        pairs = [(v, s) for v in names for s in args.seeds]
         with ThreadPoolExecutor(args.jobs) as pool:
-            list(pool.map(lambda p: run_one(*p, args.minutes, args.out, args.episodes), pairs))
+            list(pool.map(lambda p: run_one(*p, minutes, out, args.episodes, variants), pairs))
         print(f"{len(pairs)} runs in {(time.perf_counter() - start) / 60:.1f} min")
     if args.action in ("all", "table"):
-        print(table(args.out, args.minutes, args.episodes))
+        print(table(out, minutes, args.episodes, args.variant_set, validation))
 
 
 if __name__ == "__main__":
