@@ -742,16 +742,25 @@ def write_summary(folder: Path, summary: dict, rows: list[list], header: list[st
 
 #: The setting of a zero-shot record (``scripts/results_runs.py --zero-shot``).
 ZERO_SHOT = "zero_shot_from=fig4a"
+#: The setting of a warm-started record (``scripts/results_runs.py --warm-from fig4a``).
+WARM_START = "warm_start_from=fig4a"
+#: The settings whose policies come from a Fig. 4a run (at N=5, R=40: that run itself).
+FROM_FIG4A = (ZERO_SHOT, WARM_START)
 #: How a setting reads in a column's label.
-SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40"}
-#: What a figure costs at the release budget (800k frames, ~30 core-minutes a run).
+SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40",
+                  WARM_START: "warm-started from N=5, R=40"}
+#: What a figure costs: runs of 800k frames (55-90 core-minutes each on the 2-core
+#: machine, two at once), or warm starts of 96k frames from Fig. 4a's policies (about
+#: 10-20 each, estimated from the iteration costs).
+WARM_COST = "warm-started runs of 96k frames, ~10-20 core-minutes each"
 COST = {
-    "fig4a": "20 runs, ~600 core-minutes",
-    "fig4b": "3 rates x 3 seeds = 9 runs, ~270 core-minutes",
-    "fig4c": "4 points x 2 algorithms x 3 seeds + 12 per_task runs, ~1,080 core-minutes",
-    "fig6a": "3 new points x 2 algorithms x 3 seeds + 12 per_task runs, ~900 core-minutes",
-    "fig6b": "3 new points x 2 algorithms x 3 seeds + 12 per_task runs, ~900 core-minutes",
-    "fig6c": "4 points x 2 algorithms x 3 seeds + 12 per_task runs, ~1,080 core-minutes",
+    "fig4a": "20 runs of 800k frames, 55-90 core-minutes each",
+    "fig4b": "3 rates x 3 seeds = 9 runs of 800k frames, 55-90 core-minutes each",
+    "fig4c": f"4 points x (2 algorithms x 3 seeds + 3 per_task) = 36 {WARM_COST}, after "
+             "Fig. 4a's 3 per_task runs",
+    "fig6a": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",
+    "fig6b": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",
+    "fig6c": f"4 points x 9 = 36 {WARM_COST}, after Fig. 4a's 3 per_task runs",
     "fig10": "a fig4a SU-HATD3 policy file, then ~5 core-minutes",
 }
 PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R",
@@ -772,27 +781,46 @@ SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",
 
 
 def learner(runs: list[dict]) -> str:
-    """Who produced a number: the structured defaults at the records' commits.
+    """Who produced a number: the structured defaults at the records' commits; for
+    warm-started runs, at theirs (not their sources', which are added at the source
+    point), and the learner of the Fig. 4a policies they started from.
 
     Examples:
         >>> learner([{"commit": "0c8dbb1abc"}, {"commit": "0c8dbb1abc"}])
         'structured defaults @ 0c8dbb1'
+        >>> learner([{"commit": "1234567ff", "init_from": "p", "source_commit": "23fa7f8aa"},
+        ...          {"commit": "23fa7f8aa"}])
+        "structured defaults @ 1234567, warm-started from Fig. 4a's policies (@ 23fa7f8)"
     """
-    commits = sorted({r["commit"][:7] for r in runs})
-    return f"structured defaults @ {', '.join(commits)}"
+    warm = [r for r in runs if "init_from" in r]
+    commits = sorted({r["commit"][:7] for r in warm or runs})
+    text = f"structured defaults @ {', '.join(commits)}"
+    if warm:
+        sources = sorted({r["source_commit"][:7] for r in warm})
+        text += f", warm-started from Fig. 4a's policies (@ {', '.join(sources)})"
+    return text
 
 
 def budget_of(runs: list[dict]) -> str:
-    """Mean frames (k), updates and wall minutes per run.
+    """Mean frames (k), updates and wall minutes per run; of warm-started runs, theirs
+    after their sources' frames.
 
     Examples:
         >>> budget_of([{"frames": 800000, "updates": 15680, "wall_minutes": 29.6}])
         '800k / 15,680 / 30'
+        >>> budget_of([{"frames": 96000, "updates": 1472, "wall_minutes": 12.2,
+        ...             "init_from": "p", "source_frames": 800000}])
+        "96k / 1,472 / 12 after the source's 800k"
     """
-    frames = mean(r["frames"] for r in runs)
-    updates = mean(r["updates"] for r in runs)
-    minutes = mean(r["wall_minutes"] for r in runs)
-    return f"{frames / 1000:,.0f}k / {updates:,.0f} / {minutes:.0f}"
+    warm = [r for r in runs if "init_from" in r]
+    these = warm or runs
+    frames = mean(r["frames"] for r in these)
+    updates = mean(r["updates"] for r in these)
+    minutes = mean(r["wall_minutes"] for r in these)
+    text = f"{frames / 1000:,.0f}k / {updates:,.0f} / {minutes:.0f}"
+    if warm:
+        text += f" after the source's {mean(r['source_frames'] for r in warm) / 1000:,.0f}k"
+    return text
 
 
 def summary_row(claim: str, paper: str, ours: str, runs: list[dict], seeds: str,
@@ -1023,6 +1051,45 @@ SHARED_POINT = {"fig6a": "env.num_uavs=5", "fig6b": "env.num_sensors=40"}
 
 
 
+def from_fig4a(record: dict) -> str | None:
+    """The setting (zero-shot or warm start) by which a record's policy comes from a Fig.
+    4a run, or None.
+
+    Examples:
+        >>> from_fig4a({"overrides": ["env.num_uavs=3", WARM_START]}) == WARM_START
+        True
+        >>> from_fig4a({"overrides": ["env.num_uavs=3"]}) is None
+        True
+    """
+    return next((s for s in FROM_FIG4A if s in setting(record)), None)
+
+
+def source_name(record: dict) -> str:
+    """The name of the Fig. 4a run whose policy file a zero-shot or warm-started record
+    started from (its ``init_from`` or ``source``; else its algorithm's run of its seed).
+
+    Examples:
+        >>> source_name({"init_from": "docs/results/fig4a/runs/su_hatd3_seed2_per_task.policy.pt"})
+        'su_hatd3_seed2_per_task'
+        >>> source_name({"algo": "maddpg", "seed": 1})
+        'maddpg_seed1'
+    """
+    path = record.get("init_from") or record.get("source")
+    if path is None:
+        return f"{record['algo']}_seed{record['seed']}"
+    return Path(path).name.removesuffix(".policy.pt")
+
+
+def source_runs(runs: list[dict], fig4a_runs: list[dict], override: str) -> list[dict]:
+    """The Fig. 4a runs that the zero-shot and warm-started columns of ``runs`` come from,
+    placed at their own point (``override``) in those columns: at N=5, R=40 such a column's
+    value is its source run itself (same algorithm, seed and reading of eq. 12)."""
+    by_name = {r["name"]: r for r in fig4a_runs if not grid_point(r) and not setting(r)}
+    wanted = {(source_name(r), reading(r), from_fig4a(r)) for r in runs if from_fig4a(r)}
+    return [at_point(by_name[name], override, how) for name, read, how in sorted(wanted)
+            if name in by_name and reading(by_name[name]) == read]
+
+
 def at_point(record: dict, override: str, *extra: str) -> dict:
     """A Fig. 4a record placed at a grid point of another figure (its overrides + one),
     with ``extra`` settings (``ZERO_SHOT``: the source of that point's zero-shot column).
@@ -1063,14 +1130,12 @@ def build(results: Path) -> dict[str, str]:
         refs = fig4a_refs if name == "fig4b" else load_records(results / name / "references")
         runs = load_records(results / name / "runs") + load_records(results / name / "zero_shot")
         if name in SHARED_POINT:  # N=5, R=40 is Fig. 4a's point: its runs and references
-            algos = {r["algo"] for r in runs if ZERO_SHOT not in setting(r)}  # trained there
-            # a zero-shot column's value at the source's own point is the source run itself
-            sources = {(r["algo"], r["seed"]) for r in runs if ZERO_SHOT in setting(r)}
+            # trained there from scratch: Fig. 4a's runs of those algorithms
+            algos = {r["algo"] for r in runs if not from_fig4a(r)}
             refs = refs + [at_point(r, SHARED_POINT[name]) for r in fig4a_refs]
             runs = runs + [at_point(r, SHARED_POINT[name]) for r in fig4a_runs
                            if r["algo"] in algos]
-            runs = runs + [at_point(r, SHARED_POINT[name], ZERO_SHOT) for r in fig4a_runs
-                           if (r["algo"], r["seed"]) in sources and not r.get("overrides")]
+            runs = runs + source_runs(runs, fig4a_runs, SHARED_POINT[name])
         g = grid(runs, refs, point_label)
         if name == "fig4b":
             summary.append(fig4b_summary(g, runs))

@@ -27,6 +27,14 @@ Usage::
     python scripts/results_runs.py fig6a --zero-shot --algos su_hatd3 --seeds 0 1 2 --tag _N3 -- env.num_uavs=3
     python scripts/results_runs.py fig6a --zero-shot --seeds 0 1 --point _N3 env.num_uavs=3 --point _N7 env.num_uavs=7
 
+With ``--warm-from fig4a``, each run starts from Fig. 4a's policy file of the same
+algorithm and seed (``train.init_from``: its actors; the critics start fresh) and trains
+``--frames`` more at the figure's point; its record holds ``warm_start_from=fig4a``
+among its overrides and names the source (``init_from``, ``source_commit``,
+``source_frames``). ``--warm-tag _per_task`` takes the sources trained under that reading.
+
+    python scripts/results_runs.py fig6a --at <commit> --warm-from fig4a --frames 96000 --algos su_hatd3 --seeds 0 1 2 --tag _N3 -- env.num_uavs=3
+
 With ``--zero-shot``, Fig. 4a's policy files (``--algos`` x ``--seeds``) are scored at the
 environment of the ``env.*`` overrides without training (``python -m itdt_rl.evaluate``'s
 zero-shot transfer of a set-based policy), one record each in
@@ -49,6 +57,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: The release budget in frames: the 27-minute default run's 250 iterations on one core.
 FRAMES = 800_000
+#: The setting a warm-started record holds among its overrides (``--warm-from fig4a``).
+WARM_START = "warm_start_from=fig4a"
 
 
 #: Where the library that trains and scores lives (``--at``: a worktree of that commit).
@@ -88,7 +98,10 @@ def _commit() -> str:
 
 
 def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str],
-            name: str, work: Path, out: Path) -> dict:
+            name: str, work: Path, out: Path, *, warm: dict | None = None) -> dict:
+    """Trains, scores and exports one run; its record (skipped if it exists). ``warm``
+    (:func:`warm_source`): the run starts from that policy file (``train.init_from``),
+    and its record names the source and holds ``WARM_START`` among its overrides."""
     record_path = out / f"{name}.json"
     if record_path.exists():
         return json.loads(record_path.read_text())
@@ -98,7 +111,8 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
     start = time.perf_counter()
     _run(["-m", "itdt_rl.train", f"algo={algo}", f"seed={seed}", "train.threads=1",
           "train.progress=false", "train.max_minutes=null", f"train.total_frames={frames}",
-          "train.checkpoint_every=100000", f"hydra.run.dir={run_dir}", *overrides],
+          "train.checkpoint_every=100000", f"hydra.run.dir={run_dir}", *overrides,
+          *([f"train.init_from={ROOT / warm['init_from']}"] if warm else [])],
          work / f"{name}.train.log")
     wall = time.perf_counter() - start
     env_overrides = [o for o in overrides if o.startswith("env.")]
@@ -118,8 +132,10 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
     curve = [{"iteration": s, "frames": int(frames_at[s]), "train_seconds": round(seconds[s], 2),
               "utility": v} for s, v in _scalars(run_dir, "eval_utility")]
     record = {
-        "figure": figure, "name": name, "algo": algo, "seed": seed, "overrides": overrides,
-        "commit": _commit(), "budget_frames": frames, "iterations": trained["iterations"],
+        "figure": figure, "name": name, "algo": algo, "seed": seed,
+        "overrides": [*overrides, *([WARM_START] if warm else [])],
+        **(warm or {}), "commit": _commit(), "budget_frames": frames,
+        "iterations": trained["iterations"],
         "frames": trained["frames"], "updates": trained["updates"],
         "wall_minutes": round(wall / 60, 2),
         "score": {k: v for k, v in scored.items() if k.endswith(("_mean", "_std", "_ci95"))},
@@ -128,6 +144,19 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
     record_path.write_text(json.dumps(record, indent=1) + "\n")
     (run_dir / "checkpoints" / "last.pt").unlink(missing_ok=True)  # the replay: gigabytes
     return record
+
+
+def warm_source(algo: str, seed: int, tag: str = "") -> dict:
+    """Fig. 4a's policy file of ``algo``, ``seed`` (and ``tag``) that a warm-started run
+    starts from, and what its record says of it: the path, the source run's learner
+    (commit) and budget. A SystemExit if the file or its record is missing."""
+    runs = ROOT / "docs" / "results" / "fig4a" / "runs"
+    source, policy = runs / f"{algo}_seed{seed}{tag}.json", runs / f"{algo}_seed{seed}{tag}.policy.pt"
+    if not source.is_file() or not policy.is_file():
+        raise SystemExit(f"no Fig. 4a policy {str(policy)!r} (and its record) to warm-start from")
+    src = json.loads(source.read_text())
+    return {"init_from": str(policy.relative_to(ROOT)), "source_commit": src["commit"],
+            "source_frames": src["frames"], "source_updates": src["updates"]}
 
 
 def env_mapping(overrides: list[str]) -> dict:
@@ -217,6 +246,12 @@ def main(argv: list[str] | None = None) -> None:
                         metavar="TAG OVERRIDE",
                         help="with --zero-shot: a grid point, its tag and its env.* overrides "
                              "(repeatable; instead of --tag and the overrides after --)")
+    parser.add_argument("--warm-from", choices=["fig4a"], default=None,
+                        help="start each run from Fig. 4a's policy file of the same algorithm "
+                             "and seed (train.init_from; the learner at --at must have it)")
+    parser.add_argument("--warm-tag", default="", metavar="TAG",
+                        help="with --warm-from: the source runs' tag (_per_task: the runs "
+                             "trained under that reading)")
     parser.add_argument("overrides", nargs="*", help="train overrides, after --")
     argv = list(sys.argv[1:] if argv is None else argv)
     # what follows "--" is overrides (argparse alone cannot take them after options)
@@ -224,6 +259,10 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv[:cut])
     args.overrides += argv[cut + 1:]
     global CODE
+    if args.warm_tag and not args.warm_from:
+        parser.error(f"--warm-tag {args.warm_tag!r} goes with --warm-from")
+    if args.warm_from and (args.zero_shot or args.references):
+        parser.error("--warm-from trains: not with --zero-shot or --references")
     if args.point is not None and not args.zero_shot:
         parser.error("--point goes with --zero-shot")
     if args.point is not None and (args.overrides or args.tag):
@@ -265,6 +304,12 @@ def main(argv: list[str] | None = None) -> None:
     if commits and commits != {_commit()}:
         raise SystemExit(f"{out} holds records of commit(s) {sorted(commits)}, this code is "
                          f"{_commit()}: pass --at with theirs, or write to another figure name")
+    # every source is checked before the first run starts
+    warm = {(a, s): warm_source(a, s, args.warm_tag) for s in args.seeds for a in args.algos
+            } if args.warm_from else {}
+    if warm and "init_from" not in (CODE / "itdt_rl" / "training" / "config.py").read_text():
+        raise SystemExit(f"--warm-from: the learner at {_commit()[:7]} has no train.init_from "
+                         "(from commit 1ab3af9 on)")
     work = args.work / args.figure
     work.mkdir(parents=True, exist_ok=True)
     # seed-major order: a campaign cut short still has the same seeds of every algorithm
@@ -273,7 +318,8 @@ def main(argv: list[str] | None = None) -> None:
     def one(job):
         algo, seed = job
         name = f"{algo}_seed{seed}{args.tag}"
-        record = run_one(args.figure, algo, seed, args.frames, args.overrides, name, work, out)
+        record = run_one(args.figure, algo, seed, args.frames, args.overrides, name, work, out,
+                         warm=warm.get(job))
         print(f"{name}: {record['score']['utility_mean']:+.1f} per slot", flush=True)
         return record
 

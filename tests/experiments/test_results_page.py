@@ -141,7 +141,7 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     assert "| rises along the grid? | reproduced | reproduced | reproduced |" in text
     assert "references only: random: reproduced" in text
     assert "| Fig. 6a: utility rises with N (trained at each point) | rises | not yet run |" in text
-    assert "| Fig. 4b: learning rate 0.005 is the best" in text and "~270 core-minutes" in text
+    assert "| Fig. 4b: learning rate 0.005 is the best" in text and "9 runs of 800k frames" in text
     summary = json.loads((results / "fig4a" / "summary.json").read_text())
     assert summary["algos"]["maddpg"]["utility"]["mean"] == pytest.approx(50.0)
     assert (results / "fig4a" / "summary.csv").read_text().startswith("algo,seed,frames")
@@ -283,3 +283,102 @@ def test_a_zero_shot_column_holds_its_source_run_at_the_source_point(tmp_path):
     # one seed a point: Welch over the 16 episodes, t = 1100 / (100 sqrt(2/16)) = 31.1
     assert row[2] == "-400 -> +700" and row[5] == "1/1"
     assert row[7] == "reproduced" + page.ONE_POLICY
+
+
+def test_warm_from_starts_each_run_from_its_own_fig4a_policy_and_checks_them_all_first(
+        monkeypatch, tmp_path):
+    runs_mod = load("results_runs")
+    fig4a = tmp_path / "docs" / "results" / "fig4a" / "runs"
+    fig4a.mkdir(parents=True)
+    for name in ("su_hatd3_seed0", "su_hatd3_seed0_per_task"):
+        (fig4a / f"{name}.policy.pt").write_bytes(b"weights")
+        (fig4a / f"{name}.json").write_text(json.dumps(record("su_hatd3", 0, 1.0)))
+    seen = []
+    monkeypatch.setattr(runs_mod, "ROOT", tmp_path)
+    monkeypatch.setattr(runs_mod, "run_one", lambda *a, warm: seen.append((a, warm)) or {
+        "score": {"utility_mean": 1.0}})
+    runs_mod.main(["fig6a", "--warm-from", "fig4a", "--frames", "96000", "--seeds", "0",
+                   "--tag", "_N3", "--work", str(tmp_path / "work"), "--", "env.num_uavs=3"])
+    (figure, algo, seed, frames, overrides, name, *_), warm = seen[0]
+    assert (figure, algo, seed, frames, overrides, name) == (
+        "fig6a", "su_hatd3", 0, 96000, ["env.num_uavs=3"], "su_hatd3_seed0_N3")
+    assert warm == {"init_from": "docs/results/fig4a/runs/su_hatd3_seed0.policy.pt",
+                    "source_commit": "abcdef0123456789", "source_frames": 800000,
+                    "source_updates": 15680}
+    runs_mod.main(["fig6a", "--warm-from", "fig4a", "--warm-tag", "_per_task", "--seeds", "0",
+                   "--work", str(tmp_path / "work"), "--", "env.delay=per_task"])
+    assert seen[1][1]["init_from"].endswith("su_hatd3_seed0_per_task.policy.pt")
+    with pytest.raises(SystemExit, match="su_hatd3_seed1.policy.pt"):  # seed 1 has no source
+        runs_mod.main(["fig6a", "--warm-from", "fig4a", "--seeds", "0", "1",
+                       "--work", str(tmp_path / "work")])
+    assert len(seen) == 2, "no run starts before every source is checked"
+    with pytest.raises(SystemExit):
+        runs_mod.main(["fig6a", "--warm-tag", "_per_task"])  # without --warm-from
+
+
+def test_a_warm_started_column_names_its_source_and_holds_it_at_the_source_point(tmp_path):
+    """Fig. 6a: SU-HATD3 warm-started at N=3 (96k frames) from Fig. 4a's seeds 0 and 1;
+    at N=5 the column holds those source runs; its budget and learner name both."""
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    sources = [record("su_hatd3", s, 700.0 + 100 * s) for s in (0, 1)]
+    write(results / "fig4a" / "runs", sources)
+    warm = []
+    for s, u in ((0, -300.0), (1, -100.0)):
+        r = record("su_hatd3", s, u, overrides=["env.num_uavs=3", page.WARM_START])
+        warm.append({**r, "name": f"su_hatd3_seed{s}_N3", "commit": "1234567aaaa",
+                     "frames": 96000, "updates": 1472, "wall_minutes": 12.0,
+                     "init_from": f"docs/results/fig4a/runs/su_hatd3_seed{s}.policy.pt",
+                     "source_commit": "abcdef0123456789", "source_frames": 800000})
+    write(results / "fig6a" / "runs", warm)
+    blocks = page.build(results)
+    g = json.loads((results / "fig6a" / "summary.json").read_text())
+    cells = {(e["point"], tuple(r["setting"])): r["utility_per_seed"]
+             for e in g["points"] for r in e["runs"]}
+    # no column trained from scratch: N=5 holds the warm column's sources, nothing else
+    assert cells == {("N=3", (page.WARM_START,)): [-300.0, -100.0],
+                     ("N=5", (page.WARM_START,)): [700.0, 800.0]}
+    row = next(r for r in blocks["summary"].splitlines()
+               if "SU-HATD3 (warm-started from N=5, R=40)" in r)
+    assert "| -200 -> +750 |" in row
+    assert ("| structured defaults @ 1234567, warm-started from Fig. 4a's policies (@ abcdef0) "
+            "| 96k / 1,472 / 12 after the source's 800k | 2/2 |") in row
+    # N=5 against N=3: means +750 and -200, sample variances 5,000 and 20,000, n = 2 each:
+    # t = 950 / sqrt(2,500 + 10,000) = 8.50, Welch-Satterthwaite df = 12,500^2 /
+    # (2,500^2 + 10,000^2) = 1.47, two-sided p = 0.032 < 0.05, and it rises: reproduced
+    t, df = 950.0 / math.sqrt(12_500.0), 12_500.0 ** 2 / (2_500.0 ** 2 + 10_000.0 ** 2)
+    assert page.welch([700.0, 800.0], [-300.0, -100.0]) == pytest.approx(2 * stats.t.sf(t, df))
+    assert row.endswith("| reproduced |")
+
+
+def _results_script(tmp_path, *names, **env_vars):
+    """``scripts/run_results.sh NAMES`` with a stand-in Python that logs its arguments (and
+    names MADDPG the best simultaneous algorithm)."""
+    import os
+    import subprocess
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    log, stub = tmp_path / "calls.txt", tmp_path / "python"
+    stub.write_text(f'#!/usr/bin/env bash\nif [ "$1" = - ]; then cat >/dev/null; echo maddpg; '
+                    f'exit 0; fi\necho "$*" >> {log}\n')
+    stub.chmod(0o755)
+    done = subprocess.run(["bash", str(SCRIPTS / "run_results.sh"), *names], capture_output=True,
+                          text=True, env={**os.environ, "PYTHON": str(stub), "SEEDS": "0 1",
+                                          **env_vars})
+    return done, (log.read_text().splitlines() if log.exists() else [])
+
+
+def test_run_results_warm_starts_every_scale_point_from_fig4a_unless_told_otherwise(tmp_path):
+    done, calls = _results_script(tmp_path, "fig6a", AT_SCALES="abc1234", WARM_FRAMES="64000")
+    assert done.returncode == 0, done.stderr
+    trained = [c for c in calls if "--algos" in c and "--zero-shot" not in c]
+    assert ("scripts/results_runs.py --at abc1234 fig6a --warm-from fig4a --frames 64000 "
+            "--algos su_hatd3 maddpg --seeds 0 1 --jobs 2 --tag _N3 -- env.num_uavs=3") in trained
+    assert ("scripts/results_runs.py --at abc1234 fig6a --warm-from fig4a --frames 64000 "
+            "--warm-tag _per_task --algos su_hatd3 --seeds 0 1 --jobs 2 --tag _N10_per_task -- "
+            "env.num_uavs=10 env.delay=per_task") in trained
+    assert len(trained) == 6  # N = 3, 7, 10; N = 5 is Fig. 4a's point
+    done, calls = _results_script(tmp_path / "scratch", "fig6a", SCALES_FROM="scratch", AT="23fa7f8")
+    trained = [c for c in calls if "--algos" in c and "--zero-shot" not in c]
+    assert trained and all("--warm-from" not in c and "--at 23fa7f8" in c for c in trained)
+    done, _ = _results_script(tmp_path / "bad", "fig6a", SCALES_FROM="fig4b")
+    assert done.returncode == 2 and "SCALES_FROM must be fig4a or scratch, got 'fig4b'" in done.stderr
