@@ -24,7 +24,7 @@ SEEDS=${SEEDS:-0 1 2}                   # the seeds of every figure but the head
 AT=${AT:-}                              # the learner's commit (results_runs.py --at); empty: this tree
 RUNS=("$PYTHON" scripts/results_runs.py ${AT:+--at "$AT"})
 # The scale figures' learner (it has train.init_from) and how their runs start.
-AT_SCALES=${AT_SCALES:-}                # empty: this tree
+AT_SCALES=${AT_SCALES-fd006ed}         # the scale campaign's learner; AT_SCALES= : this tree
 SCALES_FROM=${SCALES_FROM:-fig4a}       # fig4a: warm-started from Fig. 4a's policies; scratch
 WARM_FRAMES=${WARM_FRAMES:-96000}       # frames a warm-started run trains at its point
 SCALE_RUNS=("$PYTHON" scripts/results_runs.py ${AT_SCALES:+--at "$AT_SCALES"})
