@@ -6,7 +6,10 @@ zero-shot score on the 16 scoring episodes (``python -m itdt_rl.evaluate``, seed
 with ``--minutes``, also a run of that many minutes warm-started from the policy
 (``train.init_from``, one core) and its score. Each result is cached as a JSON file under
 ``--out`` (a rerun skips what exists) and the table is written to ``transfer.md`` and
-``transfer.json``.
+``transfer.json``. A reference that the results page has already scored at that scale
+(a record of ``scripts/results_runs.py --references`` under ``--stored-references``, on
+the same 16 episodes at the default scenario but N and R) is read from that record
+instead of being scored again: the exact optimum takes minutes to hours a scale.
 
     python benchmarks/transfer.py docs/results/fig4a/runs/su_hatd3_seed0.policy.pt
     python benchmarks/transfer.py <run dir> --uavs 3 5 10 --sensors 20 40 80 --minutes 5
@@ -17,10 +20,13 @@ import argparse
 import json
 import subprocess
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 from learning import score
 
+from itdt_rl.envs import ITDTConfig
+from itdt_rl.metrics import SCORING_SEED
 from itdt_rl.utils.markdown import markdown_table
 
 REFERENCES = ("random", "greedy", "optimum")
@@ -34,6 +40,20 @@ def _evaluate(policy: str, out: Path, n: int, r: int) -> dict:
                             f"env.num_uavs={n}", f"env.num_sensors={r}", f"hydra.run.dir={out}"],
                            check=True, stdout=log, stderr=subprocess.STDOUT)
     return json.loads((out / "summary.json").read_text())
+
+
+def stored_reference(folder: Path, policy: str, n: int, r: int) -> float | None:
+    """The utility per slot of ``policy`` from a reference record under ``folder``
+    (``<figure>/references/<policy>*.json``) scored on the 16 scoring episodes at the
+    default scenario with ``N = n`` and ``R = r`` (every other ``env`` value the
+    default's), or None if there is none."""
+    want = json.loads(json.dumps(asdict(ITDTConfig(num_uavs=n, num_sensors=r))))
+    for path in sorted(folder.glob(f"*/references/{policy}*.json")):
+        record = json.loads(path.read_text())
+        if (record.get("policy"), record.get("episodes"), record.get("seed"),
+                record.get("env")) == (policy, 16, SCORING_SEED, want):
+            return record["score"]["utility_mean"]
+    return None
 
 
 def _warm_started(policy: str, out: Path, n: int, r: int, minutes: float, seed: int) -> str:
@@ -68,15 +88,24 @@ def main(argv: list[str] | None = None) -> None:
                         help="the references to score at each scale (the optimum costs minutes "
                              "a scale at R=40 and about half an hour at R=80); one that an "
                              "earlier call scored is read from --out all the same")
+    parser.add_argument("--stored-references", type=Path, default=Path("docs/results"),
+                        metavar="DIR", help="read a reference from the results page's records "
+                                            "here when one matches the scale")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmarks/transfer"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for n in args.uavs:
         for r in args.sensors:
-            refs = {name: _evaluate(name, args.out / f"ref_{name}_N{n}_R{r}", n, r)["utility_mean"]
-                    for name in REFERENCES if name in args.references
-                    or (args.out / f"ref_{name}_N{n}_R{r}" / "summary.json").exists()}
+            refs = {}
+            for name in REFERENCES:
+                cached = args.out / f"ref_{name}_N{n}_R{r}"
+                stored = (None if (cached / "summary.json").exists()
+                          else stored_reference(args.stored_references, name, n, r))
+                if stored is not None:
+                    refs[name] = stored
+                elif name in args.references or (cached / "summary.json").exists():
+                    refs[name] = _evaluate(name, cached, n, r)["utility_mean"]
             zero = _evaluate(args.policy, args.out / f"zero_shot_N{n}_R{r}", n, r)["utility_mean"]
             row = {"num_uavs": n, "num_sensors": r, **{k: refs.get(k) for k in REFERENCES},
                    "zero_shot": zero, "zero_shot_minus_greedy": zero - refs["greedy"]}
