@@ -17,8 +17,9 @@ Two sets (``--set``):
   heads need the pooled critic, so that row has both.
 - ``levers`` (13.5 minutes, the "faster" target's budget): the defaults with one lever
   on the time to a good policy changed, each alone, and together. The learning-rate
-  decay's horizon is in updates (``algo.updater.lr_decay_updates``); 2,400 is about what
-  a 13.5-minute run makes on the 2-core machine with two runs at once.
+  decay's horizon is in updates (``algo.updater.lr_decay_updates``): the mean updates
+  that the ``defaults`` runs made in the same budget on this machine (run them first),
+  or ``--lr-decay-updates``.
 
 Usage::
 
@@ -82,6 +83,8 @@ ABLATION: dict[str, tuple[str, list[str]]] = {
     "defaults": ("the defaults: every lever", []),
 }
 
+#: Stands for the learning-rate decay's horizon in updates (``--lr-decay-updates``).
+HORIZON = "{lr_decay_updates}"
 SMALL_BATCH = ["replay.batch_size=128"]
 HALF_UPDATES = ["train.updates_per_iteration=32"]
 FEWER_ACTOR_ROUNDS = ["algo.updater.policy_delay=4"]
@@ -94,8 +97,9 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "half_updates": ("32 updates an iteration instead of 64 (half the update-to-data ratio)",
                      HALF_UPDATES),
     "policy_delay_4": ("an actor round every 4 critic updates, not 2", FEWER_ACTOR_ROUNDS),
-    "lr_cosine": ("the rates decay (cosine) to 0.1 of their start over 2,400 updates",
-                  ["algo.updater.lr_decay=cosine", "algo.updater.lr_decay_updates=2400"]),
+    "lr_cosine": ("the rates decay (cosine) to 0.1 of their start over the updates the "
+                  "defaults make in the budget",
+                  ["algo.updater.lr_decay=cosine", f"algo.updater.lr_decay_updates={HORIZON}"]),
     "weak_prior": ("the sensors' distance prior at 12 instead of 20",
                    ["model.distance_prior=12"]),
     "compiled": ("torch.compile on the forwards that need no gradient (1.1x an update)",
@@ -111,14 +115,32 @@ SETS: dict[str, tuple[dict[str, tuple[str, list[str]]], float]] = {
 
 
 def run_one(variant: str, seed: int, minutes: float, out: Path, episodes: int,
-            variants: dict = ABLATION) -> dict:
-    """Trains and scores one (variant, seed); writes and returns its record."""
+            variants: dict = ABLATION, horizon: int | None = None) -> dict:
+    """Trains and scores one (variant, seed); writes and returns its record. ``horizon``
+    fills the learning-rate decay's horizon (:data:`HORIZON`) where a variant has it."""
     root = out / variant
     root.mkdir(parents=True, exist_ok=True)
-    record = train_and_score("su_hatd3", seed, minutes, root, episodes, variants[variant][1])
+    overrides = [o.replace(HORIZON, str(horizon)) for o in variants[variant][1]]
+    record = train_and_score("su_hatd3", seed, minutes, root, episodes, overrides)
     record["variant"] = variant
     (root / f"seed{seed}.json").write_text(json.dumps(record, indent=2))
     return record
+
+
+def decay_horizon(out: Path, given: int | None) -> int:
+    """The learning-rate decay's horizon: ``given``, else the mean updates of the finished
+    ``defaults`` runs under ``out`` (what the defaults make in the budget on this
+    machine); a SystemExit if neither is there."""
+    if given is not None:
+        if given < 1:
+            raise SystemExit(f"--lr-decay-updates must be a positive integer, got {given}")
+        return given
+    updates = [json.loads(p.read_text())["updates"]
+               for p in sorted((out / "defaults").glob("seed*.json"))]
+    if not updates:
+        raise SystemExit(f"lr_cosine decays over the updates of the defaults' runs, and {out} "
+                         "has none: run --variants defaults first, or pass --lr-decay-updates")
+    return round(sum(updates) / len(updates))
 
 
 def references(out: Path, episodes: int) -> dict[str, float]:
@@ -197,6 +219,9 @@ def main(argv: list[str] | None = None) -> None:
                              "train.eval_seed), read from or scored into these records")
     parser.add_argument("--validation-seed", type=int, default=777,
                         help="the runs' train.eval_seed (the default's)")
+    parser.add_argument("--lr-decay-updates", type=int, default=None, metavar="N",
+                        help="lr_cosine's horizon (default: the mean updates of the finished "
+                             "defaults runs under --out)")
     args = parser.parse_args(argv)
     variants, default_minutes = SETS[args.variant_set]
     names = args.variants or list(variants)
@@ -208,13 +233,17 @@ def main(argv: list[str] | None = None) -> None:
     if not minutes > 0:
         parser.error(f"--minutes must be positive, got {minutes:g}")
     out = args.out or Path("outputs/benchmarks") / args.variant_set
+    needs_horizon = args.action in ("all", "run", "commands") and any(
+        any(HORIZON in o for o in variants[v][1]) for v in names)
+    horizon = decay_horizon(out, args.lr_decay_updates) if needs_horizon else None
     if args.action == "commands":
         for variant in names:
             for seed in args.seeds:
                 print(shlex.join([sys.executable, __file__, "run", "--set", args.variant_set,
                                   "--variants", variant, "--seeds", str(seed),
                                   "--minutes", f"{minutes:g}", "--episodes", str(args.episodes),
-                                  "--out", str(out)]))
+                                  "--out", str(out),
+                                  *(["--lr-decay-updates", str(horizon)] if horizon else [])]))
         return
     out.mkdir(parents=True, exist_ok=True)
     # read (and checked against these episodes) before any run starts
@@ -225,7 +254,8 @@ def main(argv: list[str] | None = None) -> None:
         start = time.perf_counter()
         pairs = [(v, s) for v in names for s in args.seeds]
         with ThreadPoolExecutor(args.jobs) as pool:
-            list(pool.map(lambda p: run_one(*p, minutes, out, args.episodes, variants), pairs))
+            list(pool.map(lambda p: run_one(*p, minutes, out, args.episodes, variants, horizon),
+                          pairs))
         print(f"{len(pairs)} runs in {(time.perf_counter() - start) / 60:.1f} min")
     if args.action in ("all", "table"):
         print(table(out, minutes, args.episodes, args.variant_set, validation))

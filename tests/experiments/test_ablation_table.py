@@ -95,6 +95,7 @@ def test_every_variant_composes_into_a_valid_run_config(variant_set):
     variants = ablation.SETS[variant_set][0]
     with initialize_config_dir(str(BENCHMARKS.parent / "conf"), version_base="1.3"):
         for name, (_, overrides) in variants.items():
+            overrides = [o.replace(ablation.HORIZON, "2000") for o in overrides]
             cfg = compose("config", overrides=["algo=su_hatd3", *overrides])
             run = RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))
             for override in overrides:  # each override reached its section
@@ -102,3 +103,25 @@ def test_every_variant_composes_into_a_valid_run_config(variant_set):
                 if key != "preset":
                     assert OmegaConf.select(cfg, key) == yaml.safe_load(value), (name, override)
             assert run.train.max_minutes is not None, name
+
+
+def test_the_decay_horizon_is_the_defaults_mean_updates_or_refused_before_any_run(tmp_path):
+    with pytest.raises(SystemExit, match="run --variants defaults first"):
+        ablation.main(["run", "--set", "levers", "--variants", "lr_cosine", "--out",
+                       str(tmp_path)])
+    assert not (tmp_path / "lr_cosine").exists(), "nothing ran"
+    (tmp_path / "defaults").mkdir()
+    for seed, updates in enumerate([2000, 2100, 2300]):
+        (tmp_path / "defaults" / f"seed{seed}.json").write_text(json.dumps({"updates": updates}))
+    assert ablation.decay_horizon(tmp_path, None) == 2133  # (2000 + 2100 + 2300) / 3
+    assert ablation.decay_horizon(tmp_path, 5000) == 5000
+    with pytest.raises(SystemExit, match="--lr-decay-updates must be a positive integer, got 0"):
+        ablation.decay_horizon(tmp_path, 0)
+
+
+def test_commands_fill_the_horizon_into_the_decay_runs(capsys, tmp_path):
+    ablation.main(["commands", "--set", "levers", "--variants", "lr_cosine", "--seeds", "0",
+                   "--lr-decay-updates", "2400", "--out", str(tmp_path)])
+    (line,) = capsys.readouterr().out.splitlines()
+    assert "--set levers --variants lr_cosine --seeds 0 --minutes 13.5" in line
+    assert line.endswith("--lr-decay-updates 2400")
