@@ -29,12 +29,16 @@ Usage::
     python benchmarks/ablation.py commands --minutes 5 > runs.txt   # one run per line:
     xargs -P 2 -I{} sh -c {} < runs.txt                            # ... in any scheduler
     python benchmarks/ablation.py table --out outputs/benchmarks/ablation
+
+A (variant, seed) whose record exists under ``--out`` is not run again: a campaign cut
+short is continued by the same command.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import shlex
+import shutil
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -116,9 +120,13 @@ SETS: dict[str, tuple[dict[str, tuple[str, list[str]]], float]] = {
 
 def run_one(variant: str, seed: int, minutes: float, out: Path, episodes: int,
             variants: dict = ABLATION, horizon: int | None = None) -> dict:
-    """Trains and scores one (variant, seed); writes and returns its record. ``horizon``
-    fills the learning-rate decay's horizon (:data:`HORIZON`) where a variant has it."""
+    """Trains and scores one (variant, seed); writes and returns its record (an existing
+    record is returned as it is, so a campaign adds up across calls). ``horizon`` fills
+    the learning-rate decay's horizon (:data:`HORIZON`) where a variant has it."""
     root = out / variant
+    if (root / f"seed{seed}.json").exists():
+        return json.loads((root / f"seed{seed}.json").read_text())
+    shutil.rmtree(root / f"su_hatd3_seed{seed}", ignore_errors=True)  # an interrupted run
     root.mkdir(parents=True, exist_ok=True)
     overrides = [o.replace(HORIZON, str(horizon)) for o in variants[variant][1]]
     record = train_and_score("su_hatd3", seed, minutes, root, episodes, overrides)

@@ -125,3 +125,11 @@ def test_commands_fill_the_horizon_into_the_decay_runs(capsys, tmp_path):
     (line,) = capsys.readouterr().out.splitlines()
     assert "--set levers --variants lr_cosine --seeds 0 --minutes 13.5" in line
     assert line.endswith("--lr-decay-updates 2400")
+
+
+def test_a_finished_run_is_not_run_again(tmp_path, monkeypatch):
+    (tmp_path / "defaults").mkdir()
+    done = {"seed": 0, "utility": 500.0, "variant": "defaults"}
+    (tmp_path / "defaults" / "seed0.json").write_text(json.dumps(done))
+    monkeypatch.setattr(ablation, "train_and_score", lambda *a: pytest.fail("ran again"))
+    assert ablation.run_one("defaults", 0, 13.5, tmp_path, 16, ablation.LEVERS) == done
