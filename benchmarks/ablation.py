@@ -101,8 +101,8 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "half_updates": ("32 updates an iteration instead of 64 (half the update-to-data ratio)",
                      HALF_UPDATES),
     "policy_delay_4": ("an actor round every 4 critic updates, not 2", FEWER_ACTOR_ROUNDS),
-    "lr_cosine": ("the rates decay (cosine) to 0.1 of their start over the updates the "
-                  "defaults make in the budget",
+    "lr_cosine": (("the rates decay (cosine) to 0.1 of their start over the updates the "
+                   "defaults make in the budget"),
                   ["algo.updater.lr_decay=cosine", f"algo.updater.lr_decay_updates={HORIZON}"]),
     "weak_prior": ("the sensors' distance prior at 12 instead of 20",
                    ["model.distance_prior=12"]),

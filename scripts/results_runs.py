@@ -151,7 +151,8 @@ def warm_source(algo: str, seed: int, tag: str = "") -> dict:
     starts from, and what its record says of it: the path, the source run's learner
     (commit) and budget. A SystemExit if the file or its record is missing."""
     runs = ROOT / "docs" / "results" / "fig4a" / "runs"
-    source, policy = runs / f"{algo}_seed{seed}{tag}.json", runs / f"{algo}_seed{seed}{tag}.policy.pt"
+    name = f"{algo}_seed{seed}{tag}"
+    source, policy = runs / f"{name}.json", runs / f"{name}.policy.pt"
     if not source.is_file() or not policy.is_file():
         raise SystemExit(f"no Fig. 4a policy {str(policy)!r} (and its record) to warm-start from")
     src = json.loads(source.read_text())

@@ -361,8 +361,8 @@ def _results_script(tmp_path, *names, **env_vars):
     stub.write_text(f'#!/usr/bin/env bash\nif [ "$1" = - ]; then cat >/dev/null; echo maddpg; '
                     f'exit 0; fi\necho "$*" >> {log}\n')
     stub.chmod(0o755)
-    done = subprocess.run(["bash", str(SCRIPTS / "run_results.sh"), *names], capture_output=True,
-                          text=True, env={**os.environ, "PYTHON": str(stub), "SEEDS": "0 1",
+    done = subprocess.run(["bash", str(SCRIPTS / "run_results.sh"), *names], check=False,
+                          capture_output=True, text=True, env={**os.environ, "PYTHON": str(stub), "SEEDS": "0 1",
                                           **env_vars})
     return done, (log.read_text().splitlines() if log.exists() else [])
 
@@ -377,8 +377,10 @@ def test_run_results_warm_starts_every_scale_point_from_fig4a_unless_told_otherw
             "--warm-tag _per_task --algos su_hatd3 --seeds 0 1 --jobs 2 --tag _N10_per_task -- "
             "env.num_uavs=10 env.delay=per_task") in trained
     assert len(trained) == 6  # N = 3, 7, 10; N = 5 is Fig. 4a's point
-    done, calls = _results_script(tmp_path / "scratch", "fig6a", SCALES_FROM="scratch", AT="23fa7f8")
+    done, calls = _results_script(tmp_path / "scratch", "fig6a", SCALES_FROM="scratch",
+                                  AT="23fa7f8")
     trained = [c for c in calls if "--algos" in c and "--zero-shot" not in c]
     assert trained and all("--warm-from" not in c and "--at 23fa7f8" in c for c in trained)
     done, _ = _results_script(tmp_path / "bad", "fig6a", SCALES_FROM="fig4b")
-    assert done.returncode == 2 and "SCALES_FROM must be fig4a or scratch, got 'fig4b'" in done.stderr
+    assert done.returncode == 2
+    assert "SCALES_FROM must be fig4a or scratch, got 'fig4b'" in done.stderr
