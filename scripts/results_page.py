@@ -51,6 +51,9 @@ from scipy import stats
 from itdt_rl.plotting.aggregate import mean_ci
 from itdt_rl.utils.markdown import markdown_table as table
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_runs import WARM_START, ZERO_SHOT  # the writer's markers
+
 ROOT = Path(__file__).resolve().parents[1]
 ALGOS = ("su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac")
 LABELS = {"su_hatd3": "SU-HATD3", "haddpg": "HADDPG", "matd3": "MATD3", "maddpg": "MADDPG",
@@ -740,10 +743,6 @@ def write_summary(folder: Path, summary: dict, rows: list[list], header: list[st
         w.writerows(rows)
 
 
-#: The setting of a zero-shot record (``scripts/results_runs.py --zero-shot``).
-ZERO_SHOT = "zero_shot_from=fig4a"
-#: The setting of a warm-started record (``scripts/results_runs.py --warm-from fig4a``).
-WARM_START = "warm_start_from=fig4a"
 #: The settings whose policies come from a Fig. 4a run (at N=5, R=40: that run itself).
 FROM_FIG4A = (ZERO_SHOT, WARM_START)
 #: How a setting reads in a column's label.

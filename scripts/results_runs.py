@@ -57,7 +57,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: The release budget in frames: the 27-minute default run's 250 iterations on one core.
 FRAMES = 800_000
-#: The setting a warm-started record holds among its overrides (``--warm-from fig4a``).
+#: The settings a record holds among its overrides when its policy comes from a Fig. 4a
+#: run: scored there zero-shot (``--zero-shot``) or warm-started from it (``--warm-from``).
+#: The results page reads them from here.
+ZERO_SHOT = "zero_shot_from=fig4a"
 WARM_START = "warm_start_from=fig4a"
 
 
@@ -220,7 +223,7 @@ def zero_shot_one(figure: str, algo: str, seed: int, overrides: list[str], tag: 
     src = json.loads(source.read_text())
     out = ROOT / "docs" / "results" / figure / "zero_shot"
     out.mkdir(parents=True, exist_ok=True)
-    extra = {"algo": algo, "seed": seed, "overrides": [*overrides, "zero_shot_from=fig4a"],
+    extra = {"algo": algo, "seed": seed, "overrides": [*overrides, ZERO_SHOT],
              "source": str(policy.relative_to(ROOT)), "scored_with": _commit(),
              "commit": src["commit"], **{k: src[k] for k in ("frames", "updates", "wall_minutes")}}
     return reference_one(figure, str(policy), overrides, f"{algo}_seed{seed}{tag}",
