@@ -109,6 +109,9 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "compiled": ("torch.compile on the forwards that need no gradient (1.1x an update)",
                  ["train.compile=true"]),
     "clone_greedy": ("the actors first fitted to greedy's decisions (beyond the paper)", CLONE),
+    "clone_critic_first": (("the greedy clone, its first 1,000 updates training the critics "
+                            "alone (beyond the paper)"),
+                           CLONE + ["algo.updater.critic_warmup_updates=1000"]),
     "together": ("batch 128, 32 updates an iteration, policy delay 4 and the greedy clone",
                  SMALL_BATCH + HALF_UPDATES + FEWER_ACTOR_ROUNDS + CLONE),
 }

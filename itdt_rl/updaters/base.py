@@ -78,6 +78,11 @@ class ActorCriticUpdater(abc.ABC):
         lr_decay_updates: the updates over which the rates decay (a positive integer,
             needed by a schedule other than ``"constant"``).
         lr_final_fraction: the rates' final fraction of their initial values, in [0, 1].
+        critic_warmup_updates: the first this many updates train the critics alone (no
+            actor round; the targets still follow every ``policy_delay`` updates), so that
+            actors that start from a fit (``train.clone_from``) or another run's weights
+            are first judged by critics that have seen their data, not by untrained ones.
+            0 (the paper's): actor rounds from the first update on. Beyond the paper.
 
     Examples:
         Subclasses define :meth:`update_actors`; see
@@ -105,6 +110,7 @@ class ActorCriticUpdater(abc.ABC):
         lr_decay: Literal["constant", "linear", "cosine"] = "constant",
         lr_decay_updates: int | None = None,
         lr_final_fraction: float = 0.1,
+        critic_warmup_updates: int = 0,
     ) -> None:
         lrs = {g: actor_lr for g in GROUPS}
         if sensor_actor_lr is not None:
@@ -132,6 +138,11 @@ class ActorCriticUpdater(abc.ABC):
                              f"{lr_decay!r}, got {lr_decay_updates!r}")
         if not 0.0 <= lr_final_fraction <= 1.0:
             raise ValueError(f"lr_final_fraction must be in [0, 1], got {lr_final_fraction!r}")
+        if (isinstance(critic_warmup_updates, bool) or not isinstance(critic_warmup_updates, int)
+                or critic_warmup_updates < 0):
+            raise ValueError("critic_warmup_updates must be a non-negative integer, got "
+                             f"{critic_warmup_updates!r}")
+        self.critic_warmup_updates = critic_warmup_updates
         self.lr_decay, self.lr_decay_updates = lr_decay, lr_decay_updates
         self.lr_final_fraction = float(lr_final_fraction)
         self.loss = loss
@@ -202,12 +213,13 @@ class ActorCriticUpdater(abc.ABC):
         if self.lr_decay != "constant":
             metrics["lr_factor"] = lr_factor
         if self.num_updates % self.policy_delay == 0:
-            metrics["loss_actor"] = self.update_actors(batch)
-            if self.alpha_optimizer is not None:
-                alpha_loss, alpha_info = self.loss.alpha_loss(batch)
-                self._step(self.alpha_optimizer, alpha_loss)
-                metrics["loss_alpha"] = alpha_loss.item()
-                metrics.update(alpha_info)
+            if self.num_updates > self.critic_warmup_updates:
+                metrics["loss_actor"] = self.update_actors(batch)
+                if self.alpha_optimizer is not None:
+                    alpha_loss, alpha_info = self.loss.alpha_loss(batch)
+                    self._step(self.alpha_optimizer, alpha_loss)
+                    metrics["loss_alpha"] = alpha_loss.item()
+                    metrics.update(alpha_info)
             self.target_updater.step()
         return metrics
 

@@ -170,6 +170,7 @@ BAD = [
     ("algo.updater.lr_decay=step", "algo.updater.lr_decay", "got 'step'"),
     ("algo.updater.lr_decay=linear", "algo.updater.lr_decay_updates", "got None"),
     ("algo.updater.lr_final_fraction=1.5", "algo.updater.lr_final_fraction", "got 1.5"),
+    ("algo.updater.critic_warmup_updates=-1", "algo.updater.critic_warmup_updates", "got -1"),
     ("+algo.objective.kind=ppo", "algo.objective.kind", "got 'ppo'"),
     ("algo.objective.gamma=1.5", "algo.objective.gamma", "got 1.5"),
     ("algo.objective.reward_scale=-1.0", "algo.objective.reward_scale", "got -1.0"),

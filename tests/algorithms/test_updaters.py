@@ -266,6 +266,23 @@ def test_policy_delay_moves_actors_and_targets_every_kth_update_only(kind):
     assert updater.num_updates == 7
 
 
+@pytest.mark.parametrize("kind", ["sequential", "simultaneous"])
+def test_critic_warmup_trains_the_critics_alone_for_its_updates(kind):
+    """critic_warmup_updates=3, policy_delay=1: updates 1-3 move the critics and their
+    targets and leave the actors where they are; update 4 is the first actor round."""
+    loss, updater = build(kind, critic_warmup_updates=3)
+    batch = replay_batch(envs=8, steps=2)
+    for step in range(1, 6):
+        actors = snapshot(loss.policy)
+        critics = flat_clone(loss.qvalue_network_params)
+        targets = flat_clone(loss.target_qvalue_network_params)
+        metrics = updater.update(batch)
+        assert ("loss_actor" in metrics) == (step > 3), step
+        assert changed(actors, snapshot(loss.policy)) == (step > 3), step
+        assert changed(critics, flat_clone(loss.qvalue_network_params)), step
+        assert changed(targets, flat_clone(loss.target_qvalue_network_params)), step
+
+
 @pytest.mark.parametrize("kind,loss_kind", [("sequential", "td3"), ("simultaneous", "ddpg")])
 def test_soft_update_after_an_actor_round(kind, loss_kind):
     tau = 0.1
@@ -294,6 +311,7 @@ def test_soft_update_after_an_actor_round(kind, loss_kind):
         ({"actor_lr": -1e-3}, "actor_lr"),
         ({"critic_lr": 0.0}, "critic_lr"),
         ({"policy_delay": 0}, "policy_delay"),
+        ({"critic_warmup_updates": -1}, "critic_warmup_updates must be a non-negative integer, got -1"),
         ({"tau": 0.0}, "tau"),
         ({"tau": 1.5}, "tau"),
         ({"teammates": "team"}, "teammates"),
