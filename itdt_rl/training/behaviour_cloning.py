@@ -10,7 +10,8 @@ scenario for ``frames`` frames; the actors are then fitted to its decisions by
   before the offloading head) and the UAV the reference offloads to;
 - the UAVs by the squared error between their actions (heading, speed, one step weight
   per sensor slot; the whole actor, head included) and the reference's, on the UAV
-  observations that the reference's offloading builds.
+  observations that the reference's offloading builds (:func:`uav_action_error`: the
+  heading's error wraps around, since an action of -1 and one of +1 both fly west).
 
 The target actors are set to the fitted actors, and the reference's transitions go into
 the replay buffer, so that the critics' first updates see what the actors now do.
@@ -56,6 +57,23 @@ def reference_rollouts(reference: str, env_config: ITDTConfig, frames: int, *,
     return torch.cat(episodes)
 
 
+def uav_action_error(actions: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
+    """The mean squared error of UAV actions ``[*, 2 + R]`` (heading, speed, step
+    weights) against the reference's, with the heading's error wrapped into [-1, 1): the
+    heading is ``action * pi``, so -0.99 and +0.99 are two headings 3.6 degrees apart, not
+    1.98 apart. A plain squared error would pull a fit of west-pointing headings (targets
+    near -1 and near +1) toward their mean, 0, which flies east.
+
+    Examples:
+        >>> a, b = torch.tensor([[0.99, 0.5]]), torch.tensor([[-0.99, 0.5]])
+        >>> round(uav_action_error(a, b).item(), 6)  # (0.02^2 + 0^2) / 2
+        0.0002
+    """
+    error = actions - reference
+    heading = torch.remainder(error[..., :1] + 1.0, 2.0) - 1.0
+    return torch.cat([heading, error[..., 1:]], dim=-1).pow(2).mean()
+
+
 def clone_actors(policy: nn.Module, data: TensorDictBase, *, steps: int = 500,
                  batch_size: int = 256, lr: float = 1e-3, seed: int = 0) -> dict[str, float]:
     """Fits the joint policy's actors to the decisions in ``data``; the final losses.
@@ -82,7 +100,7 @@ def clone_actors(policy: nn.Module, data: TensorDictBase, *, steps: int = 500,
         scores = sensor.body(data["sensor", "observation"][idx])  # [b, R, N]
         sensor_loss = nn.functional.cross_entropy(scores.flatten(0, -2), target_uav[idx].flatten())
         actions = uav(data["uav", "observation"][idx])  # [b, N, 2 + R]
-        uav_loss = nn.functional.mse_loss(actions, data["uav", "action"][idx])
+        uav_loss = uav_action_error(actions, data["uav", "action"][idx])
         optimizer.zero_grad()
         (sensor_loss + uav_loss).backward()
         optimizer.step()

@@ -12,7 +12,7 @@ import torch
 from itdt_rl.baselines.policies import nearest_uav
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import ModelConfig, actor_network, build_joint_policy
-from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
+from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts, uav_action_error
 from itdt_rl.training.config import RunConfig, TrainConfig
 from itdt_rl.training.trainer import Trainer
 
@@ -62,6 +62,15 @@ def test_the_cloned_uavs_take_greedys_actions():
     untrained = error()
     clone_actors(policy, data, steps=300, batch_size=64, seed=0)
     assert error() < 0.25 * untrained, (untrained, error())
+
+
+def test_the_uav_clone_error_wraps_the_heading_and_not_the_other_actions():
+    """Headings -0.95 and +0.95 (171 and -171 degrees) are 0.1 apart, as 0.95 - 0.85
+    are; speeds and step weights do not wrap: -0.95 against +0.95 is 1.9 apart."""
+    actions = torch.tensor([[-0.95, -0.95, 0.2], [0.95, 0.0, 0.0]])
+    reference = torch.tensor([[0.95, 0.95, 0.2], [0.85, 0.0, 0.0]])
+    expected = (0.1 ** 2 + 1.9 ** 2 + 0.0 + 0.1 ** 2 + 0.0 + 0.0) / 6
+    assert uav_action_error(actions, reference).item() == pytest.approx(expected, abs=1e-6)
 
 
 def test_a_run_cloned_from_greedy_starts_from_it_and_reports_the_fit(tmp_path):
