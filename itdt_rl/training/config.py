@@ -73,8 +73,11 @@ class TrainConfig:
             ``"optimum"`` (the exact per-slot optimum: minutes of solver time per 1,000
             frames at N=5, R=40). An option beyond the paper, off (``None``) by default;
             its time counts in ``max_minutes``.
-        clone_frames: the reference's frames (whole episodes in ``num_envs``
+        clone_frames: the reference's frames (whole episodes in ``clone_envs``
             environments) that the actors are fitted to; they also go into the replay.
+        clone_envs: the environments the reference is rolled out in; ``None``: as many
+            as ``num_envs``. Fewer envs make fewer frames per episode, which is what an
+            expensive reference needs (the optimum solves each environment's slot).
         clone_steps: the Adam steps of that fit (batches of ``replay.batch_size`` slots).
         keep_replay: keep the replay buffer's file when the run finishes (gigabytes at
             the defaults), so that a finished run can be resumed past its end; by default
@@ -116,11 +119,14 @@ class TrainConfig:
     clone_from: str | None = None
     clone_frames: int = 16_000
     clone_steps: int = 1_000
+    clone_envs: int | None = None
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
                                       "eval_every", "eval_episodes", "checkpoint_every", "threads",
                                       "clone_frames", "clone_steps"))
+        if self.clone_envs is not None:
+            positive_ints(self, "train", ("clone_envs",))
         if self.max_minutes is not None and (
             isinstance(self.max_minutes, bool) or not isinstance(self.max_minutes, (int, float))
             or not self.max_minutes > 0

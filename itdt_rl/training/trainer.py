@@ -137,7 +137,7 @@ class Trainer:
         replay; the fit's losses, frames and seconds (counted in the time budget)."""
         start = time.perf_counter()
         data = reference_rollouts(t.clone_from, self.run.env, t.clone_frames,
-                                  num_envs=t.num_envs, seed=self.run.seed)
+                                  num_envs=t.clone_envs or t.num_envs, seed=self.run.seed)
         losses = clone_actors(self.algo.policy, data, steps=t.clone_steps,
                               batch_size=self.run.replay.batch_size, seed=self.run.seed)
         sync_target_actors(self.algo)

@@ -95,10 +95,23 @@ def test_a_run_cloned_from_greedy_starts_from_it_and_reports_the_fit(tmp_path):
     assert summary["clone"]["seconds"] > 0 and summary["clone"]["loss_sensor"] >= 0
 
 
+def test_the_reference_rolls_out_in_clone_envs_environments(tmp_path):
+    run = RunConfig.from_mapping({
+        "env": {"num_uavs": 2, "num_sensors": 4, "episode_length": 5},
+        "model": {"actor_cells": [16], "sensor_actor_cells": [16], "critic_cells": [8],
+                  "pair_cells": [8]},
+        "replay": {"capacity": 1000, "batch_size": 16},
+        "train": {"num_envs": 4, "progress": False, "clone_from": "greedy",
+                  "clone_frames": 25, "clone_envs": 2, "clone_steps": 5}})
+    # episodes of 2 envs x 5 slots = 10 frames: whole episodes up to >= 25 frames is 30
+    assert len(Trainer(run, tmp_path).replay) == 30
+
+
 @pytest.mark.parametrize("bad, message", [
     ({"clone_from": "random"}, "train.clone_from must be one of ['greedy', 'optimum'] or null, got 'random'"),
     ({"clone_steps": 0}, "train.clone_steps must be a positive integer, got 0"),
     ({"clone_frames": -5}, "train.clone_frames must be a positive integer, got -5"),
+    ({"clone_envs": 0}, "train.clone_envs must be a positive integer, got 0"),
 ])
 def test_a_bad_clone_setting_is_refused_by_name(bad, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
