@@ -93,6 +93,10 @@ SMALL_BATCH = ["replay.batch_size=128"]
 HALF_UPDATES = ["train.updates_per_iteration=32"]
 FEWER_ACTOR_ROUNDS = ["algo.updater.policy_delay=4"]
 CLONE = ["train.clone_from=greedy"]
+#: The exact per-slot optimum's decisions on one episode in 16 environments (800 frames:
+#: about 3 minutes of solver and fit on one core at N=5, R=40, inside the budget).
+CLONE_OPTIMUM = ["train.clone_from=optimum", "train.clone_frames=800", "train.clone_envs=16"]
+CRITIC_FIRST = ["algo.updater.critic_warmup_updates=1000"]
 
 #: The levers on the time to a good policy, on the defaults (same layout as ABLATION).
 LEVERS: dict[str, tuple[str, list[str]]] = {
@@ -111,7 +115,12 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "clone_greedy": ("the actors first fitted to greedy's decisions (beyond the paper)", CLONE),
     "clone_critic_first": (("the greedy clone, its first 1,000 updates training the critics "
                             "alone (beyond the paper)"),
-                           CLONE + ["algo.updater.critic_warmup_updates=1000"]),
+                           CLONE + CRITIC_FIRST),
+    "clone_optimum": (("the actors first fitted to the per-slot optimum's decisions on 800 "
+                       "frames (beyond the paper)"), CLONE_OPTIMUM),
+    "clone_optimum_critic_first": (("the optimum's clone, its first 1,000 updates training "
+                                    "the critics alone (beyond the paper)"),
+                                   CLONE_OPTIMUM + CRITIC_FIRST),
     "together": ("batch 128, 32 updates an iteration, policy delay 4 and the greedy clone",
                  SMALL_BATCH + HALF_UPDATES + FEWER_ACTOR_ROUNDS + CLONE),
 }
