@@ -121,6 +121,11 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "clone_optimum_critic_first": (("the optimum's clone, its first 1,000 updates training "
                                     "the critics alone (beyond the paper)"),
                                    CLONE_OPTIMUM + CRITIC_FIRST),
+    "clone_optimum_slow_actors": (("the optimum's clone, critics first, then the actors at a "
+                                   "tenth of their rates (beyond the paper)"),
+                                  CLONE_OPTIMUM + CRITIC_FIRST + [
+                                      "algo.updater.actor_lr=0.00001",
+                                      "algo.updater.sensor_actor_lr=0.00003"]),
     "together": ("batch 128, 32 updates an iteration, policy delay 4 and the greedy clone",
                  SMALL_BATCH + HALF_UPDATES + FEWER_ACTOR_ROUNDS + CLONE),
 }
