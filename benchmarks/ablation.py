@@ -121,6 +121,9 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "clone_optimum_critic_first": (("the optimum's clone, its first 1,000 updates training "
                                     "the critics alone (beyond the paper)"),
                                    CLONE_OPTIMUM + CRITIC_FIRST),
+    "clone_optimum_bc": (("the optimum's clone, critics first, then TD3+BC's actor loss "
+                          "(alpha 2.5) on its frames (beyond the paper)"),
+                         CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]),
     "clone_optimum_slow_actors": (("the optimum's clone, critics first, then the actors at a "
                                    "tenth of their rates (beyond the paper)"),
                                   CLONE_OPTIMUM + CRITIC_FIRST + [

@@ -28,6 +28,9 @@ from torch import nn
 from itdt_rl.baselines.policies import make_baseline
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import actor_network
+from itdt_rl.objectives.behaviour import behaviour_losses, uav_action_error
+
+__all__ = ["CLONE_REFERENCES", "clone_actors", "reference_rollouts", "uav_action_error"]
 
 logger = logging.getLogger(__name__)
 
@@ -57,23 +60,6 @@ def reference_rollouts(reference: str, env_config: ITDTConfig, frames: int, *,
     return torch.cat(episodes)
 
 
-def uav_action_error(actions: torch.Tensor, reference: torch.Tensor) -> torch.Tensor:
-    """The mean squared error of UAV actions ``[*, 2 + R]`` (heading, speed, step
-    weights) against the reference's, with the heading's error wrapped into [-1, 1): the
-    heading is ``action * pi``, so -0.99 and +0.99 are two headings 3.6 degrees apart, not
-    1.98 apart. A plain squared error would pull a fit of west-pointing headings (targets
-    near -1 and near +1) toward their mean, 0, which flies east.
-
-    Examples:
-        >>> a, b = torch.tensor([[0.99, 0.5]]), torch.tensor([[-0.99, 0.5]])
-        >>> round(uav_action_error(a, b).item(), 6)  # (0.02^2 + 0^2) / 2
-        0.0002
-    """
-    error = actions - reference
-    heading = torch.remainder(error[..., :1] + 1.0, 2.0) - 1.0
-    return torch.cat([heading, error[..., 1:]], dim=-1).pow(2).mean()
-
-
 def clone_actors(policy: nn.Module, data: TensorDictBase, *, steps: int = 500,
                  batch_size: int = 256, lr: float = 1e-3, seed: int = 0) -> dict[str, float]:
     """Fits the joint policy's actors to the decisions in ``data``; the final losses.
@@ -92,16 +78,12 @@ def clone_actors(policy: nn.Module, data: TensorDictBase, *, steps: int = 500,
         raise ValueError(f"train.clone_steps must be a positive integer, got {steps!r}")
     sensor = actor_network(policy.sensor_actor, "sensor")
     uav = actor_network(policy.uav_actor, "uav")
-    target_uav = data["sensor", "action"].argmax(-1)  # [F, R]: the reference's choice
     optimizer = torch.optim.Adam([*sensor.body.parameters(), *uav.parameters()], lr=lr)
     generator = torch.Generator().manual_seed(seed)
     for _ in range(steps):
         idx = torch.randint(data.numel(), (min(batch_size, data.numel()),), generator=generator)
-        scores = sensor.body(data["sensor", "observation"][idx])  # [b, R, N]
-        sensor_loss = nn.functional.cross_entropy(scores.flatten(0, -2), target_uav[idx].flatten())
-        actions = uav(data["uav", "observation"][idx])  # [b, N, 2 + R]
-        uav_loss = uav_action_error(actions, data["uav", "action"][idx])
+        losses = behaviour_losses(policy, data[idx])
         optimizer.zero_grad()
-        (sensor_loss + uav_loss).backward()
+        sum(losses.values()).backward()
         optimizer.step()
-    return {"sensor": sensor_loss.item(), "uav": uav_loss.item()}
+    return {group: loss.item() for group, loss in losses.items()}

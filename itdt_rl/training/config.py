@@ -78,6 +78,12 @@ class TrainConfig:
         clone_envs: the environments the reference is rolled out in; ``None``: as many
             as ``num_envs``. Fewer envs make fewer frames per episode, which is what an
             expensive reference needs (the optimum solves each environment's slot).
+        clone_regularization: TD3+BC's ``alpha``
+            (:class:`~itdt_rl.objectives.behaviour.BehaviourRegularizer`): every actor
+            update after the fit adds its group's fit loss on a batch of the reference's
+            frames to ``alpha / mean|Q|`` times its actor loss, so that the updates stay
+            near the reference's decisions (2.5 in TD3+BC; larger leaves them sooner).
+            ``None`` (the default): off. Needs ``clone_from``. Beyond the paper.
         clone_steps: the Adam steps of that fit (batches of ``replay.batch_size`` slots).
         keep_replay: keep the replay buffer's file when the run finishes (gigabytes at
             the defaults), so that a finished run can be resumed past its end; by default
@@ -120,6 +126,7 @@ class TrainConfig:
     clone_frames: int = 16_000
     clone_steps: int = 1_000
     clone_envs: int | None = None
+    clone_regularization: float | None = None
 
     def __post_init__(self) -> None:
         positive_ints(self, "train", ("num_envs", "total_frames", "episodes_per_iteration",
@@ -147,6 +154,14 @@ class TrainConfig:
         if self.clone_from is not None and self.clone_from not in CLONE_REFERENCES:
             raise ValueError(f"train.clone_from must be one of {list(CLONE_REFERENCES)} or null, "
                              f"got {self.clone_from!r}")
+        reg = self.clone_regularization
+        if reg is not None:
+            if isinstance(reg, bool) or not isinstance(reg, (int, float)) or not reg > 0:
+                raise ValueError(f"train.clone_regularization must be positive or null, got {reg!r}")
+            if self.clone_from is None:
+                raise ValueError(f"train.clone_regularization={reg!r} keeps the actors near the "
+                                 "cloned reference's decisions, and train.clone_from is null: "
+                                 "set train.clone_from (greedy or optimum)")
         if self.init_from is not None and (not isinstance(self.init_from, str) or not self.init_from):
             raise ValueError(f"train.init_from must be a path or null, got {self.init_from!r}")
         if not isinstance(self.updates_per_iteration, int) or self.updates_per_iteration < 0:

@@ -12,12 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
 from itdt_rl.assembly import build_algorithm
 from itdt_rl.envs import ITDTEnv
 from itdt_rl.metrics import evaluate_policy, rollout_metrics
+from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
@@ -124,6 +126,9 @@ class Trainer:
         self.cloned: dict[str, float] | None = None  # train.clone_from's fit
         if resume:
             self._resume()
+            if t.clone_regularization is not None:  # not checkpointed: the same frames again,
+                with torch.random.fork_rng(devices=[]):  # the restored RNG streams untouched
+                    self._regularize_toward(self._reference_frames(t))
         else:
             if t.init_from is not None:
                 self.warm_started = warm_start(self.algo, t.init_from)
@@ -136,18 +141,32 @@ class Trainer:
         """Fits the actors to ``train.clone_from``'s decisions, its frames into the
         replay; the fit's losses, frames and seconds (counted in the time budget)."""
         start = time.perf_counter()
-        data = reference_rollouts(t.clone_from, self.run.env, t.clone_frames,
-                                  num_envs=t.clone_envs or t.num_envs, seed=self.run.seed)
+        data = self._reference_frames(t)
         losses = clone_actors(self.algo.policy, data, steps=t.clone_steps,
                               batch_size=self.run.replay.batch_size, seed=self.run.seed)
         sync_target_actors(self.algo)
         self.replay.extend(data.to(self.device))
+        self._regularize_toward(data)
         seconds = time.perf_counter() - start
         self.elapsed += seconds
         logger.info("cloned %s: %d frames, %d steps, %.0f s, final losses %s", t.clone_from,
                     data.numel(), t.clone_steps, seconds, losses)
         return {"reference_frames": float(data.numel()), "seconds": seconds,
                 **{f"loss_{group}": v for group, v in losses.items()}}
+
+    def _reference_frames(self, t) -> TensorDictBase:
+        """The cloned reference's frames (seeded by the run's seed: the same on resume)."""
+        return reference_rollouts(t.clone_from, self.run.env, t.clone_frames,
+                                  num_envs=t.clone_envs or t.num_envs, seed=self.run.seed)
+
+    def _regularize_toward(self, data: TensorDictBase) -> None:
+        """With ``train.clone_regularization``, every later actor update is kept near the
+        decisions in ``data`` (the cloned reference's frames)."""
+        alpha = self.run.train.clone_regularization
+        if alpha is not None:
+            self.algo.updater.behaviour = BehaviourRegularizer(
+                data.to(self.device), alpha=alpha, batch_size=self.run.replay.batch_size,
+                seed=self.run.seed)
 
     # ------------------------------------------------------------------ checkpoints
     def _resume(self) -> None:

@@ -12,6 +12,7 @@ from torchrl.objectives import SoftUpdate
 
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
+from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.updaters.units import Unit, make_units
 
 
@@ -163,6 +164,9 @@ class ActorCriticUpdater(abc.ABC):
             self.alpha_optimizer = _adam(loss.alpha_parameters(), getattr(loss, "alpha_lr", actor_lr))
         self.target_updater = SoftUpdate(loss, tau=tau)
         self.num_updates = 0
+        #: TD3+BC's term on a reference's frames, added to each actor unit's loss when
+        #: set (``train.clone_regularization``; :class:`BehaviourRegularizer`).
+        self.behaviour: BehaviourRegularizer | None = None
         self._initial_lrs = {id(o): [g["lr"] for g in o.param_groups]
                              for o in (self.critic_optimizer, *self.actor_optimizers.values())}
 
@@ -222,6 +226,17 @@ class ActorCriticUpdater(abc.ABC):
                     metrics.update(alpha_info)
             self.target_updater.step()
         return metrics
+
+    def unit_actor_loss(self, batch: TensorDictBase, unit: Unit,
+                        live: dict[str, torch.Tensor],
+                        from_buffer: dict[str, torch.Tensor] | None) -> torch.Tensor:
+        """``unit``'s actor loss on ``batch`` (its ``live`` agents carrying gradient),
+        regularized toward the reference's decisions when :attr:`behaviour` is set."""
+        loss, info = self.loss.actor_loss(batch, live=live, from_buffer=from_buffer)
+        if self.behaviour is not None:
+            loss = self.behaviour(self.loss.policy, loss, info["state_action_value_actor"],
+                                  unit.group)
+        return loss
 
     @abc.abstractmethod
     def update_actors(self, batch: TensorDictBase) -> float:

@@ -47,7 +47,7 @@ class SequentialUpdater(ActorCriticUpdater):
             if self.teammates == "buffer":
                 updated = union_mask(done, self.n_agents)
                 from_buffer = {g: ~(updated[g] | live[g]) for g in live}
-            loss, _ = self.loss.actor_loss(batch, live=live, from_buffer=from_buffer)
+            loss = self.unit_actor_loss(batch, unit, live, from_buffer)
             optimizer = self.actor_optimizers[unit.group]
             body = actor_network(self.loss.policy.actor(unit.group), unit.group).body
             if unit.agent is not None and not getattr(body, "share_params", True):

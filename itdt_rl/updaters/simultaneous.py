@@ -37,7 +37,7 @@ class SimultaneousUpdater(ActorCriticUpdater):
         for unit in units:
             live = unit.mask(self.n_agents)
             from_buffer = {g: ~m for g, m in live.items()} if self.teammates == "buffer" else None
-            loss, _ = self.loss.actor_loss(batch, live=live, from_buffer=from_buffer)
+            loss = self.unit_actor_loss(batch, unit, live, from_buffer)
             total = total + loss
         for optimizer in self.actor_optimizers.values():
             optimizer.zero_grad(set_to_none=True)

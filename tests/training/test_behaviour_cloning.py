@@ -12,6 +12,7 @@ import torch
 from itdt_rl.baselines.policies import nearest_uav
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import ModelConfig, actor_network, build_joint_policy
+from itdt_rl.objectives import BehaviourRegularizer, behaviour_losses
 from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts, uav_action_error
 from itdt_rl.training.config import RunConfig, TrainConfig
 from itdt_rl.training.trainer import Trainer
@@ -115,4 +116,93 @@ def test_the_reference_rolls_out_in_clone_envs_environments(tmp_path):
 ])
 def test_a_bad_clone_setting_is_refused_by_name(bad, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        TrainConfig(**bad)
+
+
+# ------------------------------------------------------------------ TD3+BC after the fit
+
+def _small_run(**train) -> RunConfig:
+    return RunConfig.from_mapping({
+        "env": {"num_uavs": 2, "num_sensors": 4, "episode_length": 5},
+        "model": {"actor_cells": [16], "sensor_actor_cells": [16], "critic_cells": [8],
+                  "pair_cells": [8]},
+        "algo": {"exploration": {"warmup_frames": 0}, "updater": {"policy_delay": 1}},
+        "replay": {"capacity": 1000, "batch_size": 16},
+        "train": {"num_envs": 4, "updates_per_iteration": 4, "eval_every": 100,
+                  "progress": False, "clone_from": "greedy", "clone_frames": 40,
+                  "clone_steps": 5, **train}})
+
+
+def test_the_regularized_loss_weighs_the_actor_loss_by_alpha_over_mean_abs_q():
+    data = reference_rollouts("greedy", ENV, 40, num_envs=4, seed=0)
+    policy = build_joint_policy(ENV, MODEL)
+    q = torch.tensor([-2.0, 6.0, -4.0, 4.0])  # mean |Q| = 4
+    with_loss = BehaviourRegularizer(data, alpha=2.5, batch_size=8, seed=3)
+    without = BehaviourRegularizer(data, alpha=2.5, batch_size=8, seed=3)  # the same draws
+    for group in ("sensor", "uav"):
+        difference = (with_loss(policy, torch.tensor(1.0), q, group)
+                      - without(policy, torch.tensor(0.0), q, group))
+        assert difference.item() == pytest.approx(2.5 / 4, abs=1e-6)
+
+
+def test_the_fit_term_is_zero_on_the_actors_own_uav_decisions():
+    policy = build_joint_policy(ENV, MODEL)
+    env = ITDTEnv(ENV, batch_size=[4], seed=0)
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        own = env.rollout(3, policy.eval()).reshape(-1)
+    assert behaviour_losses(policy, own, ["uav"])["uav"].item() == pytest.approx(0.0, abs=1e-10)
+    # and the sensors' cross-entropy is lowest on their own highest-scoring choice
+    with torch.no_grad():
+        scores = actor_network(policy.sensor_actor, "sensor").body(own["sensor", "observation"])
+        own["sensor", "action"] = torch.nn.functional.one_hot(scores.argmax(-1), ENV.num_uavs)
+        lowest = behaviour_losses(policy, own, ["sensor"])["sensor"].item()
+        own["sensor", "action"] = torch.nn.functional.one_hot(scores.argmin(-1), ENV.num_uavs)
+        assert behaviour_losses(policy, own, ["sensor"])["sensor"].item() > lowest
+
+
+def test_with_a_small_alpha_the_actor_updates_pull_toward_the_reference(tmp_path):
+    # alpha 1e-6: the critic's term is negligible, so the actor steps are the fit's
+    trainer = Trainer(_small_run(clone_regularization=1e-6, total_frames=20), tmp_path)
+    behaviour = trainer.algo.updater.behaviour
+    assert behaviour is not None and behaviour.frames.numel() == 40
+    before = behaviour_losses(trainer.algo.policy, behaviour.frames)
+    trainer.train()
+    after = behaviour_losses(trainer.algo.policy, behaviour.frames)
+    assert after["sensor"] < before["sensor"] and after["uav"] < before["uav"]
+    assert Trainer(_small_run(total_frames=20), tmp_path / "off").algo.updater.behaviour is None
+
+
+def test_a_resumed_run_regularizes_toward_the_same_reference_frames(monkeypatch, tmp_path):
+    run = _small_run(clone_regularization=2.5, total_frames=60, checkpoint_every=1)
+    update = Trainer._update
+
+    def killed(self):
+        if self.iteration == 2:
+            raise KeyboardInterrupt
+        return update(self)
+
+    monkeypatch.setattr(Trainer, "_update", killed)
+    first = Trainer(run, tmp_path)
+    frames = first.algo.updater.behaviour.frames.clone()
+    with pytest.raises(KeyboardInterrupt):
+        first.train()
+    monkeypatch.setattr(Trainer, "_update", update)
+    resumed = Trainer(run, tmp_path, resume=True)
+    torch.testing.assert_close(resumed.algo.updater.behaviour.frames["uav", "action"],
+                               frames["uav", "action"])
+    torch.testing.assert_close(resumed.algo.updater.behaviour.frames["sensor", "action"],
+                               frames["sensor", "action"])
+    resumed.train()
+
+
+@pytest.mark.parametrize("bad, message", [
+    ({"clone_from": "greedy", "clone_regularization": 0},
+     "train.clone_regularization must be positive or null, got 0"),
+    ({"clone_regularization": 2.5},
+     "train.clone_regularization=2.5 keeps the actors near the cloned reference's decisions, "
+     "and train.clone_from is null"),
+])
+def test_a_bad_regularization_is_refused_by_name(bad, message):
+    with pytest.raises(ValueError, match=message.replace(".", r"\.")):
         TrainConfig(**bad)
