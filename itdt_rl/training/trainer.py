@@ -125,10 +125,9 @@ class Trainer:
         self.warm_started: dict[str, int] | None = None  # tensors loaded by train.init_from
         self.cloned: dict[str, float] | None = None  # train.clone_from's fit
         if resume:
-            self._resume()
-            if t.clone_regularization is not None:  # not checkpointed: the same frames again,
-                with torch.random.fork_rng(devices=[]):  # the restored RNG streams untouched
-                    self._regularize_toward(self._reference_frames(t))
+            if t.clone_regularization is not None:  # its frames are not checkpointed: rolled
+                self._regularize_toward(self._reference_frames(t))  # out again, same seeds
+            self._resume()  # (and restores its draws' RNG with the updater, after them)
         else:
             if t.init_from is not None:
                 self.warm_started = warm_start(self.algo, t.init_from)

@@ -243,7 +243,8 @@ class ActorCriticUpdater(abc.ABC):
         """One actor round; returns the mean actor loss over its units."""
 
     def state_dict(self) -> dict:
-        """Optimizer states and the update counter (targets live in the loss)."""
+        """Optimizer states, the update counter (targets live in the loss) and, with a
+        :attr:`behaviour` term, its generator's state."""
         state = {
             "critic_optimizer": self.critic_optimizer.state_dict(),
             "actor_optimizers": {g: o.state_dict() for g, o in self.actor_optimizers.items()},
@@ -251,6 +252,8 @@ class ActorCriticUpdater(abc.ABC):
         }
         if self.alpha_optimizer is not None:
             state["alpha_optimizer"] = self.alpha_optimizer.state_dict()
+        if self.behaviour is not None:  # where its draws of reference frames stand
+            state["behaviour_rng"] = self.behaviour.generator.get_state()
         return state
 
     def load_state_dict(self, state: dict) -> None:
@@ -259,4 +262,6 @@ class ActorCriticUpdater(abc.ABC):
             o.load_state_dict(state["actor_optimizers"][g])
         if self.alpha_optimizer is not None:
             self.alpha_optimizer.load_state_dict(state["alpha_optimizer"])
+        if self.behaviour is not None:
+            self.behaviour.generator.set_state(state["behaviour_rng"])
         self.num_updates = int(state["num_updates"])

@@ -173,8 +173,11 @@ def test_with_a_small_alpha_the_actor_updates_pull_toward_the_reference(tmp_path
     assert Trainer(_small_run(total_frames=20), tmp_path / "off").algo.updater.behaviour is None
 
 
-def test_a_resumed_run_regularizes_toward_the_same_reference_frames(monkeypatch, tmp_path):
+def test_a_resumed_regularized_run_ends_where_an_uninterrupted_one_does(monkeypatch, tmp_path):
     run = _small_run(clone_regularization=2.5, total_frames=60, checkpoint_every=1)
+    torch.manual_seed(0)
+    whole = Trainer(run, tmp_path / "whole")
+    whole.train()
     update = Trainer._update
 
     def killed(self):
@@ -183,17 +186,18 @@ def test_a_resumed_run_regularizes_toward_the_same_reference_frames(monkeypatch,
         return update(self)
 
     monkeypatch.setattr(Trainer, "_update", killed)
-    first = Trainer(run, tmp_path)
-    frames = first.algo.updater.behaviour.frames.clone()
+    torch.manual_seed(0)
     with pytest.raises(KeyboardInterrupt):
-        first.train()
+        Trainer(run, tmp_path / "cut").train()
     monkeypatch.setattr(Trainer, "_update", update)
-    resumed = Trainer(run, tmp_path, resume=True)
-    torch.testing.assert_close(resumed.algo.updater.behaviour.frames["uav", "action"],
-                               frames["uav", "action"])
-    torch.testing.assert_close(resumed.algo.updater.behaviour.frames["sensor", "action"],
-                               frames["sensor", "action"])
-    resumed.train()
+    resumed = Trainer(run, tmp_path / "cut", resume=True)
+    frames = resumed.algo.updater.behaviour.frames  # rolled out again: the same frames
+    torch.testing.assert_close(frames["uav", "action"],
+                               whole.algo.updater.behaviour.frames["uav", "action"])
+    resumed.train()  # the draws of reference frames continue where the checkpoint left them
+    for (name, a), b in zip(whole.algo.policy.state_dict().items(),
+                            resumed.algo.policy.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b, msg=name)
 
 
 @pytest.mark.parametrize("bad, message", [
