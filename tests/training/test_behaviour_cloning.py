@@ -204,8 +204,8 @@ def test_a_resumed_regularized_run_ends_where_an_uninterrupted_one_does(monkeypa
     ({"clone_from": "greedy", "clone_regularization": 0},
      "train.clone_regularization must be positive or null, got 0"),
     ({"clone_regularization": 2.5},
-     "train.clone_regularization=2.5 keeps the actors near the cloned reference's decisions, "
-     "and train.clone_from is null"),
+     ("train.clone_regularization=2.5 keeps the actors near the cloned reference's decisions, "
+      "and train.clone_from is null")),
 ])
 def test_a_bad_regularization_is_refused_by_name(bad, message):
     with pytest.raises(ValueError, match=message.replace(".", r"\.")):
