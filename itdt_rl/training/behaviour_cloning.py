@@ -28,9 +28,10 @@ from torch import nn
 from itdt_rl.baselines.policies import make_baseline
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import actor_network
-from itdt_rl.objectives.behaviour import behaviour_losses, uav_action_error
+from itdt_rl.objectives.behaviour import BehaviourRegularizer, behaviour_losses, uav_action_error
 
-__all__ = ["CLONE_REFERENCES", "clone_actors", "reference_rollouts", "uav_action_error"]
+__all__ = ["CLONE_REFERENCES", "behaviour_regularizer", "clone_actors", "reference_rollouts",
+           "run_reference_frames", "uav_action_error"]
 
 logger = logging.getLogger(__name__)
 
@@ -58,6 +59,44 @@ def reference_rollouts(reference: str, env_config: ITDTConfig, frames: int, *,
     while sum(e.numel() for e in episodes) < frames:
         episodes.append(env.rollout(env_config.episode_length, policy).reshape(-1))
     return torch.cat(episodes)
+
+
+def run_reference_frames(run) -> TensorDictBase:
+    """A run's cloned reference frames: ``train.clone_from`` rolled out for
+    ``train.clone_frames`` in ``train.clone_envs`` (else ``train.num_envs``) environments
+    of the run's scenario, seeded by the run's seed (so the same frames on resume).
+
+    Examples:
+        >>> from itdt_rl.training.config import RunConfig
+        >>> run = RunConfig.from_mapping({"env": {"num_uavs": 2, "num_sensors": 3,
+        ...     "episode_length": 4}, "train": {"clone_from": "greedy", "clone_frames": 10,
+        ...     "clone_envs": 2}})
+        >>> run_reference_frames(run).numel()  # whole episodes of 2 x 4 frames: 16 >= 10
+        16
+    """
+    t = run.train
+    return reference_rollouts(t.clone_from, run.env, t.clone_frames,
+                              num_envs=t.clone_envs or t.num_envs, seed=run.seed)
+
+
+def behaviour_regularizer(run, frames: TensorDictBase,
+                          device: torch.device | str = "cpu") -> BehaviourRegularizer | None:
+    """TD3+BC's term toward ``frames`` for a run with ``train.clone_regularization``
+    (batches of ``replay.batch_size``, seeded by the run's seed); ``None`` without it.
+
+    Examples:
+        >>> from itdt_rl.training.config import RunConfig
+        >>> run = RunConfig.from_mapping({"env": {"num_uavs": 2, "num_sensors": 3,
+        ...     "episode_length": 4}, "train": {"clone_from": "greedy", "clone_frames": 8,
+        ...     "clone_envs": 2, "clone_regularization": 2.5}})
+        >>> behaviour_regularizer(run, run_reference_frames(run)).alpha
+        2.5
+    """
+    alpha = run.train.clone_regularization
+    if alpha is None:
+        return None
+    return BehaviourRegularizer(frames.to(device), alpha=alpha,
+                                batch_size=run.replay.batch_size, seed=run.seed)
 
 
 def clone_actors(policy: nn.Module, data: TensorDictBase, *, steps: int = 500,

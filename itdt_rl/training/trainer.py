@@ -12,17 +12,19 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
 from itdt_rl.assembly import build_algorithm
 from itdt_rl.envs import ITDTEnv
 from itdt_rl.metrics import evaluate_policy, rollout_metrics
-from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
 from itdt_rl.training import checkpoint as ckpt
-from itdt_rl.training.behaviour_cloning import clone_actors, reference_rollouts
+from itdt_rl.training.behaviour_cloning import (
+    behaviour_regularizer,
+    clone_actors,
+    run_reference_frames,
+)
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
@@ -126,7 +128,8 @@ class Trainer:
         self.cloned: dict[str, float] | None = None  # train.clone_from's fit
         if resume:
             if t.clone_regularization is not None:  # its frames are not checkpointed: rolled
-                self._regularize_toward(self._reference_frames(t))  # out again, same seeds
+                self.algo.updater.behaviour = behaviour_regularizer(  # out again, same seeds
+                    self.run, run_reference_frames(self.run), self.device)
             self._resume()  # (and restores its draws' RNG with the updater, after them)
         else:
             if t.init_from is not None:
@@ -140,32 +143,18 @@ class Trainer:
         """Fits the actors to ``train.clone_from``'s decisions, its frames into the
         replay; the fit's losses, frames and seconds (counted in the time budget)."""
         start = time.perf_counter()
-        data = self._reference_frames(t)
+        data = run_reference_frames(self.run)
         losses = clone_actors(self.algo.policy, data, steps=t.clone_steps,
                               batch_size=self.run.replay.batch_size, seed=self.run.seed)
         sync_target_actors(self.algo)
         self.replay.extend(data.to(self.device))
-        self._regularize_toward(data)
+        self.algo.updater.behaviour = behaviour_regularizer(self.run, data, self.device)
         seconds = time.perf_counter() - start
         self.elapsed += seconds
         logger.info("cloned %s: %d frames, %d steps, %.0f s, final losses %s", t.clone_from,
                     data.numel(), t.clone_steps, seconds, losses)
         return {"reference_frames": float(data.numel()), "seconds": seconds,
                 **{f"loss_{group}": v for group, v in losses.items()}}
-
-    def _reference_frames(self, t) -> TensorDictBase:
-        """The cloned reference's frames (seeded by the run's seed: the same on resume)."""
-        return reference_rollouts(t.clone_from, self.run.env, t.clone_frames,
-                                  num_envs=t.clone_envs or t.num_envs, seed=self.run.seed)
-
-    def _regularize_toward(self, data: TensorDictBase) -> None:
-        """With ``train.clone_regularization``, every later actor update is kept near the
-        decisions in ``data`` (the cloned reference's frames)."""
-        alpha = self.run.train.clone_regularization
-        if alpha is not None:
-            self.algo.updater.behaviour = BehaviourRegularizer(
-                data.to(self.device), alpha=alpha, batch_size=self.run.replay.batch_size,
-                seed=self.run.seed)
 
     # ------------------------------------------------------------------ checkpoints
     def _resume(self) -> None:
