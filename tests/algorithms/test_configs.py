@@ -215,6 +215,19 @@ def test_paper_literal_preset_restores_the_flat_learner(algo):
     assert run.algo.name == algo
 
 
+def test_clone_optimum_bc_preset_is_the_levers_fast_learner():
+    """The preset sets exactly the five values the levers row ran with, nothing else."""
+    plain = RunConfig.from_mapping(OmegaConf.to_container(composed(), resolve=True))
+    cfg = composed("+preset=clone_optimum_bc")
+    run = RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))
+    t = run.train
+    assert (t.clone_from, t.clone_frames, t.clone_envs, t.clone_regularization) == (
+        "optimum", 800, 16, 2.5)
+    assert run.algo.updater.critic_warmup_updates == 1000
+    assert run.model == plain.model and run.env == plain.env and run.replay == plain.replay
+    assert run.algo.name == "su_hatd3" and run.algo.updater.actor_lr == 1e-4
+
+
 @pytest.mark.parametrize("algo", ["su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac"])
 def test_every_algorithm_gives_the_sensors_their_own_faster_rate(algo):
     run = RunConfig.from_mapping(OmegaConf.to_container(composed(f"algo={algo}"), resolve=True))
