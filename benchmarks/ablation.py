@@ -124,11 +124,6 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "clone_optimum_bc": (("the optimum's clone, critics first, then TD3+BC's actor loss "
                           "(alpha 2.5) on its frames (beyond the paper)"),
                          CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]),
-    "clone_optimum_slow_actors": (("the optimum's clone, critics first, then the actors at a "
-                                   "tenth of their rates (beyond the paper)"),
-                                  CLONE_OPTIMUM + CRITIC_FIRST + [
-                                      "algo.updater.actor_lr=0.00001",
-                                      "algo.updater.sensor_actor_lr=0.00003"]),
     "together": ("batch 128, 32 updates an iteration, policy delay 4 and the greedy clone",
                  SMALL_BATCH + HALF_UPDATES + FEWER_ACTOR_ROUNDS + CLONE),
 }
@@ -176,6 +171,9 @@ def references(out: Path, episodes: int) -> dict[str, float]:
     cache = out / "references.json"
     if cache.exists():
         return json.loads(cache.read_text())
+    print(f"scoring random, greedy and the optimum on the {episodes} scoring episodes into "
+          f"{out} (minutes: the optimum solves a MILP per slot); cached in {cache}",
+          file=sys.stderr)
     refs = reference_utilities(out, episodes, [])
     cache.write_text(json.dumps(refs, indent=2))
     return refs
