@@ -124,8 +124,11 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
     "clone_optimum_bc": (("the optimum's clone, critics first, then TD3+BC's actor loss "
                           "(alpha 2.5) on its frames (beyond the paper)"),
                          CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]),
-    "together": ("batch 128, 32 updates an iteration, policy delay 4 and the greedy clone",
-                 SMALL_BATCH + HALF_UPDATES + FEWER_ACTOR_ROUNDS + CLONE),
+    "together": (("the optimum's clone with TD3+BC, batch 128 and the compiled forwards: the "
+                  "levers that buy updates a minute without lowering the validation curve "
+                  "per update (beyond the paper)"),
+                 CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]
+                 + SMALL_BATCH + ["train.compile=true"]),
 }
 
 #: --set: its variants and its default budget in minutes.
