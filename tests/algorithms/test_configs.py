@@ -217,15 +217,22 @@ def test_paper_literal_preset_restores_the_flat_learner(algo):
 
 def test_clone_optimum_bc_preset_is_the_levers_fast_learner():
     """The preset sets exactly the five values the levers row ran with, nothing else."""
-    plain = RunConfig.from_mapping(OmegaConf.to_container(composed(), resolve=True))
-    cfg = composed("+preset=clone_optimum_bc")
-    run = RunConfig.from_mapping(OmegaConf.to_container(cfg, resolve=True))
-    t = run.train
-    assert (t.clone_from, t.clone_frames, t.clone_envs, t.clone_regularization) == (
-        "optimum", 800, 16, 2.5)
-    assert run.algo.updater.critic_warmup_updates == 1000
-    assert run.model == plain.model and run.env == plain.env and run.replay == plain.replay
-    assert run.algo.name == "su_hatd3" and run.algo.updater.actor_lr == 1e-4
+    plain = OmegaConf.to_container(composed(), resolve=True)
+    preset = OmegaConf.to_container(composed("+preset=clone_optimum_bc"), resolve=True)
+
+    def leaves(tree, prefix=""):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                yield from leaves(value, f"{prefix}{key}.")
+            else:
+                yield f"{prefix}{key}", value
+
+    plain, preset = dict(leaves(plain)), dict(leaves(preset))
+    changed = {key: value for key, value in preset.items() if plain.get(key) != value}
+    assert changed == {"train.clone_from": "optimum", "train.clone_frames": 800,
+                       "train.clone_envs": 16, "train.clone_regularization": 2.5,
+                       "algo.updater.critic_warmup_updates": 1000}
+    assert set(preset) == set(plain)
 
 
 @pytest.mark.parametrize("algo", ["su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac"])
