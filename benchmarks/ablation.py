@@ -97,6 +97,8 @@ CLONE = ["train.clone_from=greedy"]
 #: about 3 minutes of solver and fit on one core at N=5, R=40, inside the budget).
 CLONE_OPTIMUM = ["train.clone_from=optimum", "train.clone_frames=800", "train.clone_envs=16"]
 CRITIC_FIRST = ["algo.updater.critic_warmup_updates=1000"]
+#: ``+preset=clone_optimum_bc``'s keys: the optimum's clone, critics first, then TD3+BC.
+CLONE_OPTIMUM_BC = CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]
 
 #: The levers on the time to a good policy, on the defaults (same layout as ABLATION).
 LEVERS: dict[str, tuple[str, list[str]]] = {
@@ -123,12 +125,11 @@ LEVERS: dict[str, tuple[str, list[str]]] = {
                                    CLONE_OPTIMUM + CRITIC_FIRST),
     "clone_optimum_bc": (("the optimum's clone, critics first, then TD3+BC's actor loss "
                           "(alpha 2.5) on its frames (beyond the paper)"),
-                         CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]),
+                         CLONE_OPTIMUM_BC),
     "together": (("the optimum's clone with TD3+BC, batch 128 and the compiled forwards: the "
                   "levers that buy updates a minute without lowering the validation curve "
                   "per update (beyond the paper)"),
-                 CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]
-                 + SMALL_BATCH + ["train.compile=true"]),
+                 CLONE_OPTIMUM_BC + SMALL_BATCH + ["train.compile=true"]),
 }
 
 #: --set: its variants and its default budget in minutes.

@@ -104,7 +104,8 @@ class BehaviourRegularizer:
     def __init__(self, frames: TensorDictBase, *, alpha: float, batch_size: int,
                  seed: int = 0) -> None:
         if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not alpha > 0:
-            raise ValueError(f"train.clone_regularization must be positive, got {alpha!r}")
+            raise ValueError(f"BehaviourRegularizer: alpha (train.clone_regularization) must "
+                             f"be positive, got {alpha!r}")
         if frames.numel() == 0:
             raise ValueError("BehaviourRegularizer needs at least one reference frame")
         self.frames, self.alpha, self.batch_size = frames.reshape(-1), float(alpha), batch_size

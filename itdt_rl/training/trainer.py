@@ -143,11 +143,11 @@ class Trainer:
         """Fits the actors to ``train.clone_from``'s decisions, its frames into the
         replay; the fit's losses, frames and seconds (counted in the time budget)."""
         start = time.perf_counter()
-        data = run_reference_frames(self.run)
+        data = run_reference_frames(self.run).to(self.device)  # where the actors are
         losses = clone_actors(self.algo.policy, data, steps=t.clone_steps,
                               batch_size=self.run.replay.batch_size, seed=self.run.seed)
         sync_target_actors(self.algo)
-        self.replay.extend(data.to(self.device))
+        self.replay.extend(data)
         self.algo.updater.behaviour = behaviour_regularizer(self.run, data, self.device)
         seconds = time.perf_counter() - start
         self.elapsed += seconds
