@@ -749,9 +749,10 @@ FROM_FIG4A = (ZERO_SHOT, WARM_START)
 SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40",
                   WARM_START: "warm-started from N=5, R=40"}
 #: What a figure costs: runs of 800k frames (55-90 core-minutes each on the 2-core
-#: machine, two at once), or warm starts of 96k frames from Fig. 4a's policies (about
-#: 10-20 each, estimated from the iteration costs).
-WARM_COST = "warm-started runs of 96k frames, ~10-20 core-minutes each"
+#: machine, two at once), or warm starts of 96k frames from Fig. 4a's policies (4.3-4.6
+#: minutes of training at N=3 and 6.0-6.3 at N=7, measured two at once; more at the
+#: larger points).
+WARM_COST = "warm-started runs of 96k frames, ~5-10 core-minutes each"
 COST = {
     "fig4a": "20 runs of 800k frames, 55-90 core-minutes each",
     "fig4b": "3 rates x 3 seeds = 9 runs of 800k frames, 55-90 core-minutes each",

@@ -13,7 +13,7 @@
 # A record that exists is skipped, so an interrupted call loses only the runs in flight and
 # the next call runs what is missing. An 800k-frame run is about 30 core-minutes on the
 # release machine and 55-90 on the 2-core machine that made the page (two runs at once); a
-# 96k-frame warm start about 10-20 (estimated from the iteration costs): the page
+# 96k-frame warm start 4-7 at N=3 and N=7 (measured, two at once), more at larger points: the page
 # states each figure's cost. Run from anywhere; the paths are the repository's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
