@@ -97,8 +97,9 @@ CLONE = ["train.clone_from=greedy"]
 #: about 3 minutes of solver and fit on one core at N=5, R=40, inside the budget).
 CLONE_OPTIMUM = ["train.clone_from=optimum", "train.clone_frames=800", "train.clone_envs=16"]
 CRITIC_FIRST = ["algo.updater.critic_warmup_updates=1000"]
-#: ``+preset=clone_optimum_bc``'s keys: the optimum's clone, critics first, then TD3+BC.
-CLONE_OPTIMUM_BC = CLONE_OPTIMUM + CRITIC_FIRST + ["train.clone_regularization=2.5"]
+#: The optimum's clone, critics first, then TD3+BC: the library's preset, named, so the
+#: benchmark's rows and ``conf/preset/clone_optimum_bc.yaml`` are one learner.
+CLONE_OPTIMUM_BC = ["+preset=clone_optimum_bc"]
 
 #: The levers on the time to a good policy, on the defaults (same layout as ABLATION).
 LEVERS: dict[str, tuple[str, list[str]]] = {

@@ -17,6 +17,7 @@ from omegaconf import OmegaConf
 from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
+from itdt_rl.plotting.aggregate import flatten
 from itdt_rl.objectives import MultiGroupDDPGLoss, MultiGroupTD3Loss
 from itdt_rl.replay import ReplayConfig
 from itdt_rl.train import train
@@ -217,17 +218,8 @@ def test_paper_literal_preset_restores_the_flat_learner(algo):
 
 def test_clone_optimum_bc_preset_is_the_levers_fast_learner():
     """The preset sets exactly the five values the levers row ran with, nothing else."""
-    plain = OmegaConf.to_container(composed(), resolve=True)
-    preset = OmegaConf.to_container(composed("+preset=clone_optimum_bc"), resolve=True)
-
-    def leaves(tree, prefix=""):
-        for key, value in tree.items():
-            if isinstance(value, dict):
-                yield from leaves(value, f"{prefix}{key}.")
-            else:
-                yield f"{prefix}{key}", value
-
-    plain, preset = dict(leaves(plain)), dict(leaves(preset))
+    plain = flatten(OmegaConf.to_container(composed(), resolve=True))
+    preset = flatten(OmegaConf.to_container(composed("+preset=clone_optimum_bc"), resolve=True))
     changed = {key: value for key, value in preset.items() if plain.get(key) != value}
     assert changed == {"train.clone_from": "optimum", "train.clone_frames": 800,
                        "train.clone_envs": 16, "train.clone_regularization": 2.5,
