@@ -4,7 +4,7 @@ Each record of ``scripts/results_runs.py`` becomes an :class:`itdt_rl.plotting.a
 (a training run: its evaluation curve as ``eval_utility`` against ``frames``, its scored
 fidelity and delay as the final ``eval_fidelity`` / ``eval_delay``; a reference: its
 scoring summary), and :func:`itdt_rl.plotting.figures.draw` draws them: Fig. 4a's
-utility curves, Fig. 5's bars, Fig. 6a-c's utility against the swept parameter (one
+utility curves, Fig. 5's bars, Fig. 4b's curves per learning rate, Fig. 6a-c's utility against the swept parameter (one
 figure per reading of eq. 12), into ``docs/results/<figure>/<figure>[_per_task].png``
 with the plotted numbers beside them as CSV.
 
@@ -29,6 +29,22 @@ from results_runs import env_mapping  # noqa: E402
 
 #: Fig. 4a on the page's metric, utility per slot.
 CURVES = FigureSpec("curves", "Fig. 4a: utility per slot (16 scoring episodes)", ("utility",))
+#: Fig. 4b: one curve per rate; its learner evaluates on the validation episodes.
+RATE_CURVES = FigureSpec("curves", "Fig. 4b: utility per slot by learning rate "
+                         "(16 validation episodes)", ("utility",))
+
+
+def rates_of(record: dict) -> dict:
+    """The ``algo.updater.*`` overrides of a record as a flat config (values read as YAML).
+
+    Examples:
+        >>> rates_of({"overrides": ["algo.updater.actor_lr=0.005", "env.num_uavs=3"]})
+        {'algo.updater.actor_lr': 0.005}
+    """
+    import yaml
+    return {key: yaml.safe_load(value) for key, _, value in
+            (o.partition("=") for o in record.get("overrides", []))
+            if key.startswith("algo.updater.")}
 
 
 def env_of(record: dict) -> dict:
@@ -56,7 +72,8 @@ def to_run(record: dict) -> Run:
     """
     config = env_of(record)
     if "policy" in record:  # a reference
-        return Run(Path(record["name"]), {"policy": record["policy"], **config}, "reference",
+        return Run(Path(record.get("name", record["policy"])), {"policy": record["policy"], **config},
+                   "reference",
                    summary={**record["score"], "episodes": record.get("episodes")})
     steps = [p["iteration"] for p in record["curve"]]
     last = steps[-1:] or [0]
@@ -65,7 +82,7 @@ def to_run(record: dict) -> Run:
     for metric in ("fidelity", "delay"):
         scalars[f"eval_{metric}"] = (last, [record["score"][f"{metric}_mean"]])
     return Run(Path(record["name"]), {"algo.name": record["algo"], "seed": record["seed"],
-                                      **config}, "train", scalars=scalars)
+                                      **config, **rates_of(record)}, "train", scalars=scalars)
 
 
 def draw_all(results: Path) -> list[Path]:
@@ -77,6 +94,11 @@ def draw_all(results: Path) -> list[Path]:
         runs = [to_run(r) for r in fig4a + refs4a]
         written.append(draw("fig4a", runs, results / "fig4a", CURVES)[0])
         written.append(draw("fig5", runs, results / "fig4a")[0])
+    fig4b = load_records(results / "fig4b" / "runs")
+    if fig4b:
+        refs = load_records(results / "fig4a" / "references_validation")
+        written.append(draw("fig4b", [to_run(r) for r in fig4b + refs], results / "fig4b",
+                            RATE_CURVES)[0])
     for name in ("fig6a", "fig6b", "fig6c"):
         runs = load_records(results / name / "runs")
         refs = load_records(results / name / "references")

@@ -768,6 +768,7 @@ PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R"
 #: The page's image blocks and the files they show, under docs/results/.
 FIGURE_FILES = {
     "fig4a_figure": ["fig4a/fig4a.png"], "fig5_figure": ["fig4a/fig5.png"],
+    "fig4b_figure": ["fig4b/fig4b.png"],
     **{f"{n}_figure": [f"{n}/{n}_makespan.png", f"{n}/{n}_per_task.png"]
        for n in ("fig6a", "fig6b", "fig6c")},
     "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
@@ -927,6 +928,47 @@ def fig4b_summary(g: dict, runs: list[dict]) -> list[str]:
     ours = ", ".join(f"{rate}: {fmt_ci(c['utility'])}" for rate, c in sorted(by_rate.items()))
     n = "/".join(str(c["utility"]["n"]) for _, c in sorted(by_rate.items()))
     return summary_row(claim, paper, ours, runs, n, "; ".join(verdicts))
+
+
+#: The structured defaults' three rates (UAV actors, sensor actors, critics): Fig. 4b's context row.
+DEFAULT_RATES = ("1e-4", "3e-4", "1e-3")
+
+
+def fig4b_table(records: list[dict], defaults: list[dict], refs: dict[str, dict]) -> str:
+    """Fig. 4b's table: one row per swept rate (set on all three optimizers), then the
+    defaults' own three rates (Fig. 4a's SU-HATD3 runs) for context; utility with its 95%
+    CI over seeds, score, fidelity and delay, and 0.005's Welch p against each row.
+
+    Examples:
+        >>> rec = lambda lr, u: {"overrides": [f"algo.updater.actor_lr={lr}"], "commit": "abc1234",
+        ...     "score": {"utility_mean": u, "fidelity_mean": 50.0, "delay_mean": 9.0}}
+        >>> refs = {p: {"score": {"utility_mean": v}} for p, v in
+        ...         (("random", -900.0), ("greedy", 400.0), ("optimum", 1000.0))}
+        >>> table_ = fig4b_table([rec("0.005", 600.0), rec("0.005", 700.0), rec("0.05", -700.0),
+        ...                       rec("0.05", -800.0)], [], refs)
+        >>> table_.splitlines()[2].split(" | ")[:3]
+        ['| 0.05 / 0.05 / 0.05', 'structured defaults @ abc1234', '-750 +- 635']
+    """
+    rnd, opt = ref_value(refs, "random"), ref_value(refs, "optimum")
+    by_rate: dict[str, list[dict]] = {}
+    for r in records:
+        by_rate.setdefault(rate_of(setting(r)), []).append(r)
+    rows_of = sorted(by_rate.items(), key=lambda kv: -float(kv[0]))
+    if defaults:
+        rows_of.append((" / ".join(DEFAULT_RATES) + " (the defaults: Fig. 4a's SU-HATD3)", defaults))
+    best = metric_values(by_rate.get("0.005", []), "utility")
+    rows = []
+    for rate, runs in rows_of:
+        util = summary_stats(metric_values(runs, "utility"))
+        p = welch(best, metric_values(runs, "utility")) if rate != "0.005" and best else None
+        rows.append([rate if "defaults" in rate else " / ".join([rate] * 3), learner(runs),
+                     fmt_ci(util), util["n"],
+                     f"{optimality(util['mean'], rnd, opt):.2f}" if rnd is not None and opt else "",
+                     fmt(mean(metric_values(runs, "fidelity")), 1, sign=False),
+                     fmt(mean(metric_values(runs, "delay")), 2, sign=False), fmt_p(p)])
+    return table(["rates: UAV actors / sensor actors / critics", "learner",
+                  "utility per slot (95% CI)", "seeds", "score", "fidelity", "delay",
+                  "0.005 against it: Welch p"], rows)
 
 
 def trend_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
@@ -1147,7 +1189,9 @@ def build(results: Path) -> dict[str, str]:
             summary.append(not_run(f"Fig. {name[3:]}: {PAPER_TRENDS[name]}", "rises", name))
         if not runs and (name == "fig4b" or not refs):
             continue
-        blocks[name] = grid_table(g, trend=name not in ("fig4b", "fig4c"))
+        blocks[name] = (fig4b_table(runs, [r for r in fig4a_runs if r["algo"] == "su_hatd3"
+                                           and not r.get("overrides")], refs0)
+                        if name == "fig4b" else grid_table(g, trend=name != "fig4c"))
         rows = [[e["point"], r["algo"], " ".join(r["setting"]), r["reading"],
                  r["utility"]["mean"], r["utility"]["ci95"], r["utility"]["n"], r["score"]]
                 for e in g["points"] for r in e["runs"]]

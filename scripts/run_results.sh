@@ -23,6 +23,11 @@ JOBS=${JOBS:-2}
 SEEDS=${SEEDS:-0 1 2}                   # the seeds of every figure but the headline's 5
 AT=${AT:-}                              # the learner's commit (results_runs.py --at); empty: this tree
 RUNS=("$PYTHON" scripts/results_runs.py ${AT:+--at "$AT"})
+# Fig. 4b's learner: the structured defaults at the commit of its records (the same networks
+# and rates as 23fa7f8's, delivering the best policy on the validation episodes);
+# AT_4B= : this tree.
+AT_4B=${AT_4B-2666254}
+RUNS_4B=("$PYTHON" scripts/results_runs.py ${AT_4B:+--at "$AT_4B"})
 # The scale figures' learner (it has train.init_from) and how their runs start.
 AT_SCALES=${AT_SCALES-fd006ed}         # the scale campaign's learner; AT_SCALES= : this tree
 SCALES_FROM=${SCALES_FROM:-fig4a}       # fig4a: warm-started from Fig. 4a's policies; scratch
@@ -110,7 +115,7 @@ fig4a_sac() {  # Fig. 4a's soft actor-critic pair, 3 seeds each (6 runs of 800k)
 fig5() { :; }  # Fig. 5 is drawn from Fig. 4a's records
 fig4b() {      # Fig. 4b: the paper's one learning rate for every network (9 runs of 800k)
   for lr in 0.05 0.005 0.0005; do
-    "${RUNS[@]}" fig4b --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag "_lr$lr" -- \
+    "${RUNS_4B[@]}" fig4b --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag "_lr$lr" -- \
       "algo.updater.actor_lr=$lr" "algo.updater.sensor_actor_lr=$lr" "algo.updater.critic_lr=$lr"
   done
 }

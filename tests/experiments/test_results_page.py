@@ -384,3 +384,63 @@ def test_run_results_warm_starts_every_scale_point_from_fig4a_unless_told_otherw
     done, _ = _results_script(tmp_path / "bad", "fig6a", SCALES_FROM="fig4b")
     assert done.returncode == 2
     assert "SCALES_FROM must be fig4a or scratch, got 'fig4b'" in done.stderr
+
+
+def test_run_results_fig4b_sets_one_rate_on_every_optimizer_with_its_own_learner(tmp_path):
+    done, calls = _results_script(tmp_path, "fig4b", AT="23fa7f8", AT_4B="abc1234")
+    assert done.returncode == 0, done.stderr
+    assert len(calls) == 3  # 0.05, 0.005, 0.0005
+    for call, lr in zip(calls, ("0.05", "0.005", "0.0005")):
+        assert call == (f"scripts/results_runs.py --at abc1234 fig4b --algos su_hatd3 --seeds 0 1 "
+                        f"--jobs 2 --tag _lr{lr} -- algo.updater.actor_lr={lr} "
+                        f"algo.updater.sensor_actor_lr={lr} algo.updater.critic_lr={lr}")
+    _, calls = _results_script(tmp_path / "tree", "fig4b", AT_4B="")
+    assert calls and all("--at" not in c for c in calls)  # AT_4B= : the working tree
+
+
+def test_fig4b_table_and_verdict_by_hand(tmp_path):
+    """Three rates, two seeds each, on all three optimizers; the defaults' Fig. 4a row."""
+    def rate_run(lr, seed, utility):
+        r = record("su_hatd3", seed, utility, fidelity=50.0 + seed, delay=8.0 + seed,
+                   overrides=[f"algo.updater.actor_lr={lr}", f"algo.updater.sensor_actor_lr={lr}",
+                              f"algo.updater.critic_lr={lr}"])
+        return {**r, "figure": "fig4b", "name": f"su_hatd3_seed{seed}_lr{lr}"}
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    write(results / "fig4a" / "runs", [record("su_hatd3", s, 600.0 + 100 * s) for s in range(2)])
+    write(results / "fig4b" / "runs", [rate_run(lr, s, u + 100 * s) for lr, u in
+                                       (("0.05", -700.0), ("0.005", 500.0), ("0.0005", 0.0))
+                                       for s in range(2)])
+    blocks = page.build(results)
+    rows = [r.split(" | ") for r in blocks["fig4b"].splitlines()[2:]]
+    assert [r[0] for r in rows] == ["| 0.05 / 0.05 / 0.05", "| 0.005 / 0.005 / 0.005",
+                                    "| 0.0005 / 0.0005 / 0.0005",
+                                    "| 1e-4 / 3e-4 / 1e-3 (the defaults: Fig. 4a's SU-HATD3)"]
+    # 0.005: 500, 600: mean 550, sample std 70.71, t_{0.975,1} = 12.706: +- 635
+    assert rows[1][2] == "+550 +- 635" and rows[1][3] == "2"
+    assert rows[1][4] == f"{(550 + 800) / (1200 + 800):.2f}"  # score 0.68
+    assert rows[1][5] == "50.5" and rows[1][6] == "8.50"  # fidelity, delay means
+    # equal spreads, 550 against 50: t = 500 / sqrt(5000/2 + 5000/2) = 7.07, df = 2
+    assert float(rows[2][7].rstrip(" |")) == pytest.approx(2 * stats.t.sf(500 / math.sqrt(5000), 2),
+                                                           abs=5e-4)
+    assert rows[3][2] == "+650 +- 635"  # Fig. 4a's defaults, for context
+    summary = [r for r in blocks["summary"].splitlines() if r.startswith("| Fig. 4b")][0]
+    # 0.005 beats 0.0005 at p = 0.019 and 0.05 at p = 0.0024 (same spreads, 1,250 apart)
+    assert summary.endswith("| vs 0.0005: reproduced; vs 0.05: reproduced |"), summary
+
+
+def test_fig4b_figure_draws_one_curve_per_rate_beside_the_validation_references(tmp_path):
+    figures = load("results_figures")
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references_validation", REFS.values())
+    runs = []
+    for lr, shift in (("0.05", -1000.0), ("0.005", 0.0)):
+        r = record("su_hatd3", 0, 0.0, curve=[(f, s, u + shift) for f, s, u in CURVE],
+                   overrides=[f"algo.updater.actor_lr={lr}", f"algo.updater.critic_lr={lr}"])
+        runs.append({**r, "name": f"su_hatd3_seed0_lr{lr}"})
+    write(results / "fig4b" / "runs", runs)
+    assert [p.name for p in figures.draw_all(results)] == ["fig4b.png"]
+    rows = (results / "fig4b" / "fig4b.csv").read_text().splitlines()
+    # the 0.05 run's curve is the shared curve 1,000 lower: -1,500 at 160k frames
+    assert any(",160000.0,-1500.0," in r and "0.05" in r for r in rows), rows[:4]
+    assert any(",160000.0,-500.0," in r and "0.005" in r for r in rows), rows[:4]
