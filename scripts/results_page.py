@@ -748,14 +748,14 @@ FROM_FIG4A = (ZERO_SHOT, WARM_START)
 #: How a setting reads in a column's label.
 SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40",
                   WARM_START: "warm-started from N=5, R=40"}
-#: What a figure costs: runs of 800k frames (55-90 core-minutes each on the 2-core
-#: machine, two at once), or warm starts of 96k frames from Fig. 4a's policies (4.3-4.6
-#: minutes of training at N=3 and 6.0-6.3 at N=7, measured two at once; more at the
-#: larger points).
-WARM_COST = "warm-started runs of 96k frames, ~5-10 core-minutes each"
+#: What a figure costs, by the records' wall clock (two runs at once, one core each):
+#: runs of 800k frames (55-90 minutes on session 14's 2-core machine, 13-15 on session
+#: 15's), or warm starts of 96k frames from Fig. 4a's policies (4.3-7.9 minutes of
+#: training on session 14's machine, 2.0-2.3 at N=10 on session 15's).
+WARM_COST = "warm-started runs of 96k frames, 2-8 core-minutes each"
 COST = {
-    "fig4a": "20 runs of 800k frames, 55-90 core-minutes each",
-    "fig4b": "3 rates x 3 seeds = 9 runs of 800k frames, 55-90 core-minutes each",
+    "fig4a": "20 runs of 800k frames, 13-90 core-minutes each",
+    "fig4b": "3 rates x 3 seeds = 9 runs of 800k frames, 13-90 core-minutes each",
     "fig4c": f"4 points x (2 algorithms x 3 seeds + 3 per_task) = 36 {WARM_COST}, after "
              "Fig. 4a's 3 per_task runs",
     "fig6a": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",

@@ -11,10 +11,11 @@
 # episodes; each (figure, algorithm, seed, point) writes one record under
 # docs/results/<figure>/runs/ and each reference one under docs/results/<figure>/references/.
 # A record that exists is skipped, so an interrupted call loses only the runs in flight and
-# the next call runs what is missing. An 800k-frame run is about 30 core-minutes on the
-# release machine and 55-90 on the 2-core machine that made the page (two runs at once); a
-# 96k-frame warm start 4-7 at N=3 and N=7 (measured, two at once), more at larger points: the page
-# states each figure's cost. Run from anywhere; the paths are the repository's.
+# the next call runs what is missing. An 800k-frame run of SU-HATD3 took 55-90 minutes on
+# the 2-core machine of most of the page's records and 13-15 on a faster one (two runs at
+# once; the soft actor-critic pair about twice that); a 96k-frame warm start 2-8: each
+# record holds its own wall clock, and the page states each figure's cost. Run from
+# anywhere; the paths are the repository's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
