@@ -953,16 +953,17 @@ def fig4b_table(records: list[dict], defaults: list[dict], refs: dict[str, dict]
     by_rate: dict[str, list[dict]] = {}
     for r in records:
         by_rate.setdefault(rate_of(setting(r)), []).append(r)
-    rows_of = sorted(by_rate.items(), key=lambda kv: -float(kv[0]))
+    rows_of = [(" / ".join([rate] * 3), rate, by_rate[rate])
+               for rate in sorted(by_rate, key=lambda rate: -float(rate))]
     if defaults:
-        rows_of.append((" / ".join(DEFAULT_RATES) + " (the defaults: Fig. 4a's SU-HATD3)", defaults))
+        rows_of.append((" / ".join(DEFAULT_RATES) + " (the defaults: Fig. 4a's SU-HATD3)",
+                        None, defaults))
     best = metric_values(by_rate.get("0.005", []), "utility")
     rows = []
-    for rate, runs in rows_of:
+    for label, rate, runs in rows_of:
         util = summary_stats(metric_values(runs, "utility"))
         p = welch(best, metric_values(runs, "utility")) if rate != "0.005" and best else None
-        rows.append([rate if "defaults" in rate else " / ".join([rate] * 3), learner(runs),
-                     fmt_ci(util), util["n"],
+        rows.append([label, learner(runs), fmt_ci(util), util["n"],
                      f"{optimality(util['mean'], rnd, opt):.2f}" if rnd is not None and opt else "",
                      fmt(mean(metric_values(runs, "fidelity")), 1, sign=False),
                      fmt(mean(metric_values(runs, "delay")), 2, sign=False), fmt_p(p)])
