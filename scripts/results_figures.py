@@ -4,9 +4,10 @@ Each record of ``scripts/results_runs.py`` becomes an :class:`itdt_rl.plotting.a
 (a training run: its evaluation curve as ``eval_utility`` against ``frames``, its scored
 fidelity and delay as the final ``eval_fidelity`` / ``eval_delay``; a reference: its
 scoring summary), and :func:`itdt_rl.plotting.figures.draw` draws them: Fig. 4a's
-utility curves, Fig. 5's bars, Fig. 4b's curves per learning rate, Fig. 6a-c's utility against the swept parameter (one
-figure per reading of eq. 12), into ``docs/results/<figure>/<figure>[_per_task].png``
-with the plotted numbers beside them as CSV.
+utility curves, Fig. 5's bars, Fig. 4b's curves per learning rate, Fig. 6a-c's utility
+against the swept parameter (one figure per reading of eq. 12), into
+``docs/results/<figure>/<figure>[_per_task].png`` with the plotted numbers beside them
+as CSV.
 
 Usage::
 
@@ -72,8 +73,8 @@ def to_run(record: dict) -> Run:
     """
     config = env_of(record)
     if "policy" in record:  # a reference
-        return Run(Path(record.get("name", record["policy"])), {"policy": record["policy"], **config},
-                   "reference",
+        return Run(Path(record.get("name", record["policy"])),
+                   {"policy": record["policy"], **config}, "reference",
                    summary={**record["score"], "episodes": record.get("episodes")})
     steps = [p["iteration"] for p in record["curve"]]
     last = steps[-1:] or [0]
