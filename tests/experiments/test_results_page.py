@@ -423,9 +423,12 @@ def test_fig4b_table_and_verdict_by_hand(tmp_path):
     # equal spreads, 550 against 50: t = 500 / sqrt(5000/2 + 5000/2) = 7.07, df = 2
     assert float(rows[2][7].rstrip(" |")) == pytest.approx(2 * stats.t.sf(500 / math.sqrt(5000), 2),
                                                            abs=5e-4)
+    # 550 against -650, the same spreads: t = 1200 / sqrt(5000) = 16.97, df = 2: p = 0.0035
+    assert float(rows[0][7].rstrip(" |")) == pytest.approx(
+        2 * stats.t.sf(1200 / math.sqrt(5000), 2), abs=5e-4)
     assert rows[3][2] == "+650 +- 635"  # Fig. 4a's defaults, for context
     summary = [r for r in blocks["summary"].splitlines() if r.startswith("| Fig. 4b")][0]
-    # 0.005 beats 0.0005 at p = 0.019 and 0.05 at p = 0.0024 (same spreads, 1,250 apart)
+    # 0.005 beats 0.0005 at p = 0.019 and 0.05 at p = 0.0035 (both worked out above)
     assert summary.endswith("| vs 0.0005: reproduced; vs 0.05: reproduced |"), summary
 
 
