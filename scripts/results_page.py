@@ -340,6 +340,30 @@ def metric_values(runs: list[dict], metric: str) -> list[float]:
     return [r["score"][f"{metric}_mean"] for r in runs]
 
 
+def compare(a: Sequence[float], b: Sequence[float], rnd: float) -> dict:
+    """``a``'s utilities (one per seed) against ``b``'s: the difference of the means, Welch's
+    p and its verdict on "a is higher", and how much ``a`` is above ``b`` in percent of the
+    utility above random's ``rnd`` (with its bootstrap 95% CI; on the utility itself too
+    where both means are positive).
+
+    Examples:
+        >>> c = compare([300.0, 500.0], [100.0, 300.0], -100.0)
+        >>> c["difference"], round(c["percent_above_random"], 2), c["percent_utility"]
+        (200.0, 66.67, 100.0)
+    """
+    n = (len(a), len(b))
+    above_a, above_b = [v - rnd for v in a], [v - rnd for v in b]
+    p = welch(a, b)
+    out = {"n": n, "difference": mean(a) - mean(b), "welch_p": p,
+           "verdict": verdict(mean(a) - mean(b), p, n),
+           "percent_above_random": percent(mean(above_a), mean(above_b)),
+           "percent_above_random_ci95": bootstrap_percent(above_a, above_b)}
+    if mean(a) > 0 and mean(b) > 0:
+        out["percent_utility"] = percent(mean(a), mean(b))
+        out["percent_utility_ci95"] = bootstrap_percent(a, b)
+    return out
+
+
 def headline(records: list[dict], refs: dict[str, dict]) -> dict:
     """Every statistic of Fig. 4a and Fig. 5 from the runs of one budget and the references."""
     rnd, greedy, opt = (ref_value(refs, p) for p in REFERENCES)
@@ -374,18 +398,10 @@ def headline(records: list[dict], refs: dict[str, dict]) -> dict:
     for other in ("maddpg", "matd3", "haddpg", "hasac", "masac"):
         if not base or other not in groups:
             continue
-        a, b = metric_values(base, "utility"), metric_values(groups[other], "utility")
-        n = (len(a), len(b))
-        above_a, above_b = [v - rnd for v in a], [v - rnd for v in b]
-        p = welch(a, b)
-        comp = {"n": n, "difference": mean(a) - mean(b), "welch_p": p,
-                "verdict": verdict(mean(a) - mean(b), p, n),
-                "paper_percent": PAPER_PERCENT.get(other),
-                "percent_above_random": percent(mean(above_a), mean(above_b)),
-                "percent_above_random_ci95": bootstrap_percent(above_a, above_b)}
-        if mean(a) > 0 and mean(b) > 0:
-            comp["percent_utility"] = percent(mean(a), mean(b))
-            comp["percent_utility_ci95"] = bootstrap_percent(a, b)
+        comp = {**compare(metric_values(base, "utility"),
+                          metric_values(groups[other], "utility"), rnd),
+                "paper_percent": PAPER_PERCENT.get(other)}
+        n = comp["n"]
         for metric, higher in (("fidelity", True), ("delay", False)):
             fa, fb = metric_values(base, metric), metric_values(groups[other], metric)
             pm = welch(fa, fb)
@@ -761,6 +777,8 @@ COST = {
     "fig6a": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",
     "fig6b": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",
     "fig6c": f"4 points x 9 = 36 {WARM_COST}, after Fig. 4a's 3 per_task runs",
+    "fig6c_ranking": "3 seeds each of SU-HATD3, MADDPG, MATD3 and HADDPG warm-started at "
+                     f"f=2000: 6 {WARM_COST} beside the figure's own",
     "fig10": "a fig4a SU-HATD3 policy file, then ~5 core-minutes",
 }
 PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R",
@@ -995,6 +1013,95 @@ def trend_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
     return rows
 
 
+#: The paper's Fig. 6c at f=2000: SU-HATD3's advantage over each baseline, in percent.
+PAPER_PERCENT_F2000 = {"maddpg": 150.0, "matd3": 33.0, "haddpg": 8.0}
+RANKING_POINT = ("env.uav_frequency=[2000,2000]",)
+#: The scale figures whose text claims SU-HATD3 above every baseline at every point.
+OUTPERFORMS = {"fig6a": "N", "fig6b": "R"}
+
+
+def warm_cells(entry: dict) -> dict[str, dict]:
+    """``{algorithm: run entry}`` of a grid point's warm-started columns under the makespan."""
+    return {r["algo"]: r for r in entry["runs"]
+            if r["setting"] == [WARM_START] and r["reading"] == "makespan"}
+
+
+def warm_records(runs: list[dict], algos: Sequence[str], point: Sequence[str] | None = None
+                 ) -> list[dict]:
+    """The warm-started makespan records of ``algos`` (at ``point``, if given)."""
+    return [r for r in runs if r["algo"] in algos and setting(r) == (WARM_START,)
+            and reading(r) == "makespan" and (point is None or grid_point(r) == tuple(point))]
+
+
+def outperforms_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
+    """Fig. 6a's and 6b's "SU-HATD3 outperforms the baselines" at every grid point: per
+    warm-started baseline column, Welch's test of SU-HATD3's seeds against its seeds at
+    each point that has both.
+
+    Examples:
+        >>> run = lambda a, u: {"algo": a, "setting": [WARM_START], "reading": "makespan",
+        ...                     "utility_per_seed": u, "utility": summary_stats(u)}
+        >>> g = {"points": [{"point": "N=3", "runs": [run("su_hatd3", [3.0, 3.2, 3.1]),
+        ...                                           run("matd3", [1.0, 1.1, 0.9])]}]}
+        >>> rec = {"algo": "su_hatd3", "overrides": [WARM_START], "commit": "abc1234",
+        ...        "frames": 96000, "updates": 1536, "wall_minutes": 2.0, "init_from": "p",
+        ...        "source_commit": "23fa7f8", "source_frames": 800000}
+        >>> row = outperforms_summary("fig6a", g, [rec])[0]
+        >>> row[2], row[-1]
+        ('N=3: +3 against +1', 'N=3: reproduced')
+    """
+    claim = f"Fig. {figure[3:]}: SU-HATD3 outperforms the baselines at every {OUTPERFORMS[figure]}"
+    cells = [(e["point"], warm_cells(e)) for e in g["points"]]
+    others = sorted({a for _, c in cells for a in c if a != "su_hatd3"})
+    rows = []
+    for other in others:
+        ours, verdicts = [], []
+        for label, c in cells:
+            if "su_hatd3" not in c or other not in c:
+                continue
+            a, b = c["su_hatd3"]["utility_per_seed"], c[other]["utility_per_seed"]
+            ours.append(f"{label}: {fmt(mean(a))} against {fmt(mean(b))}")
+            verdicts.append(f"{label}: {compare(a, b, 0.0)['verdict']}")
+        if not ours:
+            continue
+        these = warm_records(runs, ("su_hatd3", other))
+        seeds = ", ".join(f"{c['su_hatd3']['utility']['n']}/{c[other]['utility']['n']}"
+                          for _, c in cells if "su_hatd3" in c and other in c)
+        rows.append(summary_row(f"{claim} (against {LABELS.get(other, other)}, both "
+                                "warm-started from N=5, R=40)", "above at every point",
+                                "; ".join(ours), these, seeds, "; ".join(verdicts)))
+    return rows
+
+
+def ranking_summary(g: dict, runs: list[dict]) -> list[str]:
+    """Fig. 6c's ranking at f=2000 (SU-HATD3 over MADDPG, MATD3 and HADDPG by 150%, 33%
+    and 8%): each warm-started baseline's percentage, on the utility above that point's
+    random, with its bootstrap 95% CI, and Welch's verdict."""
+    claim = "Fig. 6c: at f=2000, SU-HATD3 beats MADDPG, MATD3 and HADDPG"
+    paper = ", ".join(f"+{v:g}%" for v in PAPER_PERCENT_F2000.values())
+    entry = next((e for e in g["points"] if tuple(e["overrides"]) == RANKING_POINT), None)
+    cells = warm_cells(entry) if entry else {}
+    rnd = next((r["utility"] for r in (entry or {}).get("references", [])
+                if r["policy"] == "random" and r["reading"] == "makespan"), None)
+    present = [o for o in PAPER_PERCENT_F2000 if o in cells]
+    if "su_hatd3" not in cells or not present or rnd is None:
+        return not_run(claim, paper, "fig6c_ranking")
+    ours, verdicts = [], []
+    for other in PAPER_PERCENT_F2000:
+        if other not in cells:
+            verdicts.append(f"vs {LABELS[other]}: not yet run")
+            continue
+        c = compare(cells["su_hatd3"]["utility_per_seed"], cells[other]["utility_per_seed"], rnd)
+        lo, hi = c["percent_above_random_ci95"]
+        ours.append(f"{LABELS[other]}: {fmt(c['percent_above_random'], 1)}% "
+                    f"[{fmt(lo, 1)}, {fmt(hi, 1)}]")
+        verdicts.append(f"vs {LABELS[other]}: {c['verdict']}")
+    seeds = "/".join(str(cells[a]["utility"]["n"]) for a in ("su_hatd3", *present))
+    return summary_row(claim, paper, ", ".join(ours) + " of the utility above random",
+                       warm_records(runs, ("su_hatd3", *present), RANKING_POINT), seeds,
+                       "; ".join(verdicts))
+
+
 def point_cells(g: dict, column: tuple) -> dict[tuple, tuple[float, float | None, int]]:
     """``{grid point: (mean, std, n)}`` of one learned or reference column."""
     out = {}
@@ -1186,6 +1293,10 @@ def build(results: Path) -> dict[str, str]:
             summary += fig4c_summary(g, runs)
         elif g["points"]:
             summary += trend_summary(name, g, runs)
+            if name in OUTPERFORMS:
+                summary += outperforms_summary(name, g, runs)
+            if name == "fig6c":
+                summary.append(ranking_summary(g, runs))
         else:
             summary.append(not_run(f"Fig. {name[3:]}: {PAPER_TRENDS[name]}", "rises", name))
         if not runs and (name == "fig4b" or not refs):

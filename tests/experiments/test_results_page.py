@@ -447,3 +447,62 @@ def test_fig4b_figure_draws_one_curve_per_rate_beside_the_validation_references(
     # the 0.05 run's curve is the shared curve 1,000 lower: -1,500 at 160k frames
     assert any(",160000.0,-1500.0," in r and "0.05" in r for r in rows), rows[:4]
     assert any(",160000.0,-500.0," in r and "0.005" in r for r in rows), rows[:4]
+
+
+def _warm(algo, seed, utility, point, tag):
+    r = record(algo, seed, utility, overrides=[point, page.WARM_START])
+    return {**r, "name": f"{algo}_seed{seed}{tag}", "commit": "1234567aaaa", "frames": 96000,
+            "updates": 1536, "wall_minutes": 2.0,
+            "init_from": f"docs/results/fig4a/runs/{algo}_seed{seed}.policy.pt",
+            "source_commit": "abcdef0123456789", "source_frames": 800000}
+
+
+def test_fig6c_ranking_at_f2000_is_the_percentage_above_that_points_random(tmp_path):
+    """At f=2000 (random -400 there): SU-HATD3 +600 and +800, MADDPG +100 and +300, MATD3
+    +500 and +700; HADDPG not run."""
+    point = "env.uav_frequency=[2000,2000]"
+    results = tmp_path / "results"
+    write(results / "fig6c" / "references",
+          [reference(p, v, overrides=[point]) | {"name": f"{p}_f2000"}
+           for p, v in (("random", -400.0), ("greedy", 500.0), ("optimum", 1000.0))])
+    write(results / "fig6c" / "runs",
+          [_warm(a, s, u + 200 * s, point, "_f2000")
+           for a, u in (("su_hatd3", 600.0), ("maddpg", 100.0), ("matd3", 500.0)) for s in (0, 1)])
+    row = next(r for r in page.build(results)["summary"].splitlines() if "at f=2000" in r)
+    cells = row.split(" | ")
+    assert cells[1] == "+150%, +33%, +8%"
+    # above random: SU-HATD3 1,100, MADDPG 600, MATD3 1,000: +83.3% and +10.0%
+    assert cells[2].startswith("MADDPG: +83.3% [") and "MATD3: +10.0% [" in cells[2]
+    # 700 against 200 with equal spreads (sample variance 20,000 each): t = 500 / sqrt(20,000)
+    # = 3.54, df = 2, p = 0.072; 700 against 600: t = 0.71, p = 0.55
+    assert page.welch([600.0, 800.0], [100.0, 300.0]) == pytest.approx(
+        2 * stats.t.sf(500 / math.sqrt(20_000), 2))
+    assert cells[-1] == ("vs MADDPG: not significant at n=2/2; vs MATD3: not significant at "
+                         "n=2/2; vs HADDPG: not yet run |")
+    assert cells[5] == "2/2/2"
+
+
+def test_fig6a_outperforms_row_tests_each_point_against_the_warm_baseline(tmp_path):
+    """Fig. 6a at N=3 and N=7 (warm-started SU-HATD3 and MATD3, 2 seeds each); N=5 holds
+    their Fig. 4a source runs."""
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    write(results / "fig4a" / "runs", [record(a, s, u + 10 * s) for a, u in
+                                       (("su_hatd3", 700.0), ("matd3", 400.0)) for s in (0, 1)])
+    runs = [_warm(a, s, u + 10 * s, f"env.num_uavs={n}", f"_N{n}")
+            for n, su, ma in ((3, -300.0, -600.0), (7, 1000.0, 1100.0))
+            for a, u in (("su_hatd3", su), ("matd3", ma)) for s in (0, 1)]
+    write(results / "fig6a" / "runs", runs)
+    row = next(r for r in page.build(results)["summary"].splitlines()
+               if "outperforms the baselines at every N" in r)
+    cells = row.split(" | ")
+    assert cells[0] == ("| Fig. 6a: SU-HATD3 outperforms the baselines at every N (against MATD3, "
+                        "both warm-started from N=5, R=40)")
+    assert cells[2] == "N=3: -295 against -595; N=5: +705 against +405; N=7: +1,005 against +1,105"
+    # each pair: the same spread (sample variance 50), 2 seeds: t = d / sqrt(50), df = 2;
+    # d = 300: p = 0.0006 (reproduced); d = -100: p = 0.005, against the claim (refuted)
+    assert page.welch([1000.0, 1010.0], [1100.0, 1110.0]) == pytest.approx(
+        2 * stats.t.sf(100 / math.sqrt(50), 2))
+    assert 2 * stats.t.sf(300 / math.sqrt(50), 2) < 0.05 and 2 * stats.t.sf(100 / math.sqrt(50), 2) < 0.05
+    assert cells[-1] == "N=3: reproduced; N=5: reproduced; N=7: refuted |"
+    assert cells[5] == "2/2, 2/2, 2/2"
