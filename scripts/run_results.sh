@@ -134,6 +134,17 @@ fig6b() {      # Fig. 6b: R at N=5; R=40 is Fig. 4a's point (3 points x 9 warm s
 fig6c() {      # Fig. 6c: every UAV at one frequency f (4 points x 9 warm starts)
   for f in "${GRID_6C[@]}"; do point fig6c "_f$f" "env.uav_frequency=[$f,$f]"; done
 }
+scale_baselines() {  # the paper's other baselines (HADDPG, MADDPG) warm-started under the makespan
+  # at Fig. 6a's and 6b's points and Fig. 6c's f=2000, where the paper ranks all four
+  # (7 points x 2 algorithms x 3 seeds = 42 warm starts; the references come with fig6a-c)
+  local n r
+  for n in "${GRID_6A[@]}"; do [ "$n" = 5 ] || "${SCALE_RUNS[@]}" fig6a "${WARM[@]}" \
+    --algos haddpg maddpg --seeds $SEEDS --jobs "$JOBS" --tag "_N$n" -- "env.num_uavs=$n"; done
+  for r in "${GRID_6B[@]}"; do [ "$r" = 40 ] || "${SCALE_RUNS[@]}" fig6b "${WARM[@]}" \
+    --algos haddpg maddpg --seeds $SEEDS --jobs "$JOBS" --tag "_R$r" -- "env.num_sensors=$r"; done
+  "${SCALE_RUNS[@]}" fig6c "${WARM[@]}" --algos haddpg maddpg --seeds $SEEDS --jobs "$JOBS" \
+    --tag _f2000 -- "env.uav_frequency=[2000,2000]"
+}
 fig4a_per_task() {  # N=5, R=40 under per_task: Fig. 6a/6b's point, the per_task warm starts' source (3 runs of 800k)
   "${RUNS[@]}" fig4a --references "${REFS[@]}" --tag _per_task -- env.delay=per_task
   "${RUNS[@]}" fig4a --algos su_hatd3 --seeds $SEEDS --jobs "$JOBS" --tag _per_task -- \
@@ -149,7 +160,8 @@ page() {       # the figures, the page's tables and the per-figure summaries, fr
 
 # the issue's order: the headline (with its soft actor-critic pair), the scale figures (whose
 # runs start from the headline's policies, makespan and per_task), Fig. 4b, Fig. 10
-ALL=(fig4a fig4a_sac zero_shots fig4a_per_task fig6a fig6b fig6c fig4c fig4b fig10 page)
+ALL=(fig4a fig4a_sac zero_shots fig4a_per_task fig6a fig6b fig6c fig4c scale_baselines fig4b
+     fig10 page)
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=("${ALL[@]}")
 for name in "${names[@]}"; do

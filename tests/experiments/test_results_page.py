@@ -506,3 +506,14 @@ def test_fig6a_outperforms_row_tests_each_point_against_the_warm_baseline(tmp_pa
     assert 2 * stats.t.sf(300 / math.sqrt(50), 2) < 0.05 and 2 * stats.t.sf(100 / math.sqrt(50), 2) < 0.05
     assert cells[-1] == "N=3: reproduced; N=5: reproduced; N=7: refuted |"
     assert cells[5] == "2/2, 2/2, 2/2"
+
+
+def test_run_results_scale_baselines_warm_starts_haddpg_and_maddpg_where_the_paper_ranks_all(
+        tmp_path):
+    done, calls = _results_script(tmp_path, "scale_baselines", AT_SCALES="abc1234")
+    assert done.returncode == 0, done.stderr
+    head = "scripts/results_runs.py --at abc1234"
+    warm = "--warm-from fig4a --frames 96000 --algos haddpg maddpg --seeds 0 1 --jobs 2"
+    assert calls == ([f"{head} fig6a {warm} --tag _N{n} -- env.num_uavs={n}" for n in (3, 7, 10)]
+                     + [f"{head} fig6b {warm} --tag _R{r} -- env.num_sensors={r}" for r in (20, 60, 80)]
+                     + [f"{head} fig6c {warm} --tag _f2000 -- env.uav_frequency=[2000,2000]"])
