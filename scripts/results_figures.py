@@ -25,7 +25,8 @@ from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_page import SHARED_POINT, at_point, load_records, reading  # noqa: E402
+from results_page import (SHARED_POINT, at_point, from_fig4a, load_records, reading,  # noqa: E402
+                          source_runs)
 from results_runs import env_mapping  # noqa: E402
 
 #: Fig. 4a on the page's metric, utility per slot.
@@ -59,8 +60,11 @@ def env_of(record: dict) -> dict:
     return flatten({"env": values}) if values else {}
 
 
-def to_run(record: dict) -> Run:
-    """A record as a plotting :class:`Run`.
+def to_run(record: dict, *, scored: bool = False) -> Run:
+    """A record as a plotting :class:`Run`; ``scored``: its ``eval_utility`` is its score
+    on the 16 scoring episodes alone (one point, as the page's tables have it), not its
+    evaluation curve (whose episodes are the validation ones from commit 1ab3af9 on, and
+    whose last point is the final policy, not the delivered one).
 
     Examples:
         >>> rec = {"name": "matd3_seed0", "algo": "matd3", "seed": 0, "overrides": [],
@@ -70,6 +74,8 @@ def to_run(record: dict) -> Run:
         >>> run = to_run(rec)
         >>> run.kind, run.scalars["eval_utility"], run.scalars["eval_delay"]
         ('train', ([10, 20], [1.0, 5.0]), ([20], [8.0]))
+        >>> to_run(rec, scored=True).scalars["eval_utility"]
+        ([20], [5.0])
     """
     config = env_of(record)
     if "policy" in record:  # a reference
@@ -79,7 +85,8 @@ def to_run(record: dict) -> Run:
     steps = [p["iteration"] for p in record["curve"]]
     last = steps[-1:] or [0]
     scalars = {"frames": (steps, [float(p["frames"]) for p in record["curve"]]),
-               "eval_utility": (steps, [p["utility"] for p in record["curve"]])}
+               "eval_utility": ((last, [record["score"]["utility_mean"]]) if scored else
+                                (steps, [p["utility"] for p in record["curve"]]))}
     for metric in ("fidelity", "delay"):
         scalars[f"eval_{metric}"] = (last, [record["score"][f"{metric}_mean"]])
     return Run(Path(record["name"]), {"algo.name": record["algo"], "seed": record["seed"],
@@ -103,10 +110,12 @@ def draw_all(results: Path) -> list[Path]:
     for name in ("fig6a", "fig6b", "fig6c"):
         runs = load_records(results / name / "runs")
         refs = load_records(results / name / "references")
-        if name in SHARED_POINT:
-            algos = {r["algo"] for r in runs}
-            runs += [at_point(r, SHARED_POINT[name]) for r in
-                     load_records(results / "fig4a" / "runs") if r["algo"] in algos]
+        if name in SHARED_POINT:  # N=5, R=40: the page's choice of Fig. 4a's runs
+            fig4a_runs = load_records(results / "fig4a" / "runs")
+            algos = {r["algo"] for r in runs if not from_fig4a(r)}
+            runs = runs + [at_point(r, SHARED_POINT[name]) for r in fig4a_runs
+                           if r["algo"] in algos]
+            runs += source_runs(runs, fig4a_runs, SHARED_POINT[name])
             refs += [at_point(r, SHARED_POINT[name]) for r in
                      load_records(results / "fig4a" / "references")]
         for read in ("makespan", "per_task"):
@@ -115,7 +124,7 @@ def draw_all(results: Path) -> list[Path]:
                 continue  # references alone: the table says it
             plain = [{**r, "overrides": [o for o in r["overrides"] if not o.startswith("env.delay")]}
                      for r in members]
-            out = draw(name, [to_run(r) for r in plain], results / name,
+            out = draw(name, [to_run(r, scored=True) for r in plain], results / name,
                        FigureSpec(**{**FIGURES[name].__dict__,
                                      "title": f"{FIGURES[name].title} ({read})"}))
             target = results / name / f"{name}_{read}.png"

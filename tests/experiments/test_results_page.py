@@ -517,3 +517,29 @@ def test_run_results_scale_baselines_warm_starts_haddpg_and_maddpg_where_the_pap
     assert calls == ([f"{head} fig6a {warm} --tag _N{n} -- env.num_uavs={n}" for n in (3, 7, 10)]
                      + [f"{head} fig6b {warm} --tag _R{r} -- env.num_sensors={r}" for r in (20, 60, 80)]
                      + [f"{head} fig6c {warm} --tag _f2000 -- env.uav_frequency=[2000,2000]"])
+
+
+def test_scale_figures_plot_the_scored_utility_and_the_tables_source_runs(tmp_path):
+    """Fig. 6a's figure: a warm-started run's point is its score on the scoring episodes,
+    not the last point of its (validation) curve; at N=5 the column holds the Fig. 4a
+    source runs of its seeds only, as the table does."""
+    figures = load("results_figures")
+    results = tmp_path / "results"
+    write(results / "fig4a" / "references", REFS.values())
+    # Fig. 4a: seeds 0-2; the warm starts come from seeds 0 and 1 only
+    write(results / "fig4a" / "runs", [record("su_hatd3", s, 600.0 + 100 * s, curve=CURVE)
+                                       for s in range(3)])
+    warm = [{**_warm("su_hatd3", s, u, "env.num_uavs=3", "_N3"), "curve": [
+        {"iteration": 30, "frames": 96000, "utility": -5000.0}]}
+        for s, u in ((0, -300.0), (1, -100.0))]
+    write(results / "fig6a" / "runs", warm)
+    write(results / "fig6a" / "references", [reference(p, v, overrides=["env.num_uavs=3"])
+                                             | {"name": f"{p}_N3"} for p, v in
+                                             (("random", -2000.0), ("greedy", -400.0),
+                                              ("optimum", 0.0))])
+    figures.draw_all(results)
+    rows = (results / "fig6a" / "fig6a_makespan.csv").read_text().splitlines()
+    trained = [r.split(",") for r in rows if r.startswith("train,su_hatd3,")]
+    # N=3: the scores -300 and -100 (mean -200), not the curves' -5000; N=5: seeds 0, 1
+    # of Fig. 4a (600 and 700: mean 650), not all three (700)
+    assert [(r[3], float(r[4]), r[6]) for r in trained] == [("3", -200.0, "2"), ("5", 650.0, "2")]
