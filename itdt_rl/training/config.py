@@ -38,7 +38,8 @@ class TrainConfig:
             12345), so that keeping the best policy never selects on what it is scored on.
         deliver: the policy that the run saves (and ``evaluate policy=<run dir>`` scores):
             ``"best"``, the evaluated policy with the highest validation return so far
-            (the final iterate included), or ``"last"``, the one at the end of the run.
+            (the final iterate included; with ``init_from`` or ``clone_from``, the started
+            policy too, evaluated at iteration 0), or ``"last"``, the one at the end of the run.
             ``"best"`` needs ``eval_seed`` other than the scoring seed.
         init_from: a run directory, checkpoint or policy file whose weights start this
             run (:func:`itdt_rl.training.warm_start.warm_start`): its actors (and their

@@ -328,6 +328,13 @@ class Trainer:
             desc=self.run.algo.name,
         )
         batches = iter(collector)
+        if self.iteration == 0 and t.deliver == "best" and (self.warm_started or self.cloned):
+            # A started policy (train.init_from, train.clone_from) is a candidate itself:
+            # training it on against fresh critics can make it worse, and "best" then
+            # delivers it. Evaluated at iteration 0, before any update.
+            self.last_eval = self._evaluate()
+            for name, value in {"frames": 0.0, **self.last_eval}.items():
+                self.logger.log_scalar(name, value, step=0)
         try:
             while self.iteration < self.total_iterations:
                 start = time.perf_counter()

@@ -153,6 +153,31 @@ def test_init_from_a_run_directory_loads_its_critics_too(source_run, tmp_path) -
     assert not started.algo.updater.critic_optimizer.state
 
 
+def test_a_warm_started_run_can_deliver_the_policy_it_started_from(monkeypatch, source_run,
+                                                                   tmp_path) -> None:
+    """With train.init_from and deliver=best, the started policy is evaluated at iteration
+    0, before any update; when training makes it worse (returns set by hand), the run
+    delivers the source's weights."""
+    weights = load_checkpoint(source_run)["policy"]
+    returns = iter([9.0, 5.0, 3.0, 4.0])  # iterations 0 (the start), 1, 2, 3
+    evaluated: list[dict[str, torch.Tensor]] = []
+
+    def fake_evaluate(policy, config, *, episodes, seed):
+        evaluated.append(_flat(policy.state_dict()))
+        return {"return": next(returns)}, None
+
+    monkeypatch.setattr(trainer_module, "evaluate_policy", fake_evaluate)
+    torch.manual_seed(0)
+    summary = Trainer(_config(init_from=str(source_run)), tmp_path).train()
+    assert len(evaluated) == 4 and summary["delivered_iteration"] == 0
+    assert all(torch.equal(evaluated[0][k], weights[k]) for k in weights)  # before any update
+    assert any(not torch.equal(evaluated[3][k], weights[k]) for k in weights)  # updates ran
+    saved = load_checkpoint(tmp_path)["policy"]
+    assert all(torch.equal(saved[k], weights[k]) for k in weights)
+    rows = (tmp_path / "csv" / "scalars" / "eval_return.csv").read_text().split()
+    assert rows[0] == "0,9.0"
+
+
 def test_init_from_refuses_what_does_not_fit_before_any_work(source_run, tmp_path) -> None:
     with pytest.raises(FileNotFoundError, match="no checkpoint at"):
         Trainer(_config(init_from=str(tmp_path / "nowhere")), tmp_path / "a")
