@@ -1003,6 +1003,8 @@ def trend_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
         rows.append(not_trained_row(claim, figure))
     for c in learned:
         s = series_of(g, c)
+        if len(s) == 1 < n:
+            continue  # a column at one point (Fig. 6c's ranking at f=2000) has no trend
         these = [r for r in runs if (r["algo"], setting(r), reading(r)) == c]
         seeds = [r["utility"]["n"] for r in _column_runs(g, c)]
         rows.append(summary_row(f"{claim} ({column_name(c)})", "rises",
