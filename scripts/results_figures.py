@@ -25,8 +25,8 @@ from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_page import (SHARED_POINT, at_point, from_fig4a, load_records, reading,  # noqa: E402
-                          source_runs)
+from results_page import (SHARED_POINT, load_records, reading,  # noqa: E402
+                          with_shared_point)
 from results_runs import env_mapping  # noqa: E402
 
 #: Fig. 4a on the page's metric, utility per slot.
@@ -110,14 +110,10 @@ def draw_all(results: Path) -> list[Path]:
     for name in ("fig6a", "fig6b", "fig6c"):
         runs = load_records(results / name / "runs")
         refs = load_records(results / name / "references")
-        if name in SHARED_POINT:  # N=5, R=40: the page's choice of Fig. 4a's runs
-            fig4a_runs = load_records(results / "fig4a" / "runs")
-            algos = {r["algo"] for r in runs if not from_fig4a(r)}
-            runs = runs + [at_point(r, SHARED_POINT[name]) for r in fig4a_runs
-                           if r["algo"] in algos]
-            runs += source_runs(runs, fig4a_runs, SHARED_POINT[name])
-            refs += [at_point(r, SHARED_POINT[name]) for r in
-                     load_records(results / "fig4a" / "references")]
+        if name in SHARED_POINT:  # N=5, R=40: the page's choice of Fig. 4a's records
+            runs, refs = with_shared_point(name, runs, refs,
+                                           load_records(results / "fig4a" / "runs"),
+                                           load_records(results / "fig4a" / "references"))
         for read in ("makespan", "per_task"):
             members = [r for r in runs + refs if reading(r) == read]
             if not [r for r in members if "policy" not in r]:

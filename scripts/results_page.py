@@ -1063,7 +1063,8 @@ def outperforms_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str
                 continue
             a, b = c["su_hatd3"]["utility_per_seed"], c[other]["utility_per_seed"]
             ours.append(f"{label}: {fmt(mean(a))} against {fmt(mean(b))}")
-            verdicts.append(f"{label}: {compare(a, b, 0.0)['verdict']}")
+            p = welch(a, b)
+            verdicts.append(f"{label}: {verdict(mean(a) - mean(b), p, (len(a), len(b)))}")
         if not ours:
             continue
         these = warm_records(runs, ("su_hatd3", other))
@@ -1242,6 +1243,18 @@ def source_runs(runs: list[dict], fig4a_runs: list[dict], override: str) -> list
             if name in by_name and reading(by_name[name]) == read]
 
 
+def with_shared_point(figure: str, runs: list[dict], refs: list[dict], fig4a_runs: list[dict],
+                      fig4a_refs: list[dict]) -> tuple[list[dict], list[dict]]:
+    """Fig. 6a's or 6b's records with Fig. 4a's at N=5, R=40 (its point in their grid):
+    Fig. 4a's references; its runs of the algorithms trained from scratch in ``runs``;
+    the source runs of the zero-shot and warm-started columns (:func:`source_runs`)."""
+    override = SHARED_POINT[figure]
+    algos = {r["algo"] for r in runs if not from_fig4a(r)}
+    runs = runs + [at_point(r, override) for r in fig4a_runs if r["algo"] in algos]
+    runs = runs + source_runs(runs, fig4a_runs, override)
+    return runs, refs + [at_point(r, override) for r in fig4a_refs]
+
+
 def at_point(record: dict, override: str, *extra: str) -> dict:
     """A Fig. 4a record placed at a grid point of another figure (its overrides + one),
     with ``extra`` settings (``ZERO_SHOT``: the source of that point's zero-shot column).
@@ -1281,13 +1294,8 @@ def build(results: Path) -> dict[str, str]:
     for name in ("fig4b", "fig4c", "fig6a", "fig6b", "fig6c"):
         refs = fig4a_refs if name == "fig4b" else load_records(results / name / "references")
         runs = load_records(results / name / "runs") + load_records(results / name / "zero_shot")
-        if name in SHARED_POINT:  # N=5, R=40 is Fig. 4a's point: its runs and references
-            # trained there from scratch: Fig. 4a's runs of those algorithms
-            algos = {r["algo"] for r in runs if not from_fig4a(r)}
-            refs = refs + [at_point(r, SHARED_POINT[name]) for r in fig4a_refs]
-            runs = runs + [at_point(r, SHARED_POINT[name]) for r in fig4a_runs
-                           if r["algo"] in algos]
-            runs = runs + source_runs(runs, fig4a_runs, SHARED_POINT[name])
+        if name in SHARED_POINT:
+            runs, refs = with_shared_point(name, runs, refs, fig4a_runs, fig4a_refs)
         g = grid(runs, refs, point_label)
         if name == "fig4b":
             summary.append(fig4b_summary(g, runs))

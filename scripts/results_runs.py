@@ -132,7 +132,7 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
     for step in sorted(fps):
         elapsed += (frames_at[step] - frames_at.get(step - 1, 0.0)) / fps[step]
         seconds[step] = elapsed
-    curve = [{"iteration": s, "frames": int(frames_at.get(s, 0.0)),  # step 0: a started policy
+    curve = [{"iteration": s, "frames": int(frames_at[s]),  # step 0 (a started policy): 0 s
               "train_seconds": round(seconds.get(s, 0.0), 2),
               "utility": v} for s, v in _scalars(run_dir, "eval_utility")]
     record = {

@@ -331,10 +331,13 @@ class Trainer:
         if self.iteration == 0 and t.deliver == "best" and (self.warm_started or self.cloned):
             # A started policy (train.init_from, train.clone_from) is a candidate itself:
             # training it on against fresh critics can make it worse, and "best" then
-            # delivers it. Evaluated at iteration 0, before any update.
+            # delivers it. Evaluated at iteration 0, before any update; its time counts in
+            # the wall-clock budget, as every evaluation's does.
+            start = time.perf_counter()
             self.last_eval = self._evaluate()
             for name, value in {"frames": 0.0, **self.last_eval}.items():
                 self.logger.log_scalar(name, value, step=0)
+            self.elapsed += time.perf_counter() - start
         try:
             while self.iteration < self.total_iterations:
                 start = time.perf_counter()
