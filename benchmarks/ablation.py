@@ -45,8 +45,12 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning import reference_utilities, score, train_and_score, validation_references
+from learning import (  # benchmarks/ is the script's folder
+    reference_utilities,
+    score,
+    train_and_score,
+    validation_references,
+)
 
 from itdt_rl.modules import ModelConfig
 from itdt_rl.plotting.aggregate import mean_ci

@@ -16,18 +16,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
 from itdt_rl.plotting.aggregate import Run, flatten
 from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
+from itdt_rl.reporting.constants import SHARED_POINT
+from itdt_rl.reporting.records import env_mapping, load_records, reading, with_shared_point
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_page import (SHARED_POINT, load_records, reading,  # noqa: E402
-                          with_shared_point)
-from results_runs import env_mapping  # noqa: E402
 
 #: Fig. 4a on the page's metric, utility per slot.
 CURVES = FigureSpec("curves", "Fig. 4a: utility per slot (16 scoring episodes)", ("utility",))

@@ -54,14 +54,12 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from itdt_rl.reporting.constants import WARM_START, ZERO_SHOT  # the records' setting markers
+from itdt_rl.reporting.records import env_mapping
+
 ROOT = Path(__file__).resolve().parents[1]
 #: The release budget in frames: the 27-minute default run's 250 iterations on one core.
 FRAMES = 800_000
-#: The settings a record holds among its overrides when its policy comes from a Fig. 4a
-#: run: scored there zero-shot (``--zero-shot``) or warm-started from it (``--warm-from``).
-#: The results page reads them from here.
-ZERO_SHOT = "zero_shot_from=fig4a"
-WARM_START = "warm_start_from=fig4a"
 
 
 #: Where the library that trains and scores lives (``--at``: a worktree of that commit).
@@ -162,23 +160,6 @@ def warm_source(algo: str, seed: int, tag: str = "") -> dict:
     src = json.loads(source.read_text())
     return {"init_from": str(policy.relative_to(ROOT)), "source_commit": src["commit"],
             "source_frames": src["frames"], "source_updates": src["updates"]}
-
-
-def env_mapping(overrides: list[str]) -> dict:
-    """``env.*`` overrides as an env mapping, each value read as YAML (as Hydra reads it).
-
-    Examples:
-        >>> env_mapping(["env.num_uavs=3", "env.uav_frequency=[250,250]", "env.delay=per_task"])
-        {'num_uavs': 3, 'uav_frequency': [250, 250], 'delay': 'per_task'}
-    """
-    import yaml
-    out = {}
-    for o in overrides:
-        key, _, value = o.partition("=")
-        if not key.startswith("env."):
-            raise ValueError(f"not an env override: {o!r}")
-        out[key[len("env."):]] = yaml.safe_load(value)
-    return out
 
 
 def reference_one(figure: str, policy: str, overrides: list[str], name: str, work: Path,

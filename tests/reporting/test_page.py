@@ -1,116 +1,43 @@
-"""scripts/results_page.py: the results page's statistics against numbers worked out by hand."""
+"""The results page's blocks and the scripts that write its records and figures, against
+numbers worked out by hand."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import pytest
 from scipy import stats
 
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
+from itdt_rl.reporting import aggregates, claims, constants, formatting, page, statistics
+
+from .records import CURVE, GREEDY, OPTIMUM, RANDOM, REFS, SCRIPTS, load, record, reference, write
 
 
-def load(name: str):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def _results_script(tmp_path, *names, **env_vars):
+    """``scripts/run_results.sh NAMES`` with a stand-in Python that logs its arguments (and
+    names MADDPG the best simultaneous algorithm)."""
+    import os
+    import subprocess
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    log, stub = tmp_path / "calls.txt", tmp_path / "python"
+    stub.write_text(f'#!/usr/bin/env bash\nif [ "$1" = - ]; then cat >/dev/null; echo maddpg; '
+                    f'exit 0; fi\necho "$*" >> {log}\n')
+    stub.chmod(0o755)
+    done = subprocess.run(["bash", str(SCRIPTS / "run_results.sh"), *names], check=False,
+                          capture_output=True, text=True, env={**os.environ, "PYTHON": str(stub), "SEEDS": "0 1",
+                                          **env_vars})
+    return done, (log.read_text().splitlines() if log.exists() else [])
 
 
-page = load("results_page")
-
-RANDOM, GREEDY, OPTIMUM = -800.0, 400.0, 1200.0
 
 
-def record(algo, seed, utility, *, curve=(), overrides=(), fidelity=50.0, delay=8.0):
-    return {"figure": "fig4a", "name": f"{algo}_seed{seed}", "algo": algo, "seed": seed,
-            "overrides": list(overrides), "commit": "abcdef0123456789", "budget_frames": 800000,
-            "iterations": 250, "frames": 800000, "updates": 15680, "wall_minutes": 30.0,
-            "score": {"utility_mean": utility, "return_mean": 50 * utility,
-                      "fidelity_mean": fidelity, "delay_mean": delay},
-            "curve": [{"iteration": 10 * (i + 1), "frames": f, "train_seconds": s, "utility": u}
-                      for i, (f, s, u) in enumerate(curve)]}
+def _warm(algo, seed, utility, point, tag):
+    r = record(algo, seed, utility, overrides=[point, constants.WARM_START])
+    return {**r, "name": f"{algo}_seed{seed}{tag}", "commit": "1234567aaaa", "frames": 96000,
+            "updates": 1536, "wall_minutes": 2.0,
+            "init_from": f"docs/results/fig4a/runs/{algo}_seed{seed}.policy.pt",
+            "source_commit": "abcdef0123456789", "source_frames": 800000}
 
-
-def reference(policy, utility, *, overrides=(), std=10.0):
-    return {"figure": "fig4a", "name": policy, "policy": policy, "overrides": list(overrides),
-            "commit": "abcdef0", "episodes": 16, "seed": 12345, "env": {}, "wall_seconds": 1.0,
-            "solver": None, "score": {"utility_mean": utility, "utility_std": std,
-                                      "fidelity_mean": 55.0, "delay_mean": 9.0,
-                                      "utility_ci95": std * stats.t.ppf(0.975, 15) / 4}}
-
-
-def write(folder: Path, records):
-    folder.mkdir(parents=True, exist_ok=True)
-    for r in records:
-        (folder / f"{r['name']}.json").write_text(json.dumps(r))
-
-
-REFS = {p: reference(p, v) for p, v in (("random", RANDOM), ("greedy", GREEDY),
-                                        ("optimum", OPTIMUM))}
-# the same curve for every run: -500 at 160k frames (2 min), 300 at 320k, 450 at 480k, 600 at 640k
-CURVE = [(160_000, 120.0, -500.0), (320_000, 240.0, 300.0), (480_000, 360.0, 450.0),
-         (640_000, 480.0, 600.0)]
-
-
-def test_headline_mean_ci_score_percentages_and_welch_by_hand():
-    runs = [record("su_hatd3", s, u, curve=CURVE, fidelity=f)
-            for s, (u, f) in enumerate([(100.0, 50.0), (200.0, 52.0), (300.0, 54.0)])]
-    runs += [record("maddpg", s, u, curve=CURVE, fidelity=40.0 + s)
-             for s, u in enumerate([0.0, 50.0, 100.0])]
-    runs += [record("haddpg", 0, 150.0, curve=CURVE)]
-    h = page.headline(runs, REFS)
-    su = h["algos"]["su_hatd3"]
-    # mean 200, sample std 100, t_{0.975,2} = 4.302653: 4.302653 * 100 / sqrt(3) = 248.414
-    assert su["utility"]["mean"] == pytest.approx(200.0)
-    assert su["utility"]["ci95"] == pytest.approx(248.414, abs=1e-3)
-    assert su["score"] == pytest.approx((200 + 800) / (1200 + 800))  # 0.5
-    assert su["fidelity"]["mean"] == pytest.approx(52.0)
-    c = h["comparisons"]["maddpg"]
-    # above random: 1000 against 850, (1000 - 850) / 850 = 17.647%; utility: (200 - 50) / 50
-    assert c["percent_above_random"] == pytest.approx(100 * 150 / 850)
-    assert c["percent_utility"] == pytest.approx(300.0)
-    lo, hi = c["percent_above_random_ci95"]
-    assert lo <= 100 * 150 / 850 <= hi
-    # Welch by its formula: t = 150 / sqrt(100^2/3 + 50^2/3), Welch-Satterthwaite df
-    va, vb = 100.0 ** 2 / 3, 50.0 ** 2 / 3
-    t = 150 / math.sqrt(va + vb)
-    df = (va + vb) ** 2 / (va ** 2 / 2 + vb ** 2 / 2)
-    assert c["welch_p"] == pytest.approx(2 * stats.t.sf(t, df), rel=1e-9)
-    assert c["verdict"] == "not significant at n=3/3"  # p = 0.104
-    assert h["comparisons"]["haddpg"]["verdict"] == "n too small (n=3/1)"  # n = 1: no crash
-
-
-def test_convergence_to_greedy_and_to_95_percent_of_final_from_random():
-    rec = record("su_hatd3", 0, 610.0, curve=CURVE)
-    c = page.convergence(rec, RANDOM, GREEDY)
-    # greedy 400: first at 450 (480k frames, 6 min); 95% of 610 above -800: -800 + 0.95 * 1410
-    # = 539.5, first at 600 (640k frames, 8 min)
-    assert (c["greedy_frames"], c["greedy_minutes"]) == (480_000, 6.0)
-    assert c["final95_level"] == pytest.approx(539.5)
-    assert (c["final95_frames"], c["final95_minutes"]) == (640_000, 8.0)
-    never = page.convergence(record("matd3", 0, 300.0, curve=CURVE[:2]), RANDOM, GREEDY)
-    assert never["greedy_frames"] is None and never["greedy_minutes"] is None
-
-
-def test_bootstrap_percent_is_the_percentile_interval_of_the_resampled_ratio():
-    # a's resampled mean is 2, 3 or 4 (probability 1/4, 1/2, 1/4), b's always 1:
-    # the percentages 100, 200, 300; the 2.5% and 97.5% quantiles are 100 and 300
-    assert page.bootstrap_percent([2.0, 4.0], [1.0, 1.0]) == (100.0, 300.0)
-    assert page.bootstrap_percent([2.0, 4.0], [1.0, 1.0]) == page.bootstrap_percent(
-        [2.0, 4.0], [1.0, 1.0])  # seeded
-
-
-def test_verdicts_follow_the_stated_rule():
-    assert page.verdict(1.0, 0.049, (5, 5)) == "reproduced"
-    assert page.verdict(-1.0, 0.049, (5, 5)) == "refuted"
-    assert page.verdict(1.0, 0.05, (5, 5)) == "not significant at n=5/5"
-    assert page.verdict(-1.0, 0.01, (5, 5), higher_is_claimed=False) == "reproduced"  # a delay
-    assert page.verdict(1.0, None, (2, 1)) == "n too small (n=2/1)"
 
 
 def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_path):
@@ -150,21 +77,10 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     assert page.main(["--results", str(results), "--page", str(doc), "--check"]) == 1
 
 
-def test_grid_orders_points_numerically_and_splits_the_readings():
-    runs = [record("su_hatd3", s, u + d, overrides=[f"env.num_uavs={n}", *extra])
-            for n, d in ((10, 100.0), (3, 0.0)) for s, u in enumerate([1.0, 2.0, 3.0])
-            for extra in ([], ["env.delay=per_task"])]
-    g = page.grid(runs, [], page.point_label)
-    assert [e["point"] for e in g["points"]] == ["N=3", "N=10"]
-    learned, _ = page.columns_of(g)
-    assert learned == [("su_hatd3", (), "makespan"), ("su_hatd3", (), "per_task")]
-    assert page.series_of(g, learned[1]) == [(2.0, 1.0, 3), (102.0, 1.0, 3)]
-
-
 def test_the_scripts_docstring_examples_run():
     import doctest
     runs, figures = load("results_runs"), load("results_figures")
-    for module in (page, runs, figures):
+    for module in (runs, figures):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0, module.__name__
 
@@ -203,34 +119,6 @@ def test_figures_are_drawn_from_the_records_and_shown_on_the_page(tmp_path):
     assert "![fig4a](results/fig4a/fig4a.png)" in doc.read_text()
 
 
-def test_update_order_stability_compares_the_late_bands_by_hand():
-    """The band of the last 40% of evaluations (frames >= 480k of 800k) per run, and
-    Welch's test of sequential against simultaneous on them."""
-    def late(band, last_below):  # evaluations at 480k..800k: peak 500, low 500 - band
-        tail = [(f, 0.0, u) for f, u in zip(range(480_000, 800_001, 80_000),
-                                            [500.0 - band, 500.0, 450.0, 480.0,
-                                             500.0 - last_below])]
-        return [(160_000, 0.0, -2_000.0), *tail]  # the early -2,000 lies outside the window
-    runs = [record("su_hatd3", s, 0.0, curve=late(b, 0.0)) for s, b in enumerate([90, 100, 110])]
-    runs += [record("matd3", s, 0.0, curve=late(b, 50.0)) for s, b in enumerate([280, 300, 320])]
-    h = page.headline(runs, REFS)
-    su, ma = h["algos"]["su_hatd3"], h["algos"]["matd3"]
-    assert su["end_band"]["mean"] == pytest.approx(100.0)
-    assert ma["end_band"]["mean"] == pytest.approx(300.0)
-    assert su["end_below_peak"]["mean"] == 0.0 and ma["end_below_peak"]["mean"] == 50.0
-    c = h["update_order"]["su_hatd3-matd3"]
-    # sample std 10 and 20, n 3 each: t = -200 / sqrt(100/3 + 400/3) = -15.49,
-    # Welch-Satterthwaite df = (500/3)^2 / ((100/3)^2/2 + (400/3)^2/2) = 2.94
-    t = -200.0 / math.sqrt(500.0 / 3)
-    df = (500.0 / 3) ** 2 / ((100.0 / 3) ** 2 / 2 + (400.0 / 3) ** 2 / 2)
-    assert c["difference"] == pytest.approx(-200.0)
-    assert c["welch_p"] == pytest.approx(2 * stats.t.sf(abs(t), df))
-    assert c["verdict"] == "reproduced" and "haddpg-maddpg" not in h["update_order"]
-    rows = {r[0]: r for r in page.fig4a_summary(h, runs)}
-    assert rows["Sec. V-A: the sequential update learns more stably (SU-HATD3 against "
-                "MATD3)"][-1] == "reproduced"
-
-
 def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
         tmp_path, monkeypatch, tiny_run):
     from itdt_rl.export import export_policy
@@ -245,8 +133,8 @@ def test_zero_shot_scores_a_fig4a_policy_at_another_scale_and_the_page_shows_it(
     rec = json.loads((tmp_path / "docs/results/fig6a/zero_shot/su_hatd3_seed0_N3.json").read_text())
     assert rec["env"]["num_uavs"] == 3 and rec["transfer"] == {"num_uavs": [2, 3]}
     assert rec["commit"] == "abcdef0123456789" and rec["frames"] == 800000  # the source's
-    g = page.grid([rec], [], page.point_label)
-    assert page.columns_of(g)[0] == [("su_hatd3", ("zero_shot_from=fig4a",), "makespan")]
+    g = aggregates.grid([rec], [], formatting.point_label)
+    assert aggregates.columns_of(g)[0] == [("su_hatd3", ("zero_shot_from=fig4a",), "makespan")]
     with pytest.raises(SystemExit):  # no such policy file
         runs_mod.main(["fig6a", "--zero-shot", "--seeds", "1", "--", "env.num_uavs=3"])
     # several grid points in one process: the existing record is kept, the new one written
@@ -266,7 +154,7 @@ def test_a_zero_shot_column_holds_its_source_run_at_the_source_point(tmp_path):
     source = record("su_hatd3", 0, 700.0)
     source["score"]["utility_std"] = 100.0  # over its 16 scoring episodes
     write(results / "fig4a" / "runs", [source])
-    shot = record("su_hatd3", 0, -400.0, overrides=["env.num_uavs=3", page.ZERO_SHOT])
+    shot = record("su_hatd3", 0, -400.0, overrides=["env.num_uavs=3", constants.ZERO_SHOT])
     shot["score"]["utility_std"] = 100.0
     write(results / "fig6a" / "zero_shot", [{**shot, "name": "su_hatd3_seed0_N3"}])
     page.build(results)
@@ -274,15 +162,15 @@ def test_a_zero_shot_column_holds_its_source_run_at_the_source_point(tmp_path):
     cells = {(e["point"], tuple(r["setting"])): r["utility"]["mean"]
              for e in g["points"] for r in e["runs"]}
     # and no trained column: Fig. 6a has no run trained at its own points
-    assert cells == {("N=3", (page.ZERO_SHOT,)): -400.0, ("N=5", (page.ZERO_SHOT,)): 700.0}
-    shot5 = {**source, "overrides": ["env.num_uavs=5", page.ZERO_SHOT]}
-    rows = {row[0]: row for row in page.trend_summary(
-        "fig6a", page.grid([shot, shot5], [], page.point_label), [shot, shot5])}
+    assert cells == {("N=3", (constants.ZERO_SHOT,)): -400.0, ("N=5", (constants.ZERO_SHOT,)): 700.0}
+    shot5 = {**source, "overrides": ["env.num_uavs=5", constants.ZERO_SHOT]}
+    rows = {row[0]: row for row in claims.trend_summary(
+        "fig6a", aggregates.grid([shot, shot5], [], formatting.point_label), [shot, shot5])}
     assert "Fig. 6a: utility rises with N (trained at each point)" in rows  # zero-shot only
     row = rows["Fig. 6a: utility rises with N (SU-HATD3 (zero-shot from N=5, R=40))"]
     # one seed a point: Welch over the 16 episodes, t = 1100 / (100 sqrt(2/16)) = 31.1
     assert row[2] == "-400 -> +700" and row[5] == "1/1"
-    assert row[7] == "reproduced" + page.ONE_POLICY
+    assert row[7] == "reproduced" + constants.ONE_POLICY
 
 
 def test_warm_from_starts_each_run_from_its_own_fig4a_policy_and_checks_them_all_first(
@@ -325,7 +213,7 @@ def test_a_warm_started_column_names_its_source_and_holds_it_at_the_source_point
     write(results / "fig4a" / "runs", sources)
     warm = []
     for s, u in ((0, -300.0), (1, -100.0)):
-        r = record("su_hatd3", s, u, overrides=["env.num_uavs=3", page.WARM_START])
+        r = record("su_hatd3", s, u, overrides=["env.num_uavs=3", constants.WARM_START])
         warm.append({**r, "name": f"su_hatd3_seed{s}_N3", "commit": "1234567aaaa",
                      "frames": 96000, "updates": 1472, "wall_minutes": 12.0,
                      "init_from": f"docs/results/fig4a/runs/su_hatd3_seed{s}.policy.pt",
@@ -336,8 +224,8 @@ def test_a_warm_started_column_names_its_source_and_holds_it_at_the_source_point
     cells = {(e["point"], tuple(r["setting"])): r["utility_per_seed"]
              for e in g["points"] for r in e["runs"]}
     # no column trained from scratch: N=5 holds the warm column's sources, nothing else
-    assert cells == {("N=3", (page.WARM_START,)): [-300.0, -100.0],
-                     ("N=5", (page.WARM_START,)): [700.0, 800.0]}
+    assert cells == {("N=3", (constants.WARM_START,)): [-300.0, -100.0],
+                     ("N=5", (constants.WARM_START,)): [700.0, 800.0]}
     row = next(r for r in blocks["summary"].splitlines()
                if "SU-HATD3 (warm-started from N=5, R=40)" in r)
     assert "| -200 -> +750 |" in row
@@ -347,24 +235,8 @@ def test_a_warm_started_column_names_its_source_and_holds_it_at_the_source_point
     # t = 950 / sqrt(2,500 + 10,000) = 8.50, Welch-Satterthwaite df = 12,500^2 /
     # (2,500^2 + 10,000^2) = 1.47, two-sided p = 0.032 < 0.05, and it rises: reproduced
     t, df = 950.0 / math.sqrt(12_500.0), 12_500.0 ** 2 / (2_500.0 ** 2 + 10_000.0 ** 2)
-    assert page.welch([700.0, 800.0], [-300.0, -100.0]) == pytest.approx(2 * stats.t.sf(t, df))
+    assert statistics.welch([700.0, 800.0], [-300.0, -100.0]) == pytest.approx(2 * stats.t.sf(t, df))
     assert row.endswith("| reproduced |")
-
-
-def _results_script(tmp_path, *names, **env_vars):
-    """``scripts/run_results.sh NAMES`` with a stand-in Python that logs its arguments (and
-    names MADDPG the best simultaneous algorithm)."""
-    import os
-    import subprocess
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    log, stub = tmp_path / "calls.txt", tmp_path / "python"
-    stub.write_text(f'#!/usr/bin/env bash\nif [ "$1" = - ]; then cat >/dev/null; echo maddpg; '
-                    f'exit 0; fi\necho "$*" >> {log}\n')
-    stub.chmod(0o755)
-    done = subprocess.run(["bash", str(SCRIPTS / "run_results.sh"), *names], check=False,
-                          capture_output=True, text=True, env={**os.environ, "PYTHON": str(stub), "SEEDS": "0 1",
-                                          **env_vars})
-    return done, (log.read_text().splitlines() if log.exists() else [])
 
 
 def test_run_results_warm_starts_every_scale_point_from_fig4a_unless_told_otherwise(tmp_path):
@@ -449,14 +321,6 @@ def test_fig4b_figure_draws_one_curve_per_rate_beside_the_validation_references(
     assert any(",160000.0,-500.0," in r and "0.005" in r for r in rows), rows[:4]
 
 
-def _warm(algo, seed, utility, point, tag):
-    r = record(algo, seed, utility, overrides=[point, page.WARM_START])
-    return {**r, "name": f"{algo}_seed{seed}{tag}", "commit": "1234567aaaa", "frames": 96000,
-            "updates": 1536, "wall_minutes": 2.0,
-            "init_from": f"docs/results/fig4a/runs/{algo}_seed{seed}.policy.pt",
-            "source_commit": "abcdef0123456789", "source_frames": 800000}
-
-
 def test_fig6c_ranking_at_f2000_is_the_percentage_above_that_points_random(tmp_path):
     """At f=2000 (random -400 there): SU-HATD3 +600 and +800, MADDPG +100 and +300, MATD3
     +500 and +700; HADDPG not run."""
@@ -475,7 +339,7 @@ def test_fig6c_ranking_at_f2000_is_the_percentage_above_that_points_random(tmp_p
     assert cells[2].startswith("MADDPG: +83.3% [") and "MATD3: +10.0% [" in cells[2]
     # 700 against 200 with equal spreads (sample variance 20,000 each): t = 500 / sqrt(20,000)
     # = 3.54, df = 2, p = 0.072; 700 against 600: t = 0.71, p = 0.55
-    assert page.welch([600.0, 800.0], [100.0, 300.0]) == pytest.approx(
+    assert statistics.welch([600.0, 800.0], [100.0, 300.0]) == pytest.approx(
         2 * stats.t.sf(500 / math.sqrt(20_000), 2))
     assert cells[-1] == ("vs MADDPG: not significant at n=2/2; vs MATD3: not significant at "
                          "n=2/2; vs HADDPG: not yet run |")
@@ -501,7 +365,7 @@ def test_fig6a_outperforms_row_tests_each_point_against_the_warm_baseline(tmp_pa
     assert cells[2] == "N=3: -295 against -595; N=5: +705 against +405; N=7: +1,005 against +1,105"
     # each pair: the same spread (sample variance 50), 2 seeds: t = d / sqrt(50), df = 2;
     # d = 300: p = 0.0006 (reproduced); d = -100: p = 0.005, against the claim (refuted)
-    assert page.welch([1000.0, 1010.0], [1100.0, 1110.0]) == pytest.approx(
+    assert statistics.welch([1000.0, 1010.0], [1100.0, 1110.0]) == pytest.approx(
         2 * stats.t.sf(100 / math.sqrt(50), 2))
     assert 2 * stats.t.sf(300 / math.sqrt(50), 2) < 0.05 and 2 * stats.t.sf(100 / math.sqrt(50), 2) < 0.05
     assert cells[-1] == "N=3: reproduced; N=5: reproduced; N=7: refuted |"

@@ -1,0 +1,119 @@
+"""The results page's fixed inputs: the algorithms and their labels, the paper's numbers,
+the statistics' settings, the records' setting markers, and the page's blocks."""
+from __future__ import annotations
+
+#: The setting marker of a record whose policy is a Fig. 4a policy scored at another
+#: scale without training (written by ``scripts/results_runs.py``).
+ZERO_SHOT = "zero_shot_from=fig4a"
+#: The setting marker of a record trained from a Fig. 4a policy at another scale.
+WARM_START = "warm_start_from=fig4a"
+
+ALGOS = ("su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac")
+
+
+LABELS = {"su_hatd3": "SU-HATD3", "haddpg": "HADDPG", "matd3": "MATD3", "maddpg": "MADDPG",
+          "hasac": "HASAC", "masac": "MASAC"}
+
+
+#: The paper's Fig. 4a: SU-HATD3's advantage over each baseline, in percent.
+PAPER_PERCENT = {"maddpg": 39.0, "matd3": 12.56, "haddpg": 11.8}
+
+
+REFERENCES = ("random", "greedy", "optimum")
+
+
+BOOTSTRAP = 10_000
+
+
+ALPHA = 0.05
+
+
+SEED = 0
+
+
+#: The end of a run whose evaluations :func:`end_stability` reads: its last 40% of frames
+#: (iterations 150-250 of the headline's 250).
+END_WINDOW = 0.4
+
+
+#: The pairs that differ in the update order alone (sequential, simultaneous), for the
+#: paper's claim that the sequential update learns more stably (Sec. I and V-A).
+ORDER_PAIRS = (("su_hatd3", "matd3"), ("haddpg", "maddpg"))
+
+
+ONE_POLICY = " (one policy each: over its 16 episodes, not over seeds)"
+
+
+#: The settings whose policies come from a Fig. 4a run (at N=5, R=40: that run itself).
+FROM_FIG4A = (ZERO_SHOT, WARM_START)
+
+
+#: How a setting reads in a column's label.
+SETTING_LABELS = {ZERO_SHOT: "zero-shot from N=5, R=40",
+                  WARM_START: "warm-started from N=5, R=40"}
+
+
+#: What a figure costs, by the records' wall clock (two runs at once, one core each; it
+#: varies with the machine): runs of 800k frames took 13-90 minutes, warm starts of 96k
+#: frames from Fig. 4a's policies 2.0-7.9 minutes of training.
+WARM_COST = "warm-started runs of 96k frames, 2-8 core-minutes each"
+
+
+COST = {
+    "fig4a": "20 runs of 800k frames, 13-90 core-minutes each",
+    "fig4b": "3 rates x 3 seeds = 9 runs of 800k frames, 13-90 core-minutes each",
+    "fig4c": f"4 points x (2 algorithms x 3 seeds + 3 per_task) = 36 {WARM_COST}, after "
+             "Fig. 4a's 3 per_task runs",
+    "fig6a": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",
+    "fig6b": f"3 new points x 9 = 27 {WARM_COST}, after Fig. 4a's 3 per_task runs",
+    "fig6c": f"4 points x 9 = 36 {WARM_COST}, after Fig. 4a's 3 per_task runs",
+    "fig6c_ranking": "3 seeds each of SU-HATD3, MADDPG, MATD3 and HADDPG warm-started at "
+                     f"f=2000: 6 {WARM_COST} beside the figure's own",
+    "fig10": "a fig4a SU-HATD3 policy file, then ~5 core-minutes",
+}
+
+
+PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R",
+                "fig6c": "utility rises with f"}
+
+
+#: The page's image blocks and the files they show, under docs/results/.
+FIGURE_FILES = {
+    "fig4a_figure": ["fig4a/fig4a.png"], "fig5_figure": ["fig4a/fig5.png"],
+    "fig4b_figure": ["fig4b/fig4b.png"],
+    **{f"{n}_figure": [f"{n}/{n}_makespan.png", f"{n}/{n}_per_task.png"]
+       for n in ("fig6a", "fig6b", "fig6c")},
+    "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
+}
+
+
+#: The page's table blocks.
+TABLE_BLOCKS = ("fig4a", "fig4a_percent", "fig4a_convergence", "fig4a_stability", "fig5",
+                "fig4b", "fig4c",
+                "fig6a", "fig6b", "fig6c")
+
+
+SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",
+                  "budget: frames / updates / minutes per run", "seeds", "episodes", "verdict"]
+
+
+#: The structured defaults' three rates (UAV actors, sensor actors, critics): Fig. 4b's context row.
+DEFAULT_RATES = ("1e-4", "3e-4", "1e-3")
+
+
+#: The paper's Fig. 6c at f=2000: SU-HATD3's advantage over each baseline, in percent.
+PAPER_PERCENT_F2000 = {"maddpg": 150.0, "matd3": 33.0, "haddpg": 8.0}
+
+
+RANKING_POINT = ("env.uav_frequency=[2000,2000]",)
+
+
+#: The scale figures whose text claims SU-HATD3 above every baseline at every point.
+OUTPERFORMS = {"fig6a": "N", "fig6b": "R"}
+
+
+SYMBOLS = {"num_uavs": "N", "num_sensors": "R", "uav_frequency": "f"}
+
+
+#: The grid point of Fig. 6a and 6b that is Fig. 4a's (N=5, R=40).
+SHARED_POINT = {"fig6a": "env.num_uavs=5", "fig6b": "env.num_sensors=40"}
