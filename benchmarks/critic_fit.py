@@ -29,7 +29,7 @@ import torch
 
 from itdt_rl.assembly import AlgoConfig, build_algorithm
 from itdt_rl.baselines import make_baseline
-from itdt_rl.baselines.policies import greedy_weights
+from itdt_rl.baselines import greedy_weights
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.physics import evaluate_slot
 from itdt_rl.modules import ModelConfig

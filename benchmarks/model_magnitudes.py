@@ -3,7 +3,7 @@
 Runs whole episodes of the default environment (N=5, R=40, T=50) under two policies and
 prints the mean, 5% and 95% quantiles of each quantity as a markdown table:
 
-- ``random``: every action uniform in [-1, 1] (``itdt_rl.baselines.policies.RandomPolicy``);
+- ``random``: every action uniform in [-1, 1] (``itdt_rl.baselines.RandomPolicy``);
 - ``greedy``: each sensor offloads to its nearest UAV, each task gets all or none of its
   S^max by the sign of its marginal utility, each UAV flies to its tasks' centroid
   (``GreedyPolicy``, see docs/references.md).

@@ -70,7 +70,7 @@ class ITDTEnv(EnvBase):
     belongs to no ``"next"``), which keeps the step free of a ``[B, N, 3 + 7R]`` write.
     ``check_env_specs`` passes bare and wrapped. TorchRL's action-spec
     ``RandomPolicy`` cannot build it: collect random data with :meth:`rand_action` or
-    :class:`itdt_rl.baselines.policies.RandomPolicy` instead.
+    :class:`itdt_rl.baselines.RandomPolicy` instead.
 
     Throughput: every operation is batched over the B environments and the agents, with
     no Python loop over either; ``benchmarks/env_throughput.py`` measures it (and

@@ -13,7 +13,7 @@ from torchrl.collectors import Collector
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
-from itdt_rl.baselines.policies import GreedyPolicy, RandomPolicy
+from itdt_rl.baselines import GreedyPolicy, RandomPolicy
 from itdt_rl.envs import ITDTConfig, ITDTEnv, UAVObservation
 from itdt_rl.envs.observation import uav_observation_before_offloading
 

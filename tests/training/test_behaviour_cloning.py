@@ -9,7 +9,7 @@ import math
 import pytest
 import torch
 
-from itdt_rl.baselines.policies import nearest_uav
+from itdt_rl.baselines import nearest_uav
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import ModelConfig, actor_network, build_joint_policy
 from itdt_rl.objectives import BehaviourRegularizer, behaviour_losses
