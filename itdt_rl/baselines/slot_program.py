@@ -11,14 +11,18 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import csr_array
 
-ALLOCATIONS = ("clipped", "normalized")
-DELAYS = ("makespan", "per_task")
+from itdt_rl.envs.config import ALLOCATIONS, DELAYS, ITDTConfig
+
+#: The environment's defaults: the program's physics constants are the environment's.
+_ENV = ITDTConfig()
 METHODS = ("counts", "milp")
 MAX_ASSIGNMENTS = 200_000
 
 
-def rate_at_distance(distance, *, bandwidth: float = 50e3, transmit_power: float = 0.1,
-                     channel_gain_db: float = -50.0, noise_power_dbm: float = -100.0):
+def rate_at_distance(distance, *, bandwidth: float = _ENV.bandwidth,
+                     transmit_power: float = _ENV.transmit_power,
+                     channel_gain_db: float = _ENV.channel_gain_db,
+                     noise_power_dbm: float = _ENV.noise_power_dbm):
     """Spec step 5: ``R = B log2(1 + P h0 d^-2 / sigma0^2)`` (bits/s) at 3-D distance d (m).
 
     >>> round(float(rate_at_distance(100.0)))  # 50e3 log2(1 + 0.1 * 1e-5 / 100**2 / 1e-13)
@@ -50,14 +54,14 @@ class SlotInstance:
     frequency: np.ndarray
     s_max: np.ndarray
     f_max: np.ndarray
-    s_min: float = 0.0
-    f_min: float = 0.0
-    step_budget: float = 1e6
-    phi_fidelity: float = 1.0
-    phi_delay: float = 5.0
-    deadline: float = 10.0
-    allocation: str = "clipped"
-    delay: str = "makespan"
+    s_min: float = _ENV.sensor_min_steps
+    f_min: float = _ENV.sensor_min_fidelity
+    step_budget: float = _ENV.uav_step_budget
+    phi_fidelity: float = _ENV.phi_fidelity
+    phi_delay: float = _ENV.phi_delay
+    deadline: float = _ENV.deadline
+    allocation: str = _ENV.allocation
+    delay: str = _ENV.delay
 
     def __post_init__(self) -> None:
         for name in ("rate", "data_bits", "frequency", "s_max", "f_max"):

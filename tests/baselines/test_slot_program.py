@@ -237,3 +237,25 @@ def test_enumeration_refuses_big_slots():
         enumerate_slot(inst)
     with pytest.raises(ValueError, match="uav_index"):
         evaluate_assignment(inst, np.full(8, 5), np.zeros(8))
+
+
+def test_the_programs_defaults_are_the_environments():
+    """A slot built without options is the default environment's slot, and its rates are
+    the environment's channel (eq. 3): 50e3 log2(1 + 0.1 * 1e-5 / d^2 / 1e-13)."""
+    import math
+
+    import torch
+
+    from itdt_rl.envs import ITDTConfig
+    from itdt_rl.envs.physics import channel_rate
+    cfg = ITDTConfig()
+    inst = SlotInstance([[1e5]], [1e5], [100.0], [500.0], [100.0])
+    assert (inst.s_min, inst.f_min, inst.step_budget, inst.phi_fidelity, inst.phi_delay,
+            inst.deadline, inst.allocation, inst.delay) == (
+        cfg.sensor_min_steps, cfg.sensor_min_fidelity, cfg.uav_step_budget, cfg.phi_fidelity,
+        cfg.phi_delay, cfg.deadline, cfg.allocation, cfg.delay)
+    for d in (50.0, 100.0, 700.0):
+        by_hand = 50e3 * math.log2(1.0 + 0.1 * 1e-5 / d**2 / 1e-13)
+        assert rate_at_distance(d) == pytest.approx(by_hand, rel=1e-12)
+        assert rate_at_distance(d) == pytest.approx(channel_rate(torch.tensor([d]), cfg).item(),
+                                                    rel=1e-6)
