@@ -88,9 +88,8 @@ FIGURE_FILES = {
 
 
 #: The page's table blocks.
-TABLE_BLOCKS = ("fig4a", "fig4a_percent", "fig4a_convergence", "fig4a_stability", "fig5",
-                "fig4b", "fig4c",
-                "fig6a", "fig6b", "fig6c")
+TABLE_BLOCKS = ("answer", "headline", "fig4a", "fig4a_percent", "fig4a_convergence",
+                "fig4a_stability", "fig5", "fig4b", "fig4c", "fig6a", "fig6b", "fig6c")
 
 
 SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from itdt_rl.reporting.aggregates import grid, headline
+from itdt_rl.reporting.answer import answer_line, claims_table, headline_table
 from itdt_rl.reporting.claims import (
     fig4a_summary,
     fig4b_summary,
@@ -86,14 +87,17 @@ def build(results: Path) -> dict[str, str]:
         '*No records yet* (`docs/results/fig4a/runs/`).'
     """
     blocks: dict[str, str] = {}
-    summary: list[list[str]] = []
+    details: dict[str, list[list[str]]] = {}  # each figure's section: its claims in full
+    grids: dict[str, dict] = {}
     fig4a_refs = load_records(results / "fig4a" / "references")
     refs0 = references_by_point(fig4a_refs).get((), {})
     fig4a_runs = load_records(results / "fig4a" / "runs")
     runs = [r for r in fig4a_runs if not r.get("overrides")]  # the headline: the defaults
+    h = {"algos": {}, "comparisons": {}}
     if runs and all(p in refs0 for p in REFERENCES):
         h = headline(runs, refs0)
         blocks.update(fig4a_tables(h))
+        blocks["answer"], blocks["headline"] = answer_line(h), headline_table(h)
         order = sorted(runs, key=lambda r: (ALGOS.index(r["algo"]) if r["algo"] in ALGOS
                                             else len(ALGOS), r["seed"]))
         rows = [[r["algo"], r["seed"], r["frames"], r["updates"], r["wall_minutes"],
@@ -102,27 +106,25 @@ def build(results: Path) -> dict[str, str]:
         write_summary(results / "fig4a", h, rows, ["algo", "seed", "frames", "updates",
                                                    "wall_minutes", "utility", "return",
                                                    "fidelity", "delay"])
-        summary += fig4a_summary(h, runs)
-    else:
-        summary += fig4a_summary({"algos": {}, "comparisons": {}}, [])
+    details["fig4a"] = fig4a_summary(h, runs)
     for name in ("fig4b", "fig4c", "fig6a", "fig6b", "fig6c"):
         refs = fig4a_refs if name == "fig4b" else load_records(results / name / "references")
         runs = load_records(results / name / "runs") + load_records(results / name / "zero_shot")
         if name in SHARED_POINT:
             runs, refs = with_shared_point(name, runs, refs, fig4a_runs, fig4a_refs)
-        g = grid(runs, refs, point_label)
+        g = grids[name] = grid(runs, refs, point_label)
         if name == "fig4b":
-            summary.append(fig4b_summary(g, runs))
+            details[name] = [fig4b_summary(g, runs)]
         elif name == "fig4c":
-            summary += fig4c_summary(g, runs)
+            details[name] = fig4c_summary(g, runs)
         elif g["points"]:
-            summary += trend_summary(name, g, runs)
+            details[name] = trend_summary(name, g, runs)
             if name in OUTPERFORMS:
-                summary += outperforms_summary(name, g, runs)
+                details[name] += outperforms_summary(name, g, runs)
             if name == "fig6c":
-                summary.append(ranking_summary(g, runs))
+                details[name].append(ranking_summary(g, runs))
         else:
-            summary.append(not_run(f"Fig. {name[3:]}: {PAPER_TRENDS[name]}", "rises", name))
+            details[name] = [not_run(f"Fig. {name[3:]}: {PAPER_TRENDS[name]}", "rises", name)]
         if not runs and (name == "fig4b" or not refs):
             continue
         blocks[name] = (fig4b_table(runs, [r for r in fig4a_runs if r["algo"] == "su_hatd3"
@@ -135,20 +137,23 @@ def build(results: Path) -> dict[str, str]:
                   r["episodes"], None] for e in g["points"] for r in e["references"]]
         write_summary(results / name, g, rows, ["point", "policy", "setting", "reading",
                                                 "utility_mean", "utility_ci95", "n", "score"])
-    summary.append(fig10_summary(results))
-    blocks["summary"] = table(SUMMARY_HEADER, summary)
+    details["fig10"] = [fig10_summary(results)]
+    blocks["summary"] = claims_table(h, grids, results)
+    for name, rows in details.items():
+        blocks[f"{name}_claims"] = table(SUMMARY_HEADER, rows)
     for name, paths in FIGURE_FILES.items():  # the figures that exist (scripts/results_figures.py)
         have = [p for p in paths if (results / p).is_file()]
         blocks[name] = "\n".join(f"![{Path(p).stem}](results/{p})" for p in have)
     for name in TABLE_BLOCKS:  # a table without records says so
-        folder = "fig4a" if name.startswith(("fig4a", "fig5")) else name
+        folder = name if name.startswith(("fig4b", "fig4c", "fig6")) else "fig4a"
         blocks.setdefault(name, f"*No records yet* (`docs/results/{folder}/runs/`).")
     return blocks
 
 
 
-def main(argv: Sequence[str] | None = None, *, root: Path = Path(".")) -> int:
-    """The command line: fill (or, with ``--check``, check) ``root``'s results page.
+def main(argv: Sequence[str] | None = None, *, root: Path | None = None) -> int:
+    """The command line: fill (or, with ``--check``, check) the results page and the
+    README's copy of its headline table (``root``'s, by default).
 
     Examples:
         >>> main(["--page", "no/such/page.md"])
@@ -156,23 +161,34 @@ def main(argv: Sequence[str] | None = None, *, root: Path = Path(".")) -> int:
         ...
         SystemExit: 2
     """
-    parser = argparse.ArgumentParser(description="Fills docs/results.md's tables from the "
-                                     "records under docs/results/.")
-    parser.add_argument("--results", type=Path, default=root / "docs" / "results")
-    parser.add_argument("--page", type=Path, default=root / "docs" / "results.md")
+    base = root or Path(".")
+    parser = argparse.ArgumentParser(description="Fills docs/results.md's tables (and the "
+                                     "README's headline table) from the records under "
+                                     "docs/results/.")
+    parser.add_argument("--results", type=Path, default=base / "docs" / "results")
+    parser.add_argument("--page", type=Path, default=base / "docs" / "results.md")
+    parser.add_argument("--readme", type=Path, default=root / "README.md" if root else None,
+                        help="a page whose headline block is filled too (default: the README)")
     parser.add_argument("--check", action="store_true",
-                        help="exit 1 if the page differs from what the records give")
+                        help="exit 1 if a page differs from what the records give")
     args = parser.parse_args(argv)
-    if not args.page.is_file():
-        parser.error(f"no page at {str(args.page)!r}")
+    pages = [args.page, *([args.readme] if args.readme else [])]
+    for path in pages:
+        if not path.is_file():
+            parser.error(f"no page at {str(path)!r}")
     blocks = build(args.results)
-    page = args.page.read_text()
-    new = fill(page, blocks)
-    if args.check:
-        if new != page:
-            print(f"{args.page} is out of date: run python scripts/results_page.py", file=sys.stderr)
-            return 1
-        return 0
-    args.page.write_text(new)
-    print(f"{args.page}: {len(blocks)} blocks from {args.results}")
+    stale = []
+    for path in pages:
+        text = path.read_text()
+        new = fill(text, blocks)
+        if args.check:
+            stale += [path] if new != text else []
+        else:
+            path.write_text(new)
+    if stale:
+        print(f"{', '.join(map(str, stale))} out of date: run python scripts/results_page.py",
+              file=sys.stderr)
+        return 1
+    if not args.check:
+        print(f"{', '.join(map(str, pages))}: {len(blocks)} blocks from {args.results}")
     return 0

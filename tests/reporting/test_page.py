@@ -56,7 +56,10 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     doc = tmp_path / "results.md"
     doc.write_text("# page\n<!-- results:summary -->\nold\n<!-- /results:summary -->\n"
                    "text\n<!-- results:fig4a -->\n<!-- /results:fig4a -->\n"
-                   "<!-- results:fig6a -->\n<!-- /results:fig6a -->\n")
+                   "<!-- results:fig6a -->\n<!-- /results:fig6a -->\n"
+                   "<!-- results:fig4a_claims -->\n<!-- /results:fig4a_claims -->\n"
+                   "<!-- results:fig4b_claims -->\n<!-- /results:fig4b_claims -->\n"
+                   "<!-- results:fig6a_claims -->\n<!-- /results:fig6a_claims -->\n")
     assert page.main(["--results", str(results), "--page", str(doc)]) == 0
     text = doc.read_text()
     assert "old" not in text and text.startswith("# page\n<!-- results:summary -->\n| claim |")
@@ -226,7 +229,7 @@ def test_a_warm_started_column_names_its_source_and_holds_it_at_the_source_point
     # no column trained from scratch: N=5 holds the warm column's sources, nothing else
     assert cells == {("N=3", (constants.WARM_START,)): [-300.0, -100.0],
                      ("N=5", (constants.WARM_START,)): [700.0, 800.0]}
-    row = next(r for r in blocks["summary"].splitlines()
+    row = next(r for r in blocks["fig6a_claims"].splitlines()
                if "SU-HATD3 (warm-started from N=5, R=40)" in r)
     assert "| -200 -> +750 |" in row
     assert ("| structured defaults @ 1234567, warm-started from Fig. 4a's policies (@ abcdef0) "
@@ -299,7 +302,7 @@ def test_fig4b_table_and_verdict_by_hand(tmp_path):
     assert float(rows[0][7].rstrip(" |")) == pytest.approx(
         2 * stats.t.sf(1200 / math.sqrt(5000), 2), abs=5e-4)
     assert rows[3][2] == "+650 +- 635"  # Fig. 4a's defaults, for context
-    summary = [r for r in blocks["summary"].splitlines() if r.startswith("| Fig. 4b")][0]
+    summary = [r for r in blocks["fig4b_claims"].splitlines() if r.startswith("| Fig. 4b")][0]
     # 0.005 beats 0.0005 at p = 0.019 and 0.05 at p = 0.0035 (both worked out above)
     assert summary.endswith("| vs 0.0005: reproduced; vs 0.05: reproduced |"), summary
 
@@ -332,7 +335,7 @@ def test_fig6c_ranking_at_f2000_is_the_percentage_above_that_points_random(tmp_p
     write(results / "fig6c" / "runs",
           [_warm(a, s, u + 200 * s, point, "_f2000")
            for a, u in (("su_hatd3", 600.0), ("maddpg", 100.0), ("matd3", 500.0)) for s in (0, 1)])
-    row = next(r for r in page.build(results)["summary"].splitlines() if "at f=2000" in r)
+    row = next(r for r in page.build(results)["fig6c_claims"].splitlines() if "at f=2000" in r)
     cells = row.split(" | ")
     assert cells[1] == "+150%, +33%, +8%"
     # above random: SU-HATD3 1,100, MADDPG 600, MATD3 1,000: +83.3% and +10.0%
@@ -357,7 +360,7 @@ def test_fig6a_outperforms_row_tests_each_point_against_the_warm_baseline(tmp_pa
             for n, su, ma in ((3, -300.0, -600.0), (7, 1000.0, 1100.0))
             for a, u in (("su_hatd3", su), ("matd3", ma)) for s in (0, 1)]
     write(results / "fig6a" / "runs", runs)
-    row = next(r for r in page.build(results)["summary"].splitlines()
+    row = next(r for r in page.build(results)["fig6a_claims"].splitlines()
                if "outperforms the baselines at every N" in r)
     cells = row.split(" | ")
     assert cells[0] == ("| Fig. 6a: SU-HATD3 outperforms the baselines at every N (against MATD3, "
