@@ -2,6 +2,7 @@
 the headline table against Fig. 4a's section, the README's copy against the page's."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from itdt_rl.reporting.page import MARKER
@@ -62,3 +63,9 @@ def test_the_first_screen_holds_the_answer_in_short_lines():
     summary = blocks(PAGE)["summary"].strip().splitlines()
     assert len(summary) >= 12 and max(map(len, summary)) <= 300
 
+
+def test_no_page_but_the_history_names_sessions():
+    pages = [README, *(ROOT / "docs").glob("*.md")]
+    named = [p.name for p in pages if p.name != "history.md"
+             and re.search(r"\bsessions?\b", p.read_text(), re.I)]
+    assert not named
