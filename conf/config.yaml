@@ -7,6 +7,7 @@ defaults:
   - model: default       # itdt_rl/modules     (ModelConfig: actor and critic networks)
   - replay: default      # itdt_rl/replay      (ReplayConfig)
   - train: default       # itdt_rl/training    (TrainConfig)
+  - override hydra/help: itdt_train  # --help: conf/hydra/help/itdt_train.yaml
   - _self_
 
 seed: 0

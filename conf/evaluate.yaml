@@ -2,6 +2,7 @@
 defaults:
   - env: itdt            # itdt_rl/envs (ITDTConfig); a checkpoint brings its own env config
   - evaluate_defaults    # episodes, seed, plot_trajectories, time_limit (metrics.ScoringConfig)
+  - override hydra/help: itdt_evaluate  # --help: conf/hydra/help/itdt_evaluate.yaml
   - _self_
 
 # A reference (random | greedy | optimum | upper_bound) or a training checkpoint:

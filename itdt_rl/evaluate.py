@@ -45,6 +45,7 @@ from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
 from itdt_rl.config.store import register
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, ScoringConfig, evaluate_policy, rollout_metrics
+from itdt_rl.reporting.scale_references import references_for
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.policy_file import (
     flat_parts,
@@ -52,6 +53,7 @@ from itdt_rl.training.policy_file import (
     policy_configs,
     policy_from_state,
 )
+from itdt_rl.utils.cli import short_errors
 from itdt_rl.utils.config import to_container
 
 logger = logging.getLogger(__name__)
@@ -280,9 +282,56 @@ def evaluate(policy: str, env_config: ITDTConfig | Mapping | None = None,
         label = policy_label(policy, checkpoint)
         draw(sensors, path, config.area_size, out / "trajectories.png",
              title=f"{label}: episode 0 (N={config.num_uavs}, R={config.num_sensors})")
-    logger.info("%s: return %.2f +- %s over %d episodes; results in %s", policy,
-                summary["return_mean"], summary["return_ci95"], episodes, out)
+    logger.info("%s: utility per slot %s over %d episodes; results in %s", policy,
+                _number(summary["utility_mean"], summary["utility_ci95"], 1), episodes, out)
     return summary
+
+
+def _number(mean: float | None, ci: float | None, digits: int, sign: str = "+") -> str:
+    if mean is None:
+        return "n/a"
+    text = f"{mean:{sign},.{digits}f}"
+    return text if ci is None else f"{text} +- {ci:,.{digits}f}"
+
+
+def report(summary: Mapping[str, Any], where: Path | str | None = None) -> str:
+    """What ``python -m itdt_rl.evaluate`` prints: the utility per slot with its 95%
+    interval, fidelity and delay, rounded for reading, and the optimality score against
+    random's and the optimum's utility where the results page scored them on the same
+    episodes of the same environment (:func:`itdt_rl.reporting.scale_references.references_for`).
+    ``summary.json`` keeps every number at full precision.
+
+    Examples:
+        >>> s = {"policy": "greedy", "episodes": 16, "seed": 12345, "env": ITDTConfig().to_dict(),
+        ...      "utility_mean": 423.622, "utility_ci95": 21.34, "fidelity_mean": 55.08,
+        ...      "fidelity_ci95": 1.21, "delay_mean": 8.7214, "delay_ci95": 0.102}
+        >>> print(report(s))
+        greedy on 16 episodes (seed 12345), N=5 R=40:
+          utility per slot  +423.6 +- 21.3 (95% CI)
+          fidelity          55.1 +- 1.2
+          delay             8.72 +- 0.10 s
+          score             0.71 (random -879.7, greedy +423.6, optimum +950.3 on these episodes)
+        >>> print(report({**s, "episodes": 2}).splitlines()[-1])
+          score             n/a: no references known for this scale on 2 episodes (seed 12345)
+    """
+    env = ITDTConfig.from_mapping(summary["env"])
+    lines = [f"{summary['policy']} on {summary['episodes']} episodes (seed {summary['seed']}), "
+             f"N={env.num_uavs} R={env.num_sensors}:",
+             f"  utility per slot  {_number(summary['utility_mean'], summary['utility_ci95'], 1)}"
+             " (95% CI)",
+             f"  fidelity          {_number(summary['fidelity_mean'], summary['fidelity_ci95'], 1, '')}",
+             f"  delay             {_number(summary['delay_mean'], summary['delay_ci95'], 2, '')} s"]
+    refs = references_for(env, summary["episodes"], summary["seed"])
+    if refs and summary["utility_mean"] is not None:
+        score = (summary["utility_mean"] - refs["random"]) / (refs["optimum"] - refs["random"])
+        known = ", ".join(f"{name} {value:+,.1f}" for name, value in refs.items())
+        lines.append(f"  score             {score:.2f} ({known} on these episodes)")
+    else:
+        lines.append(f"  score             n/a: no references known for this scale on "
+                     f"{summary['episodes']} episodes (seed {summary['seed']})")
+    if where is not None:
+        lines.append(f"every number at full precision: {where}")
+    return "\n".join(lines)
 
 
 def _env_override_keys(overrides: list[str]) -> list[str]:
@@ -297,6 +346,7 @@ def _env_override_keys(overrides: list[str]) -> list[str]:
 
 
 @hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+@short_errors  # a bad value: its message, naming the key; HYDRA_FULL_ERROR=1: the traceback
 def main(cfg: DictConfig) -> float | None:
     """The Hydra app; returns the mean episode return (for sweepers)."""
     container = OmegaConf.to_container(cfg, resolve=True)
@@ -311,6 +361,7 @@ def main(cfg: DictConfig) -> float | None:
                        HydraConfig.get().runtime.output_dir,
                        plot_trajectories=container["plot_trajectories"],
                        time_limit=container["time_limit"])
+    print(report(summary, Path(HydraConfig.get().runtime.output_dir) / "summary.json"))
     return summary["return_mean"]
 
 

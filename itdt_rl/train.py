@@ -23,6 +23,7 @@ from itdt_rl.config.store import register
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer, run_config_dict
+from itdt_rl.utils.cli import short_errors
 from itdt_rl.utils.performance import keep_freed_memory
 
 logger = logging.getLogger(__name__)
@@ -81,6 +82,7 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+@short_errors  # a bad value: its message, naming the key; HYDRA_FULL_ERROR=1: the traceback
 def main(cfg: DictConfig) -> float | None:
     """The Hydra app; returns the final evaluation return (for sweepers)."""
     keep_freed_memory()  # reuse big freed buffers: the update's pair tensors are tens of MB

@@ -35,6 +35,7 @@ from itdt_rl.reporting.constants import (
 )
 from itdt_rl.reporting.formatting import point_label
 from itdt_rl.reporting.records import load_records, references_by_point, with_shared_point
+from itdt_rl.reporting.scale_references import reference_module
 from itdt_rl.reporting.tables import fig4a_tables, fig4b_table, grid_table
 from itdt_rl.utils.markdown import markdown_table as table
 
@@ -169,6 +170,10 @@ def main(argv: Sequence[str] | None = None, *, root: Path | None = None) -> int:
     parser.add_argument("--page", type=Path, default=base / "docs" / "results.md")
     parser.add_argument("--readme", type=Path, default=root / "README.md" if root else None,
                         help="a page whose headline block is filled too (default: the README)")
+    parser.add_argument("--references-module", type=Path,
+                        default=root / "itdt_rl" / "reporting" / "_reference_values.py"
+                        if root else None,
+                        help="the references' table that evaluate reads (default: the package's)")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if a page differs from what the records give")
     args = parser.parse_args(argv)
@@ -185,6 +190,12 @@ def main(argv: Sequence[str] | None = None, *, root: Path | None = None) -> int:
             stale += [path] if new != text else []
         else:
             path.write_text(new)
+    if args.references_module:
+        text = reference_module(args.results)
+        if not args.check:
+            args.references_module.write_text(text)
+        elif args.references_module.read_text() != text:
+            stale.append(args.references_module)
     if stale:
         print(f"{', '.join(map(str, stale))} out of date: run python scripts/results_page.py",
               file=sys.stderr)
