@@ -5,10 +5,10 @@ then ``python -m itdt_rl.evaluate`` on the 16 seeded scoring episodes (seed 1234
 a small policy file (``itdt_rl.export``); the run's replay-holding checkpoint is
 deleted. Its record (training counters, the scoring summary, the evaluation curve) is
 written to ``docs/results/<figure>/runs/<name>.json``. A record that exists is skipped,
-so the campaign adds up across sessions and a later session only runs what is missing.
+so a campaign cut short is continued by the same command, which runs only what is missing.
 
 ``--at COMMIT`` trains and scores with the library as it was at that commit (a git
-worktree under ``--work``), so that the runs of one figure, made across sessions while
+worktree under ``--work``), so that the runs of one figure, made at different times while
 the library changes, all come from one learner: every record names its commit, and a
 figure's records must share it.
 
@@ -108,7 +108,7 @@ def run_one(figure: str, algo: str, seed: int, frames: int, overrides: list[str]
         return json.loads(record_path.read_text())
     run_dir = work / name
     if run_dir.exists():
-        shutil.rmtree(run_dir)  # an interrupted run of an earlier session: start it again
+        shutil.rmtree(run_dir)  # an interrupted run: start it again
     start = time.perf_counter()
     _run(["-m", "itdt_rl.train", f"algo={algo}", f"seed={seed}", "train.threads=1",
           "train.progress=false", "train.max_minutes=null", f"train.total_frames={frames}",

@@ -58,11 +58,8 @@ class UpperBoundPolicy(GreedyPolicy):
     The bound is a value, not a feasible policy: the actions only drive the environment
     through its seeded episodes (whose data do not depend on the actions), and the sum of
     ``"upper_bound"`` over an episode bounds every policy's return on that episode.
-    ``solve_times`` and ``statuses`` collect every solve, like :class:`SlotOptimumPolicy`.
-
-    Args:
-        config: the environment config.
-        time_limit: (keyword) the solver's limit per slot (s); None: none (exact).
+    It takes :class:`SlotOptimumPolicy`'s arguments (the config; the solver's ``time_limit``
+    per slot) and, like it, collects every solve in ``solve_times`` and ``statuses``.
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv

@@ -7,7 +7,13 @@ import math
 from collections.abc import Callable
 from statistics import mean
 
-from itdt_rl.reporting.constants import ORDER_PAIRS, PAPER_PERCENT, REFERENCES, WARM_START
+from itdt_rl.reporting.constants import (
+    ORDER_PAIRS,
+    PAPER_PERCENT,
+    RANKING_POINT,
+    REFERENCES,
+    WARM_START,
+)
 from itdt_rl.reporting.records import (
     by_algo,
     grid_point,
@@ -310,3 +316,18 @@ def point_cells(g: dict, column: tuple) -> dict[tuple, tuple[float, float | None
                 out[tuple(e["overrides"])] = (_run_stats(r, episodes) if len(column) == 3 else
                                               (r["utility"], r["std"], r["episodes"]))
     return out
+
+
+def ranking_cells(g: dict) -> tuple[dict[str, dict], float | None]:
+    """Fig. 6c's ranking point (f=2000): its warm-started cells by algorithm and random's
+    utility there (None where the point or its reference is missing).
+
+    Examples:
+        >>> ranking_cells({"points": []})
+        ({}, None)
+    """
+    entry = next((e for e in g["points"] if tuple(e["overrides"]) == RANKING_POINT), None)
+    cells = warm_cells(entry) if entry else {}
+    rnd = next((r["utility"] for r in (entry or {}).get("references", [])
+                if r["policy"] == "random" and r["reading"] == "makespan"), None)
+    return cells, rnd

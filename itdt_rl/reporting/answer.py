@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from statistics import mean
 
-from itdt_rl.reporting.aggregates import point_cells, series_of, warm_cells
+from itdt_rl.reporting.aggregates import point_cells, ranking_cells, series_of, warm_cells
 from itdt_rl.reporting.claims import pairwise_rises
 from itdt_rl.reporting.constants import (
     LABELS,
@@ -16,7 +16,6 @@ from itdt_rl.reporting.constants import (
     PAPER_PERCENT,
     PAPER_PERCENT_F2000,
     PAPER_TRENDS,
-    RANKING_POINT,
     REFERENCES,
     WARM_START,
 )
@@ -253,10 +252,7 @@ def ranking_claim(g: dict) -> list[str]:
     """
     claim = ["Fig. 6c: at f=2000, SU-HATD3 beats the baselines",
              ", ".join(f"+{v:g}%" for v in PAPER_PERCENT_F2000.values())]
-    entry = next((e for e in g["points"] if tuple(e["overrides"]) == RANKING_POINT), None)
-    cells = warm_cells(entry) if entry else {}
-    rnd = next((r["utility"] for r in (entry or {}).get("references", [])
-                if r["policy"] == "random" and r["reading"] == "makespan"), None)
+    cells, rnd = ranking_cells(g)
     present = [o for o in PAPER_PERCENT_F2000 if o in cells]
     if "su_hatd3" not in cells or not present or rnd is None:
         return [*claim, NOT_RUN, NOT_RUN]

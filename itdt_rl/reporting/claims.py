@@ -11,6 +11,7 @@ from itdt_rl.reporting.aggregates import (
     columns_of,
     one_policy,
     point_cells,
+    ranking_cells,
     series_of,
     warm_cells,
 )
@@ -271,10 +272,7 @@ def ranking_summary(g: dict, runs: list[dict]) -> list[str]:
     """
     claim = "Fig. 6c: at f=2000, SU-HATD3 beats MADDPG, MATD3 and HADDPG"
     paper = ", ".join(f"+{v:g}%" for v in PAPER_PERCENT_F2000.values())
-    entry = next((e for e in g["points"] if tuple(e["overrides"]) == RANKING_POINT), None)
-    cells = warm_cells(entry) if entry else {}
-    rnd = next((r["utility"] for r in (entry or {}).get("references", [])
-                if r["policy"] == "random" and r["reading"] == "makespan"), None)
+    cells, rnd = ranking_cells(g)
     present = [o for o in PAPER_PERCENT_F2000 if o in cells]
     if "su_hatd3" not in cells or not present or rnd is None:
         return not_run(claim, paper, "fig6c_ranking")
