@@ -8,7 +8,7 @@ import math
 import pytest
 from scipy import stats
 
-from itdt_rl.reporting import aggregates, claims, constants, formatting, page, statistics
+from itdt_rl.reporting import aggregates, claims, constants, figures, formatting, page, statistics
 
 from .records import CURVE, GREEDY, OPTIMUM, RANDOM, REFS, SCRIPTS, load, record, reference, write
 
@@ -82,8 +82,8 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
 
 def test_the_scripts_docstring_examples_run():
     import doctest
-    runs, figures = load("results_runs"), load("results_figures")
-    for module in (runs, figures):
+    runs = load("results_runs")
+    for module in (runs,):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0, module.__name__
 
@@ -105,7 +105,6 @@ def test_results_runs_takes_overrides_after_options(monkeypatch, tmp_path):
 
 
 def test_figures_are_drawn_from_the_records_and_shown_on_the_page(tmp_path):
-    figures = load("results_figures")
     results = tmp_path / "results"
     write(results / "fig4a" / "references", REFS.values())
     write(results / "fig4a" / "runs", [record(a, s, u + s, curve=CURVE)
@@ -308,7 +307,6 @@ def test_fig4b_table_and_verdict_by_hand(tmp_path):
 
 
 def test_fig4b_figure_draws_one_curve_per_rate_beside_the_validation_references(tmp_path):
-    figures = load("results_figures")
     results = tmp_path / "results"
     write(results / "fig4a" / "references_validation", REFS.values())
     runs = []
@@ -390,7 +388,6 @@ def test_scale_figures_plot_the_scored_utility_and_the_tables_source_runs(tmp_pa
     """Fig. 6a's figure: a warm-started run's point is its score on the scoring episodes,
     not the last point of its (validation) curve; at N=5 the column holds the Fig. 4a
     source runs of its seeds only, as the table does."""
-    figures = load("results_figures")
     results = tmp_path / "results"
     write(results / "fig4a" / "references", REFS.values())
     # Fig. 4a: seeds 0-2; the warm starts come from seeds 0 and 1 only
