@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from itdt_rl.reporting import coverage
+
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 spec = importlib.util.spec_from_file_location("fig10_trajectories",
                                               SCRIPTS / "fig10_trajectories.py")
@@ -23,13 +25,13 @@ def test_coverage_distance_is_the_mean_distance_to_the_nearest_uav():
     sensors = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
     uavs = np.array([[0.0, 4.0], [10.0, 7.0]])
     # nearest UAV: 4 (the first), 7 (the second), 3 (the second): mean 14 / 3
-    assert fig10.coverage_distance(sensors, uavs) == pytest.approx(14.0 / 3)
-    assert fig10.coverage_distance(sensors[:1], uavs[:1] + [3.0, 0.0]) == pytest.approx(5.0)
+    assert coverage.coverage_distance(sensors, uavs) == pytest.approx(14.0 / 3)
+    assert coverage.coverage_distance(sensors[:1], uavs[:1] + [3.0, 0.0]) == pytest.approx(5.0)
 
 
 def test_paired_verdict_rule():
-    assert fig10.paired_verdict([5.0, 6.5, 7.0], [10.0, 11.0, 12.5])[0] == "refuted"
-    assert fig10.paired_verdict([1.0, 2.0, 3.0], [1.5, 1.0, 3.2])[0].startswith("not significant")
+    assert coverage.paired_verdict([5.0, 6.5, 7.0], [10.0, 11.0, 12.5])[0] == "refuted"
+    assert coverage.paired_verdict([1.0, 2.0, 3.0], [1.5, 1.0, 3.2])[0].startswith("not significant")
 
 
 def test_three_policies_on_the_same_episodes(tmp_path, tiny_run):
@@ -42,5 +44,5 @@ def test_three_policies_on_the_same_episodes(tmp_path, tiny_run):
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["verdict"] == s["verdict"]
 
 
-def test_docstring_examples_run():
+def test_the_scripts_docstring_examples_run():
     assert doctest.testmod(fig10, optionflags=doctest.ELLIPSIS).failed == 0
