@@ -73,15 +73,18 @@ def not_run(claim: str, paper: str, figure: str) -> list[str]:
 
 
 
-def references_row(claim: str, verdicts: str) -> list[str]:
-    """A scale figure's row of the references (no training): each one's verdict.
+def references_rows(claim: str, columns: dict[str, tuple[str, str]]) -> list[list[str]]:
+    """A scale figure's rows of the references (no training), one per reference column
+    ``{name: (its values along the grid, its verdict)}``.
 
     Examples:
-        >>> references_row("Fig. 6a: utility rises with N", "greedy: reproduced")[:3]
-        ['Fig. 6a: utility rises with N (references)', 'rises', 'references only: greedy: reproduced']
+        >>> row = references_rows("Fig. 6a: utility rises with N",
+        ...                       {"greedy": ("+300 -> +500", "reproduced")})[0]
+        >>> row[0], row[2:4], row[-2:]
+        ('Fig. 6a: utility rises with N (greedy, reference)', ['+300 -> +500', 'reference (no training)'], ['16', 'reproduced'])
     """
-    return [f"{claim} (references)", "rises", f"references only: {verdicts}",
-            "references (no training)", "", "", "16", "per reference, in the column before"]
+    return [[f"{claim} ({name}, reference)", "rises", ours, "reference (no training)", "", "",
+             "16", verdict_] for name, (ours, verdict_) in columns.items()]
 
 
 
@@ -193,15 +196,17 @@ def trend_summary(figure: str, g: dict, runs: list[dict]) -> list[list[str]]:
         ...                  "episodes": 16}
         >>> g = {"points": [{"point": "N=3", "runs": [], "references": [ref(300.0)]},
         ...                 {"point": "N=7", "runs": [], "references": [ref(500.0)]}]}
-        >>> trend_summary("fig6a", g, [])[0][2]
-        'references only: greedy: reproduced'
+        >>> row = trend_summary("fig6a", g, [])[0]  # 16 episodes each, std 10: p << 0.05
+        >>> row[0], row[2], row[-1]
+        ('Fig. 6a: utility rises with N (greedy, reference)', '+300 -> +500', 'reproduced')
     """
     claim = f"Fig. {figure[3:]}: {PAPER_TRENDS[figure]}"
     learned, refs = columns_of(g)
     n = len(g["points"])
-    verdicts = [f"{column_name(c)}: {trend_verdict(series_of(g, c))}" for c in refs
-                if len(series_of(g, c)) == n]
-    rows = [references_row(claim, "; ".join(verdicts) or "incomplete")]
+    rows = references_rows(claim, {
+        column_name(c): (" -> ".join(fmt(m) for m, _, _ in series_of(g, c)),
+                         trend_verdict(series_of(g, c)) if len(series_of(g, c)) == n
+                         else "incomplete grid") for c in refs})
     if not any(ZERO_SHOT not in c[1] for c in learned):
         rows.append(not_trained_row(claim, figure))
     for c in learned:
@@ -334,14 +339,16 @@ def fig4c_summary(g: dict, runs: list[dict]) -> list[list[str]]:
         cells = point_cells(g, column)
         return "; ".join(v for lo, hi in pairs for v in pairwise_rises(cells, lo, hi)) or \
             "incomplete grid"
-    rows = [references_row(claim, " / ".join(f"{column_name(c)}: {verdicts(c)}" for c in refs))]
+
+    def values(column):
+        return ", ".join(f"{point_label(k)}: {fmt(v[0])}" for k, v in
+                         sorted(point_cells(g, column).items(), key=lambda kv: point_order(kv[0])))
+    rows = references_rows(claim, {column_name(c): (values(c), verdicts(c)) for c in refs})
     if not any(ZERO_SHOT not in c[1] for c in learned):
         rows.append(not_trained_row(claim, "fig4c"))
     for c in learned:
-        cells = point_cells(g, c)
         these = [r for r in runs if (r["algo"], setting(r), reading(r)) == c]
-        ours = ", ".join(f"{point_label(k)}: {fmt(v[0])}"
-                         for k, v in sorted(cells.items(), key=lambda kv: point_order(kv[0])))
+        ours = values(c)
         seeds = [r["utility"]["n"] for r in column_runs(g, c)]
         rows.append(summary_row(f"{claim} ({column_name(c)})", "rises", ours, these,
                                 "/".join(map(str, seeds)),

@@ -69,7 +69,9 @@ def test_page_is_filled_between_markers_and_summary_says_what_is_missing(tmp_pat
     assert "| N=3 | -900 | +300 | +1,100 |" in text
     assert "| N=5 | -800 | +400 | +1,200 |" in text  # Fig. 4a's references
     assert "| rises along the grid? | reproduced | reproduced | reproduced |" in text
-    assert "references only: random: reproduced" in text
+    # random at N=3, 5 (Fig. 4a's) and 10: -800 - 100, -800, -800 + 100
+    assert ("| Fig. 6a: utility rises with N (random, reference) | rises | -900 -> -800 -> -700 "
+            "| reference (no training) |  |  | 16 | reproduced |") in text
     assert "| Fig. 6a: utility rises with N (trained at each point) | rises | not yet run |" in text
     assert "| Fig. 4b: learning rate 0.005 is the best" in text and "9 runs of 800k frames" in text
     summary = json.loads((results / "fig4a" / "summary.json").read_text())
