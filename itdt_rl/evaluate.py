@@ -319,8 +319,10 @@ def report(summary: Mapping[str, Any], where: Path | str | None = None) -> str:
              f"N={env.num_uavs} R={env.num_sensors}:",
              f"  utility per slot  {_number(summary['utility_mean'], summary['utility_ci95'], 1)}"
              " (95% CI)",
-             f"  fidelity          {_number(summary['fidelity_mean'], summary['fidelity_ci95'], 1, '')}",
-             f"  delay             {_number(summary['delay_mean'], summary['delay_ci95'], 2, '')} s"]
+             "  fidelity          "
+             + _number(summary["fidelity_mean"], summary["fidelity_ci95"], 1, ""),
+             "  delay             "
+             + _number(summary["delay_mean"], summary["delay_ci95"], 2, "") + " s"]
     refs = references_for(env, summary["episodes"], summary["seed"])
     if refs and summary["utility_mean"] is not None:
         score = (summary["utility_mean"] - refs["random"]) / (refs["optimum"] - refs["random"])

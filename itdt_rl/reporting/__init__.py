@@ -30,7 +30,7 @@ The statistics (every mean over training seeds unless said otherwise):
   ``J_random + 0.95 (J_final - J_random)``, in frames and in training minutes; a run that
   never reaches a level is counted and left out of that mean;
 - the verdict of a comparison (:func:`~itdt_rl.reporting.statistics.verdict`): with fewer
-  than 2 seeds on either side "n too small"; else "reproduced" if the difference is in the paper's direction with
-  Welch p < 0.05, "refuted" if it is against it with p < 0.05, and "not significant at
-  n=a/b" otherwise.
+  than 2 seeds on either side "n too small"; else "reproduced" if the difference is in
+  the paper's direction with Welch p < 0.05, "refuted" if it is against it with
+  p < 0.05, and "not significant at n=a/b" otherwise.
 """

@@ -104,8 +104,11 @@ def answer_line(h: dict) -> str:
         >>> h = {"references": {"random": -880.0, "greedy": 424.0, "optimum": 950.0},
         ...      "algos": {"su_hatd3": {"utility": {"mean": 667.0}, "score": 0.85},
         ...                "matd3": {"utility": {"mean": 431.0}, "score": 0.72}}}
-        >>> answer_line(h)
-        '**SU-HATD3 ends highest** of the 2 learners at N=5, R=40: +667 per slot (score 0.85), against MATD3 +431; greedy +424, the exact per-slot optimum +950.'
+        >>> head, rest = answer_line(h).split(": ", 1)
+        >>> head
+        '**SU-HATD3 ends highest** of the 2 learners at N=5, R=40'
+        >>> rest.split("; ")
+        ['+667 per slot (score 0.85), against MATD3 +431', 'greedy +424, the exact per-slot optimum +950.']
     """
     algos, refs = h["algos"], h["references"]
     su = algos.get("su_hatd3")

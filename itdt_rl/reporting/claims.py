@@ -54,8 +54,9 @@ def summary_row(claim: str, paper: str, ours: str, runs: list[dict], seeds: str,
     budget, the seeds, the scoring episodes and the verdict.
 
     Examples:
-        >>> summary_row("Fig. 4a: SU-HATD3 beats MADDPG", "+39%", "+17.6%", [{"commit": "abc1234ff",
-        ...             "frames": 800000, "updates": 15680, "wall_minutes": 29.6}], "3/3", "reproduced")[3:]
+        >>> run = {"commit": "abc1234ff", "frames": 800000, "updates": 15680, "wall_minutes": 29.6}
+        >>> summary_row("Fig. 4a: SU-HATD3 beats MADDPG", "+39%", "+17.6%", [run], "3/3",
+        ...             "reproduced")[3:]
         ['structured defaults @ abc1234', '800k / 15,680 / 30', '3/3', '16', 'reproduced']
     """
     return [claim, paper, ours, learner(runs), budget_of(runs), seeds, episodes, verdict_]
@@ -80,8 +81,10 @@ def references_rows(claim: str, columns: dict[str, tuple[str, str]]) -> list[lis
     Examples:
         >>> row = references_rows("Fig. 6a: utility rises with N",
         ...                       {"greedy": ("+300 -> +500", "reproduced")})[0]
-        >>> row[0], row[2:4], row[-2:]
-        ('Fig. 6a: utility rises with N (greedy, reference)', ['+300 -> +500', 'reference (no training)'], ['16', 'reproduced'])
+        >>> row[0]
+        'Fig. 6a: utility rises with N (greedy, reference)'
+        >>> row[2:4], row[-2:]
+        (['+300 -> +500', 'reference (no training)'], ['16', 'reproduced'])
     """
     return [[f"{claim} ({name}, reference)", "rises", ours, "reference (no training)", "", "",
              "16", verdict_] for name, (ours, verdict_) in columns.items()]

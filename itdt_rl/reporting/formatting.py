@@ -47,7 +47,8 @@ def fmt_p(p: float | None) -> str:
 
 
 def budget_text(entry: dict) -> str:
-    """Mean frames (k), updates and wall minutes per run of a :func:`~itdt_rl.reporting.aggregates.headline` entry.
+    """Mean frames (k), updates and wall minutes per run of an entry of
+    :func:`~itdt_rl.reporting.aggregates.headline`.
 
     Examples:
         >>> budget_text({"frames": {"mean": 800000}, "updates": {"mean": 15680},

@@ -73,7 +73,8 @@ def ref_value(refs: dict[str, dict], policy: str, metric: str = "utility") -> fl
     """A reference's scored ``<metric>_mean``; None if that reference is missing.
 
     Examples:
-        >>> ref_value({"greedy": {"score": {"utility_mean": 423.6}}}, "greedy"), ref_value({}, "optimum")
+        >>> refs = {"greedy": {"score": {"utility_mean": 423.6}}}
+        >>> ref_value(refs, "greedy"), ref_value({}, "optimum")
         (423.6, None)
     """
     rec = refs.get(policy)
@@ -101,7 +102,8 @@ def metric_values(runs: list[dict], metric: str) -> list[float]:
     """The scored ``<metric>_mean`` of each record.
 
     Examples:
-        >>> metric_values([{"score": {"utility_mean": 1.5}}, {"score": {"utility_mean": 2.5}}], "utility")
+        >>> metric_values([{"score": {"utility_mean": 1.5}}, {"score": {"utility_mean": 2.5}}],
+        ...               "utility")
         [1.5, 2.5]
     """
     return [r["score"][f"{metric}_mean"] for r in runs]
@@ -162,8 +164,10 @@ def warm_records(runs: list[dict], algos: Sequence[str], point: Sequence[str] | 
 
     Examples:
         >>> rec = {"algo": "matd3", "overrides": ["env.num_uavs=3", WARM_START]}
-        >>> len(warm_records([rec], ["matd3"])), len(warm_records([rec], ["matd3"], ["env.num_uavs=7"]))
-        (1, 0)
+        >>> len(warm_records([rec], ["matd3"]))
+        1
+        >>> len(warm_records([rec], ["matd3"], ["env.num_uavs=7"]))  # another point
+        0
     """
     return [r for r in runs if r["algo"] in algos and setting(r) == (WARM_START,)
             and reading(r) == "makespan" and (point is None or grid_point(r) == tuple(point))]
