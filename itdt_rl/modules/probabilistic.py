@@ -1,0 +1,190 @@
+"""Probabilistic actors for the on-policy learners (PPO): distributions a loss can evaluate.
+
+TorchRL's :class:`~torchrl.objectives.ClipPPOLoss` re-evaluates the log-probability of the
+stored actions under the current parameters, so an actor must give its distribution
+(``get_dist``), not only a sample. :func:`make_probabilistic_policy` builds one such actor
+per group around the bodies of a deterministic
+:class:`~itdt_rl.modules.policy.JointPolicy`, sharing their parameters (as
+:func:`~itdt_rl.modules.stochastic.make_stochastic_policy` does for the soft actor-critic):
+
+- ``"sensor"``: a one-hot categorical over the N UAVs whose logits are the sensor body's
+  scores; the sample ``("sensor", "action")`` is the 0/1 one-hot of the chosen UAV, which
+  the environment's argmax reads as that UAV;
+- ``"uav"``: a diagonal Gaussian over ``u``, ``("uav", "pre_tanh")``, with the UAV body's
+  output as its mean (a ``bounded_output`` body's: its atanh) and a learned,
+  state-independent log-std per action dimension; the environment gets ``tanh(u)`` as
+  ``("uav", "action")``. The ratio of two tanh-Gaussian densities at ``tanh(u)`` equals
+  the ratio of the Gaussian densities at ``u`` (the tanh's Jacobian cancels), so the PPO
+  ratio is exact on ``u``, and the Gaussian's entropy is analytic.
+
+The deterministic joint policy is the mode of this one (argmax of the scores, tanh of the
+mean): it is what is evaluated, saved and exported, as for the other learners.
+"""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import (
+    InteractionType,
+    ProbabilisticTensorDictModule,
+    ProbabilisticTensorDictSequential,
+    TensorDictModule,
+    TensorDictModuleBase,
+)
+from torch import Tensor, nn
+from torch.distributions import Independent, Normal
+from torchrl.modules.distributions import OneHotCategorical
+
+from itdt_rl.envs.observation import STATE_KEYS
+from itdt_rl.modules.policy import GROUPS, JointPolicy
+from itdt_rl.modules.stochastic import BOUND_EPS, LOG_STD_MAX, LOG_STD_MIN, _body
+
+#: What each group's distribution samples: the key a PPO loss reads as its action.
+SAMPLE_KEYS = {"sensor": ("sensor", "action"), "uav": ("uav", "pre_tanh")}
+
+
+def diagonal_normal(loc: Tensor, scale: Tensor) -> Independent:
+    """A Gaussian with independent dimensions: its log-prob and entropy sum over the last.
+
+    Examples:
+        >>> dist = diagonal_normal(torch.zeros(2, 3), torch.ones(2, 3))
+        >>> dist.log_prob(torch.zeros(2, 3)).shape, round(float(dist.entropy()[0]), 4)
+        (torch.Size([2]), 4.2568)
+    """
+    return Independent(Normal(loc, scale), 1)
+
+
+class GaussianParameters(nn.Module):
+    """A UAV body's output as ``(loc, scale)`` of :func:`diagonal_normal`.
+
+    Args:
+        body: the UAV actor's body, ``[*, N, obs] -> [*, N, D]``.
+        action_dim: D.
+        n_agents: one log-std row per agent (a body with one network per agent), or
+            ``None``: one row the group shares.
+        log_std_init: the initial log-std (clamped to ``[LOG_STD_MIN, LOG_STD_MAX]``).
+        bounded_input: the body outputs actions in [-1, 1] already (``bounded_output``):
+            ``loc = atanh(clamp(x, -1 + BOUND_EPS, 1 - BOUND_EPS))``.
+
+    Examples:
+        >>> params = GaussianParameters(nn.Linear(4, 3), 3, log_std_init=-1.0)
+        >>> loc, scale = params(torch.zeros(2, 5, 4))
+        >>> loc.shape, round(float(scale[0, 0, 0]), 4)   # exp(-1)
+        (torch.Size([2, 5, 3]), 0.3679)
+    """
+
+    def __init__(self, body: nn.Module, action_dim: int, n_agents: int | None = None,
+                 log_std_init: float = 0.0, bounded_input: bool = False) -> None:
+        super().__init__()
+        self.body = body
+        shape = (action_dim,) if n_agents is None else (n_agents, action_dim)
+        self.log_std = nn.Parameter(torch.full(shape, float(log_std_init)))
+        self.bounded_input = bool(bounded_input)
+
+    def forward(self, observation: Tensor) -> tuple[Tensor, Tensor]:
+        loc = self.body(observation)
+        if self.bounded_input:
+            loc = loc.clamp(-1.0 + BOUND_EPS, 1.0 - BOUND_EPS).atanh()
+        scale = self.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp().expand_as(loc)
+        return loc, scale
+
+
+def _probabilistic(network: nn.Module, group: str, params: list[str],
+                   distribution_class) -> ProbabilisticTensorDictSequential:
+    """``network`` on ``(group, "observation")`` writing ``params``, then the distribution
+    sampling :data:`SAMPLE_KEYS` ``[group]`` with its log-prob ``(group, "log_prob")``."""
+    keys = [(group, p) for p in params]
+    return ProbabilisticTensorDictSequential(
+        TensorDictModule(network, in_keys=[(group, "observation")], out_keys=keys),
+        ProbabilisticTensorDictModule(
+            in_keys=dict(zip(params, keys)), out_keys=[SAMPLE_KEYS[group]],
+            distribution_class=distribution_class, return_log_prob=True,
+            log_prob_key=(group, "log_prob"), default_interaction_type=InteractionType.RANDOM,
+        ),
+    )
+
+
+class ProbabilisticJointPolicy(TensorDictModuleBase):
+    """The joint policy of both groups with each group's distribution: sensors sample,
+    the UAV observation is built from their choices, UAVs sample.
+
+    Writes ``("sensor", "action")`` (0/1 one-hot), ``("uav", "observation")``,
+    ``("uav", "pre_tanh")``, ``("uav", "action") = tanh(pre_tanh)`` and each group's
+    ``(group, "log_prob")`` ``[*B, n_agents]``. Under a deterministic exploration type
+    both distributions give their mode. Built by :func:`make_probabilistic_policy`.
+
+    Args:
+        sensor_actor, uav_actor: the groups' probabilistic actors (``get_dist``).
+        uav_observation: the environment's UAV observation builder.
+        mode: the deterministic joint policy whose bodies the actors share.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
+        >>> td = policy(env.reset())
+        >>> td["sensor", "action"].sum(-1).unique().tolist(), td["uav", "log_prob"].shape
+        ([1.0], torch.Size([4, 2]))
+    """
+
+    def __init__(self, sensor_actor: ProbabilisticTensorDictSequential,
+                 uav_actor: ProbabilisticTensorDictSequential, uav_observation,
+                 mode: JointPolicy) -> None:
+        super().__init__()
+        self.sensor_actor, self.uav_actor = sensor_actor, uav_actor
+        self.uav_observation = uav_observation
+        self.mode = mode
+        self.in_keys = [("sensor", "observation"), *STATE_KEYS.values()]
+        self.out_keys = [("sensor", "action"), ("sensor", "log_prob"), ("uav", "observation"),
+                         ("uav", "pre_tanh"), ("uav", "log_prob"), ("uav", "action")]
+
+    def actor(self, group: str) -> ProbabilisticTensorDictSequential:
+        """The probabilistic actor of ``group``."""
+        if group not in GROUPS:
+            raise ValueError(f"group must be one of {GROUPS}, got {group!r}")
+        return self.sensor_actor if group == "sensor" else self.uav_actor
+
+    @property
+    def log_std(self) -> Tensor:
+        """The UAVs' log-std parameter (before its clamp)."""
+        return self.uav_actor.module[0].module.log_std
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self.sensor_actor(tensordict)
+        choice = tensordict.get(("sensor", "action"))  # the categorical samples integers
+        tensordict.set(("sensor", "action"), choice.to(tensordict.get(("sensor", "log_prob")).dtype))
+        self.uav_observation(tensordict)
+        self.uav_actor(tensordict)
+        tensordict.set(("uav", "action"), torch.tanh(tensordict.get(("uav", "pre_tanh"))))
+        return tensordict
+
+
+def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0
+                              ) -> ProbabilisticJointPolicy:
+    """The probabilistic policy around ``policy``, sharing its actors' bodies.
+
+    Args:
+        policy: a deterministic joint policy whose actors are ``Sequential(body, head)``.
+
+    Keyword Args:
+        log_std_init: the UAVs' initial log-std (see :class:`GaussianParameters`).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules.builders import build_joint_policy
+        >>> mode = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
+        >>> ppo = make_probabilistic_policy(mode)
+        >>> ppo.sensor_actor.module[0].module is mode.actor("sensor").module.body
+        True
+    """
+    config = policy.uav_observation.config
+    (sensor_body, _), (uav_body, bounded) = _body(policy, "sensor"), _body(policy, "uav")
+    per_agent = None if getattr(uav_body, "share_params", True) else config.num_uavs
+    gaussian = GaussianParameters(uav_body, config.uav_action_dim, per_agent, log_std_init,
+                                  bounded)
+    return ProbabilisticJointPolicy(
+        _probabilistic(sensor_body, "sensor", ["logits"], OneHotCategorical),
+        _probabilistic(gaussian, "uav", ["loc", "scale"], diagonal_normal),
+        policy.uav_observation, policy,
+    )

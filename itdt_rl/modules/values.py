@@ -1,0 +1,117 @@
+"""State-value networks for the on-policy learners: centralized (MAPPO) or local (IPPO).
+
+:class:`PooledValue` is the pooled critic's structure (:mod:`itdt_rl.modules.pooled_critic`)
+without the actions: every (sensor r, UAV n) pair is encoded from the sensor's own
+features and UAV n's block of its observation, ``h_rn = enc(own_r, pair_rn, uav_n)``; the
+pairs are pooled per UAV through a learned soft assignment, ``w_rn = softmax_n(s(h_rn))``
+(where the critic uses the offloading actually chosen, a state value has only the
+policy's expected one), ``pool_n = sum_r w_rn h_rn / (R / N)``; a head per UAV gives
+``v_n = head(pool_n, x_n, y_n, f_n)`` and the state's value is ``V = sum_n v_n``. It reads
+the sensor observations alone, which hold every sensor's and every UAV's features: the
+whole state, so it is centralized, for any R and N.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import Tensor, nn
+from torchrl.modules import MLP, MultiAgentMLP
+
+from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.modules.actors import ACTIVATION, activation_class, group_dims
+from itdt_rl.modules.critics import CRITIC_CELLS
+from itdt_rl.modules.entities import (
+    SENSOR_OWN,
+    UAV_OWN,
+    PairEncoder,
+    split_sensor_observation,
+    split_uav_blocks,
+)
+
+
+class PooledValue(nn.Module):
+    """``V(s) [*, 1]`` from sensor-UAV pair encodings pooled per UAV (see the module).
+
+    Args:
+        num_uavs: N.
+        uav_features: the length of one UAV block of the sensor observation.
+        pair_cells: hidden sizes of the pair encoder.
+        head_cells: hidden sizes of the per-UAV value head.
+        activation_class: the hidden activation.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> value = PooledValue(num_uavs=2, uav_features=4, pair_cells=[8], head_cells=[8],
+        ...                     activation_class=nn.ReLU)
+        >>> obs = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[6],
+        ...               seed=0).reset()["sensor", "observation"]
+        >>> value(obs).shape
+        torch.Size([6, 1])
+        >>> swapped = obs[:, [2, 0, 1]]   # the sensors' order does not matter
+        >>> torch.allclose(value(swapped), value(obs), atol=1e-6)
+        True
+    """
+
+    def __init__(self, num_uavs: int, uav_features: int, pair_cells: Sequence[int],
+                 head_cells: Sequence[int], activation_class: type[nn.Module]) -> None:
+        super().__init__()
+        if uav_features < UAV_OWN:
+            raise ValueError(f"uav_features must be at least {UAV_OWN}, got {uav_features!r}")
+        self.num_uavs = num_uavs
+        parts = [SENSOR_OWN, UAV_OWN] + ([uav_features - UAV_OWN] if uav_features > UAV_OWN else [])
+        self.pair_encoder = PairEncoder(parts, pair_cells, activation_class)
+        width = self.pair_encoder.out_features
+        self.assignment = nn.Linear(width, 1)
+        self.head = MLP(in_features=width + UAV_OWN, out_features=1,
+                        num_cells=list(head_cells), activation_class=activation_class)
+
+    def forward(self, sensor_observation: Tensor) -> Tensor:
+        own, uavs = split_sensor_observation(sensor_observation, self.num_uavs)
+        uav_own, pair = split_uav_blocks(uavs)  # [*, 1, N, 3], [*, R, N, per - 3]
+        parts = [own.unsqueeze(-2), uav_own] + ([pair] if pair.shape[-1] else [])
+        pairs = self.pair_encoder(*parts)  # [*, R, N, H]
+        weight = torch.softmax(self.assignment(pairs), dim=-2)  # over the UAVs
+        share = own.shape[-2] / self.num_uavs
+        pooled = (weight * pairs).sum(-3) / share  # [*, N, H]
+        per_uav = self.head(torch.cat([pooled, uav_own.squeeze(-3)], -1))  # [*, N, 1]
+        return per_uav.sum(-2)
+
+
+def make_pooled_value(config: ITDTConfig, *, pair_cells: Sequence[int] = (64,),
+                      head_cells: Sequence[int] = CRITIC_CELLS,
+                      activation: str = ACTIVATION) -> TensorDictModule:
+    """MAPPO's centralized value by default: a :class:`PooledValue` for ``config`` reading
+    ``("sensor", "observation")`` and writing ``"state_value"`` ``[*, 1]``.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> make_pooled_value(env.config, pair_cells=[8])(env.reset())["state_value"].shape
+        torch.Size([4, 1])
+    """
+    uav_features = (config.sensor_obs_dim - SENSOR_OWN) // config.num_uavs
+    value = PooledValue(config.num_uavs, uav_features, pair_cells, head_cells,
+                        activation_class(activation))
+    return TensorDictModule(value, in_keys=[("sensor", "observation")], out_keys=["state_value"])
+
+
+def make_local_value(config: ITDTConfig, group: str, *, num_cells: Sequence[int] = CRITIC_CELLS,
+                     activation: str = ACTIVATION, share_params: bool = True) -> TensorDictModule:
+    """IPPO's per-agent value on each agent's own observation: a TorchRL
+    :class:`~torchrl.modules.MultiAgentMLP` reading ``(group, "observation")`` and writing
+    ``(group, "state_value")`` ``[*, n_agents, 1]``.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> make_local_value(env.config, "sensor")(env.reset())["sensor", "state_value"].shape
+        torch.Size([4, 3, 1])
+    """
+    n_agents, observation_dim, _ = group_dims(config, group)
+    mlp = MultiAgentMLP(n_agent_inputs=observation_dim, n_agent_outputs=1, n_agents=n_agents,
+                        centralized=False, share_params=share_params, depth=len(num_cells),
+                        num_cells=list(num_cells), activation_class=activation_class(activation))
+    return TensorDictModule(mlp, in_keys=[(group, "observation")],
+                            out_keys=[(group, "state_value")])
