@@ -13,7 +13,8 @@ from torchrl.objectives import SoftUpdate
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
 from itdt_rl.objectives.behaviour import BehaviourRegularizer
-from itdt_rl.updaters.units import Unit, make_units
+from itdt_rl.updaters.steps import adam, clipped_step
+from itdt_rl.updaters.units import Unit, make_units, round_order
 
 
 #: The learning-rate schedules (``lr_decay``) by name.
@@ -37,12 +38,6 @@ def decay_factor(kind: str, update: int, horizon: int | None, final: float) -> f
     if kind == "linear":
         return 1.0 - (1.0 - final) * done
     return final + (1.0 - final) * 0.5 * (1.0 + math.cos(math.pi * done))
-
-
-def _adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with its fused kernel (one pass over all parameters; about 4x faster a step
-    than the per-tensor loop on the CPU, at the same update up to float rounding)."""
-    return torch.optim.Adam(list(params), lr=lr, fused=True)
 
 
 class ActorCriticUpdater(abc.ABC):
@@ -157,11 +152,11 @@ class ActorCriticUpdater(abc.ABC):
         self.teammates = teammates
         self.policy_delay = policy_delay
         self.max_grad_norm = max_grad_norm
-        self.critic_optimizer = _adam(loss.qvalue_network_params.values(True, True), critic_lr)
-        self.actor_optimizers = {g: _adam(policy.actor(g).parameters(), lrs[g]) for g in GROUPS}
+        self.critic_optimizer = adam(loss.qvalue_network_params.values(True, True), critic_lr)
+        self.actor_optimizers = {g: adam(policy.actor(g).parameters(), lrs[g]) for g in GROUPS}
         self.alpha_optimizer: torch.optim.Optimizer | None = None
         if callable(getattr(loss, "alpha_loss", None)):
-            self.alpha_optimizer = _adam(loss.alpha_parameters(), getattr(loss, "alpha_lr", actor_lr))
+            self.alpha_optimizer = adam(loss.alpha_parameters(), getattr(loss, "alpha_lr", actor_lr))
         self.target_updater = SoftUpdate(loss, tau=tau)
         self.num_updates = 0
         #: TD3+BC's term on a reference's frames, added to each actor unit's loss when
@@ -189,16 +184,11 @@ class ActorCriticUpdater(abc.ABC):
 
     def _clipped_step(self, optimizer: torch.optim.Optimizer) -> None:
         """Clips the optimizer's gradient norm (if configured), then steps it."""
-        if self.max_grad_norm is not None:
-            params = [p for g in optimizer.param_groups for p in g["params"]]
-            torch.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-        optimizer.step()
+        clipped_step(optimizer, self.max_grad_norm)
 
     def round_units(self) -> list[Unit]:
         """The units of the next actor round, in order (shuffled with torch's RNG)."""
-        if not self.shuffle:
-            return list(self.units)
-        return [self.units[i] for i in torch.randperm(len(self.units)).tolist()]
+        return round_order(self.units, self.shuffle)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update step on a replay batch; returns scalar metrics."""

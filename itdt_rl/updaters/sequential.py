@@ -1,11 +1,11 @@
 """The sequential (heterogeneous-agent) actor update of SU-HATD3 and HADDPG."""
 from __future__ import annotations
 
-import torch
 from tensordict import TensorDictBase
 
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.updaters.base import ActorCriticUpdater
+from itdt_rl.updaters.steps import has_per_agent_parameters, step_one_agent
 from itdt_rl.updaters.units import Unit, union_mask
 
 
@@ -50,26 +50,12 @@ class SequentialUpdater(ActorCriticUpdater):
             loss = self.unit_actor_loss(batch, unit, live, from_buffer)
             optimizer = self.actor_optimizers[unit.group]
             body = actor_network(self.loss.policy.actor(unit.group), unit.group).body
-            if unit.agent is not None and not getattr(body, "share_params", True):
-                self._step_agent(optimizer, loss, unit)
+            if unit.agent is not None and has_per_agent_parameters(body):
+                step_one_agent(optimizer, lambda: self._step(optimizer, loss), unit.agent,
+                               self.n_agents[unit.group])
             else:
                 self._step(optimizer, loss)
             done.append(unit)
             losses.append(loss.item())
         return sum(losses) / len(losses)
 
-    def _step_agent(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor, unit: Unit) -> None:
-        """Steps only ``unit.agent``'s slice of a group's stacked per-agent parameters."""
-        params = [p for g in optimizer.param_groups for p in g["params"]]
-        keep = torch.ones(self.n_agents[unit.group], dtype=torch.bool)
-        keep[unit.agent] = False
-        saved = []
-        for p in params:
-            state = optimizer.state.get(p, {})
-            moments = {k: v[keep].clone() for k, v in state.items() if k != "step" and v.dim() > 0}
-            saved.append((p, p.data[keep].clone(), moments))
-        self._step(optimizer, loss)
-        for p, data, moments in saved:
-            p.data[keep] = data
-            for k, v in moments.items():
-                optimizer.state[p][k][keep] = v

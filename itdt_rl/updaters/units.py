@@ -76,3 +76,17 @@ def union_mask(units: Iterable[Unit], n_agents: Mapping[str, int]) -> dict[str, 
     return out
 
 
+def round_order(units: Sequence[Unit], shuffle: bool) -> list[Unit]:
+    """The units of one update round: in their order, or shuffled with torch's RNG
+    (HARL's default).
+
+    Examples:
+        >>> units = make_units({"sensor": 1, "uav": 1})
+        >>> [str(u) for u in round_order(units, shuffle=False)]
+        ['sensor', 'uav']
+        >>> sorted(str(u) for u in round_order(units, shuffle=True))
+        ['sensor', 'uav']
+    """
+    if not shuffle:
+        return list(units)
+    return [units[i] for i in torch.randperm(len(units)).tolist()]

@@ -1,0 +1,230 @@
+"""The PPO objective of the groups, from TorchRL's :class:`~torchrl.objectives.ClipPPOLoss`
+and its GAE estimator: MAPPO (one centralized value), IPPO (per-agent local values).
+
+One ``ClipPPOLoss`` per group scores that group's clipped surrogate and entropy bonus on
+its own distribution (:mod:`itdt_rl.modules.probabilistic`), with ``reduction="none"`` so
+that an update unit (a group, or one agent of it) averages its own agents' terms; one
+``ClipPPOLoss`` per value network holds its GAE
+estimator (:class:`~torchrl.objectives.value.GAE`, or
+:class:`~torchrl.objectives.value.MultiAgentGAE` for per-agent values against the shared
+team reward) and its value loss. Truncated episodes (the environment never terminates)
+bootstrap from the value of their last next state.
+
+The sequential (HAPPO) weighting is not here: an updater passes each unit's weight, the
+product of its predecessors' probability ratios, to :meth:`MultiGroupPPOLoss.actor_loss`,
+which multiplies the unit's advantages by it (the weight is positive, so
+``min(r w A, clip(r) w A) = w min(r A, clip(r) A)``: the clipped objective weighted by w).
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torch import Tensor, nn
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.utils import ValueEstimators
+
+from itdt_rl.modules.policy import GROUPS
+from itdt_rl.modules.probabilistic import SAMPLE_KEYS, ProbabilisticJointPolicy
+
+#: The key of the centralized value's entries (``"state_value"`` and the like at the root).
+CENTRAL = "central"
+#: ClipPPOLoss's value-loss distances.
+CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
+
+
+def _standardized(advantage: Tensor) -> Tensor:
+    """Zero mean, unit standard deviation over the whole batch (MAPPO's normalization).
+
+    Examples:
+        >>> _standardized(torch.tensor([1.0, 3.0])).tolist()
+        [-0.7071067690849304, 0.7071067690849304]
+    """
+    return (advantage - advantage.mean()) / advantage.std().clamp_min(1e-4)
+
+
+class MultiGroupPPOLoss(nn.Module):
+    """The clipped PPO objective of each group, and the value loss with its GAE.
+
+    Args:
+        policy: the probabilistic joint policy.
+        value_network: one module writing ``"state_value"`` ``[*, 1]`` from the joint state
+            (MAPPO; :func:`~itdt_rl.modules.values.make_pooled_value` by default), or a
+            mapping group -> module writing ``(group, "state_value")`` ``[*, n, 1]`` from
+            each agent's own observation (IPPO;
+            :func:`~itdt_rl.modules.values.make_local_value`).
+
+    Keyword Args:
+        gamma: the discount.
+        lmbda: GAE's lambda.
+        clip_epsilon: the ratio's clip range ``[1 - eps, 1 + eps]``.
+        entropy_coeff: the entropy bonus's coefficient, one for both groups or one per
+            group (a mapping ``{"sensor": ..., "uav": ...}``). The UAVs' entropy sums
+            ``2 + R`` Gaussian dimensions, the sensors' is at most ``log N``.
+        loss_critic_type: the value loss's distance (``"l1"``, ``"l2"``, ``"smooth_l1"``).
+        clip_value: PPO's value clipping (``None``: none).
+        normalize_advantage: standardize each group's advantages over the whole batch
+            before any weighting (MAPPO's and HAPPO's practice).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> from itdt_rl.modules.probabilistic import make_probabilistic_policy
+        >>> from itdt_rl.modules.values import make_pooled_value
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
+        >>> loss = MultiGroupPPOLoss(policy, make_pooled_value(env.config, pair_cells=[8]))
+        >>> with torch.no_grad():   # collected data carry no graph
+        ...     batch = loss.estimate_advantages(env.rollout(3, policy))
+        >>> batch["uav", "advantage"].shape
+        torch.Size([4, 3, 2, 1])
+        >>> objective, info = loss.actor_loss(batch.reshape(-1), "sensor")
+        >>> objective.shape, sorted(info)
+        (torch.Size([]), ['clip_fraction', 'entropy', 'kl_approx'])
+        >>> sorted(loss.value_loss(batch.reshape(-1))[1])
+        ['explained_variance']
+    """
+
+    def __init__(
+        self,
+        policy: ProbabilisticJointPolicy,
+        value_network: TensorDictModuleBase | Mapping[str, TensorDictModuleBase],
+        *,
+        gamma: float = 0.99,
+        lmbda: float = 0.95,
+        clip_epsilon: float = 0.2,
+        entropy_coeff: float | Mapping[str, float] = 0.01,
+        loss_critic_type: str = "l2",
+        clip_value: float | None = None,
+        normalize_advantage: bool = True,
+    ) -> None:
+        super().__init__()
+        if not isinstance(policy, ProbabilisticJointPolicy):
+            raise ValueError(  # noqa: TRY004 (a config error)
+                f"policy must be a ProbabilisticJointPolicy, got {type(policy).__name__}")
+        for name, value, low, high in (("gamma", gamma, 0.0, 1.0), ("lmbda", lmbda, 0.0, 1.0)):
+            if not low <= value <= high:
+                raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+        if not 0 < clip_epsilon < 1:
+            raise ValueError(f"clip_epsilon must be in (0, 1), got {clip_epsilon!r}")
+        if loss_critic_type not in CRITIC_LOSSES:
+            raise ValueError(f"loss_critic_type must be one of {list(CRITIC_LOSSES)}, got "
+                             f"{loss_critic_type!r}")
+        coeffs = dict(entropy_coeff) if isinstance(entropy_coeff, Mapping) else dict.fromkeys(
+            GROUPS, entropy_coeff)
+        if sorted(coeffs) != sorted(GROUPS) or any(not float(c) >= 0 for c in coeffs.values()):
+            raise ValueError(f"entropy_coeff must be non-negative, one number or one per group "
+                             f"of {list(GROUPS)}, got {entropy_coeff!r}")
+        if isinstance(value_network, TensorDictModuleBase):
+            values = {CENTRAL: value_network}
+        elif isinstance(value_network, Mapping) and sorted(value_network) == sorted(GROUPS):
+            values = dict(value_network)
+        else:
+            raise ValueError("value_network must be one module (a centralized value) or one "
+                             f"per group of {list(GROUPS)}, got {value_network!r}")
+        self.policy = policy
+        self.normalize_advantage = bool(normalize_advantage)
+        self.actor_losses = nn.ModuleDict()
+        for group in GROUPS:
+            loss = ClipPPOLoss(policy.actor(group), None, clip_epsilon=clip_epsilon,
+                               entropy_coeff=float(coeffs[group]), functional=False,
+                               reduction="none")
+            loss.set_keys(action=SAMPLE_KEYS[group], sample_log_prob=(group, "log_prob"),
+                          advantage=(group, "advantage"))
+            self.actor_losses[group] = loss
+        self.value_losses = nn.ModuleDict()
+        for name, network in values.items():
+            # ClipPPOLoss needs an actor; only its value estimator and loss_critic are used
+            loss = ClipPPOLoss(policy.actor("sensor"), network, entropy_bonus=False,
+                               functional=False, loss_critic_type=loss_critic_type,
+                               clip_value=clip_value)
+            prefix = () if name == CENTRAL else (name,)
+            loss.set_keys(value=(*prefix, "state_value"), advantage=(*prefix, "advantage"),
+                          value_target=(*prefix, "value_target"))
+            kind = ValueEstimators.GAE if name == CENTRAL else ValueEstimators.MAGAE
+            loss.make_value_estimator(kind, gamma=gamma, lmbda=lmbda)
+            self.value_losses[name] = loss
+        self._reads_uav_observation = any(
+            ("uav", "observation") in n.in_keys for n in values.values())
+
+    @property
+    def central(self) -> bool:
+        """Whether the value is centralized (MAPPO) rather than per agent (IPPO)."""
+        return CENTRAL in self.value_losses
+
+    @torch.no_grad()
+    def estimate_advantages(self, batch: TensorDictBase) -> TensorDictBase:
+        """Writes GAE's advantages and value targets into a ``[B, T]`` batch, and each
+        group's ``(group, "advantage")`` ``[B, T, n, 1]`` (standardized if configured).
+
+        A value on the UAVs' observations needs the next state's, which depends on the
+        next slot's offloading: it is built from the sensors' current policy there.
+        """
+        if batch.ndim != 2:
+            raise ValueError(f"estimate_advantages needs a [B, T] batch, got {list(batch.shape)}")
+        if self._reads_uav_observation:
+            nxt = batch.get("next").select(*self.policy.in_keys, strict=False).clone(False)
+            self.policy.sensor_actor(nxt)
+            self.policy.uav_observation(nxt)
+            batch.set(("next", "uav", "observation"), nxt.get(("uav", "observation")))
+        for loss in self.value_losses.values():
+            loss.value_estimator(batch)
+        for group in GROUPS:
+            if self.central:
+                advantage = batch.get("advantage").unsqueeze(-2)
+                advantage = advantage.expand(*batch.get(group).batch_size, 1)
+            else:
+                advantage = batch.get((group, "advantage"))
+            if self.normalize_advantage:
+                advantage = _standardized(advantage)
+            batch.set((group, "advantage"), advantage.contiguous())
+        return batch
+
+    def actor_loss(self, batch: TensorDictBase, group: str, agent: int | None = None,
+                   weight: Tensor | None = None) -> tuple[Tensor, dict[str, float]]:
+        """The clipped objective minus the entropy bonus of ``group`` (of its ``agent``
+        alone if given: an update unit), averaged over its agents and the samples of a
+        flat batch; the advantages times ``weight`` ``[M]`` if given (HAPPO's product of
+        the predecessors' ratios). Diagnostics of the group."""
+        if weight is not None:
+            batch = batch.clone(False)
+            advantage = batch.get((group, "advantage"))
+            batch.set((group, "advantage"), advantage * weight.view(-1, 1, 1))
+        out = self.actor_losses[group](batch)
+        terms = out.get("loss_objective") + out.get("loss_entropy")  # [M, n]
+        if agent is not None:
+            terms = terms[..., agent]
+        info = {k: float(out.get(k)) for k in ("entropy", "kl_approx", "clip_fraction")}
+        return terms.mean(), info
+
+    def log_prob(self, batch: TensorDictBase, group: str, agent: int | None = None) -> Tensor:
+        """The current policy's log-probability ``[M]`` of the stored actions of
+        ``group`` (or of its ``agent``), summed over its agents: a joint log-probability,
+        what HAPPO's ratios compare."""
+        dist = self.policy.actor(group).get_dist(batch.clone(False))
+        return self._agents(dist.log_prob(batch.get(SAMPLE_KEYS[group])), agent)
+
+    def stored_log_prob(self, batch: TensorDictBase, group: str, agent: int | None = None
+                        ) -> Tensor:
+        """The collecting policy's log-probability ``[M]``, as :meth:`log_prob`."""
+        return self._agents(batch.get((group, "log_prob")), agent)
+
+    @staticmethod
+    def _agents(log_prob: Tensor, agent: int | None) -> Tensor:
+        return log_prob[..., agent] if agent is not None else log_prob.sum(-1)
+
+    def value_loss(self, batch: TensorDictBase) -> tuple[Tensor, dict[str, float]]:
+        """The value networks' loss on a batch holding their targets (summed over the
+        networks), and their explained variance (averaged over networks and agents)."""
+        total, explained = 0.0, []
+        for loss in self.value_losses.values():
+            value_loss, _, variance = loss.loss_critic(batch)
+            total = total + value_loss.mean()
+            explained.append(variance.mean())
+        return total, {"explained_variance": float(torch.stack(explained).mean())}
+
+    def value_parameters(self) -> list[nn.Parameter]:
+        """The value networks' parameters (what the critic optimizer steps)."""
+        return [p for loss in self.value_losses.values() for p in loss.critic_network.parameters()]

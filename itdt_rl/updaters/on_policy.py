@@ -1,0 +1,258 @@
+"""On-policy updaters: epochs x minibatches of the PPO objective over one collected batch.
+
+What differs between MAPPO/IPPO and HAPPO is the actor round alone, and it is composed
+from the off-policy updaters' parts (:mod:`itdt_rl.updaters.units`,
+:mod:`itdt_rl.updaters.steps`):
+
+- :class:`SimultaneousPPOUpdater` (MAPPO, IPPO): every minibatch, the units' clipped
+  objectives are summed and every actor's optimizer steps once;
+- :class:`SequentialPPOUpdater` (HAPPO, Kuba et al., ICLR 2022): the units in a fixed or
+  shuffled order, each trained for all its epochs x minibatches with its advantages
+  weighted by ``M = prod_{j before it} pi_j^new(a_j | o_j) / pi_j^old(a_j | o_j)`` over
+  the units already updated in this round, computed per sample after each update.
+
+The value networks are then fitted for epochs x minibatches of their own (the same for
+both).
+"""
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from typing import Literal
+
+import torch
+from tensordict import TensorDictBase
+
+from itdt_rl.modules.actors import actor_network
+from itdt_rl.modules.policy import GROUPS
+from itdt_rl.objectives.ppo import MultiGroupPPOLoss
+from itdt_rl.updaters.steps import adam, clipped_step, has_per_agent_parameters, step_one_agent
+from itdt_rl.updaters.units import Unit, make_units, round_order
+
+
+def _positive_int(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return value
+
+
+class OnPolicyUpdater(abc.ABC):
+    """One on-policy update of a collected batch: an actor round (the subclass's), then
+    the value networks' epochs x minibatches. Minibatches are drawn with torch's RNG.
+
+    Args:
+        loss: the multi-group PPO objective.
+
+    Keyword Args:
+        actor_lr: each actor's Adam rate.
+        sensor_actor_lr: the sensors' own rate (``None``: ``actor_lr``).
+        critic_lr: the value networks' Adam rate.
+        epochs: passes over the batch per update (per unit, for the sequential round).
+        minibatches: minibatches per pass (the batch's B x T samples split evenly).
+        unit: ``"group"`` or ``"agent"``: what one actor update covers.
+        order: the order of the groups in a round.
+        shuffle: shuffle the units at every round instead of ``order``.
+        max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
+
+    Examples:
+        >>> sorted(OnPolicyUpdater.__abstractmethods__)
+        ['update_actors']
+    """
+
+    def __init__(
+        self,
+        loss: MultiGroupPPOLoss,
+        *,
+        actor_lr: float = 5e-4,
+        sensor_actor_lr: float | None = None,
+        critic_lr: float = 5e-4,
+        epochs: int = 5,
+        minibatches: int = 2,
+        unit: Literal["group", "agent"] = "group",
+        order: Sequence[str] = ("sensor", "uav"),
+        shuffle: bool = False,
+        max_grad_norm: float | None = 10.0,
+    ) -> None:
+        lrs = dict.fromkeys(GROUPS, actor_lr)
+        if sensor_actor_lr is not None:
+            lrs["sensor"] = sensor_actor_lr
+        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr),
+                            ("sensor_actor_lr", lrs["sensor"])):
+            if not value > 0:
+                raise ValueError(f"{name} must be positive, got {value!r}")
+        if not isinstance(shuffle, bool):
+            raise ValueError(f"shuffle must be a boolean, got {shuffle!r}")
+        if max_grad_norm is not None and not max_grad_norm > 0:
+            raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
+        self.epochs = _positive_int("epochs", epochs)
+        self.minibatches = _positive_int("minibatches", minibatches)
+        self.loss = loss
+        config = loss.policy.uav_observation.config
+        self.n_agents = {"sensor": config.num_sensors, "uav": config.num_uavs}
+        self.units: list[Unit] = make_units(self.n_agents, kind=unit, order=order)
+        self.shuffle = shuffle
+        self.max_grad_norm = max_grad_norm
+        self.actor_optimizers = {g: adam(loss.policy.actor(g).parameters(), lrs[g]) for g in GROUPS}
+        self.critic_optimizer = adam(loss.value_parameters(), critic_lr)
+        self.num_updates = 0
+
+    def minibatch_indices(self, size: int) -> list[torch.Tensor]:
+        """A shuffled split of ``range(size)`` into :attr:`minibatches` parts."""
+        if size < self.minibatches:
+            raise ValueError(f"a batch of {size} samples cannot make {self.minibatches} "
+                             "minibatches")
+        return list(torch.randperm(size).chunk(self.minibatches))
+
+    def passes(self, size: int):
+        """The minibatches' indices of :attr:`epochs` passes over ``range(size)``."""
+        for _ in range(self.epochs):
+            yield from self.minibatch_indices(size)
+
+    def step_unit(self, unit: Unit, loss: torch.Tensor) -> None:
+        """A backward and a step of ``unit``'s optimizer: only ``unit.agent``'s slice of a
+        body with one network per agent."""
+        optimizer = self.actor_optimizers[unit.group]
+
+        def step() -> None:
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            clipped_step(optimizer, self.max_grad_norm)
+
+        body = actor_network(self.loss.policy.mode.actor(unit.group), unit.group).body
+        if unit.agent is not None and has_per_agent_parameters(body):
+            step_one_agent(optimizer, step, unit.agent, self.n_agents[unit.group])
+        else:
+            step()
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """One update on a collected ``[B, T]`` batch whose advantages the loss estimated
+        (:meth:`~itdt_rl.objectives.ppo.MultiGroupPPOLoss.estimate_advantages`);
+        returns the diagnostics averaged over the minibatches."""
+        flat = batch.reshape(-1)
+        metrics = self.update_actors(flat)
+        values, explained = [], []
+        for index in self.passes(flat.shape[0]):
+            value_loss, info = self.loss.value_loss(flat[index])
+            self.critic_optimizer.zero_grad(set_to_none=True)
+            value_loss.backward()
+            clipped_step(self.critic_optimizer, self.max_grad_norm)
+            values.append(value_loss.item())
+            explained.append(info["explained_variance"])
+        metrics["loss_critic"] = sum(values) / len(values)
+        metrics["explained_variance"] = sum(explained) / len(explained)
+        self.num_updates += 1
+        return metrics
+
+    @staticmethod
+    def _average(records: list[tuple[str, float, dict[str, float]]]) -> dict[str, float]:
+        """``loss_actor`` and each group's diagnostics, averaged over the records
+        ``(group, loss, info)``."""
+        out: dict[str, list[float]] = {"loss_actor": []}
+        for group, loss, info in records:
+            out["loss_actor"].append(loss)
+            for key, value in info.items():
+                out.setdefault(f"{key}_{group}", []).append(value)
+        return {k: sum(v) / len(v) for k, v in out.items()}
+
+    @abc.abstractmethod
+    def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
+        """The actor round on a flat batch; returns its diagnostics."""
+
+    def state_dict(self) -> dict:
+        """The optimizers' states and the update counter."""
+        return {
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "actor_optimizers": {g: o.state_dict() for g, o in self.actor_optimizers.items()},
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        for g, o in self.actor_optimizers.items():
+            o.load_state_dict(state["actor_optimizers"][g])
+        self.num_updates = int(state["num_updates"])
+
+
+class SimultaneousPPOUpdater(OnPolicyUpdater):
+    """MAPPO's and IPPO's actor round: each minibatch, every unit's clipped objective
+    on the same data, summed; every actor's optimizer steps once.
+
+    See :class:`OnPolicyUpdater` for the arguments.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> from itdt_rl.modules.probabilistic import make_probabilistic_policy
+        >>> from itdt_rl.modules.values import make_pooled_value
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
+        >>> loss = MultiGroupPPOLoss(policy, make_pooled_value(env.config, pair_cells=[8]))
+        >>> with torch.no_grad():
+        ...     batch = loss.estimate_advantages(env.rollout(3, policy))
+        >>> metrics = SimultaneousPPOUpdater(loss, epochs=2).update(batch)
+        >>> sorted(k for k in metrics if k.endswith("_uav"))
+        ['clip_fraction_uav', 'entropy_uav', 'kl_approx_uav']
+    """
+
+    def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
+        records = []
+        for index in self.passes(flat.shape[0]):
+            minibatch, total = flat[index], 0.0
+            for unit in round_order(self.units, self.shuffle):
+                loss, info = self.loss.actor_loss(minibatch, unit.group, unit.agent)
+                total = total + loss
+                records.append((unit.group, loss.item(), info))
+            for optimizer in self.actor_optimizers.values():
+                optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            for optimizer in self.actor_optimizers.values():
+                clipped_step(optimizer, self.max_grad_norm)
+        return self._average(records)
+
+
+class SequentialPPOUpdater(OnPolicyUpdater):
+    """HAPPO's actor round: one unit after another, each for all its epochs x
+    minibatches, its advantages weighted per sample by the product of the probability
+    ratios (new over collecting policy) of the units updated before it in this round.
+
+    The first unit's weight is 1; after a unit's update the weight is multiplied by
+    ``exp(log pi_new - log pi_old)`` of that unit's actions on the whole batch (no
+    gradient). ``shuffle=True`` draws the order at every round (HAPPO's random order).
+
+    See :class:`OnPolicyUpdater` for the arguments.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> from itdt_rl.modules.probabilistic import make_probabilistic_policy
+        >>> from itdt_rl.modules.values import make_local_value
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
+        >>> loss = MultiGroupPPOLoss(policy, {g: make_local_value(env.config, g) for g in ("sensor", "uav")})
+        >>> with torch.no_grad():
+        ...     batch = loss.estimate_advantages(env.rollout(3, policy))
+        >>> updater = SequentialPPOUpdater(loss, unit="agent", shuffle=True)
+        >>> metrics = updater.update(batch)
+        >>> metrics["happo_weight_mean"] > 0
+        True
+    """
+
+    def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
+        weight = torch.ones(flat.shape[0])
+        records, weights = [], []
+        for unit in round_order(self.units, self.shuffle):
+            for index in self.passes(flat.shape[0]):
+                loss, info = self.loss.actor_loss(flat[index], unit.group, unit.agent,
+                                                  weight=weight[index])
+                self.step_unit(unit, loss)
+                records.append((unit.group, loss.item(), info))
+            with torch.no_grad():
+                log_ratio = (self.loss.log_prob(flat, unit.group, unit.agent)
+                             - self.loss.stored_log_prob(flat, unit.group, unit.agent))
+                weight = weight * log_ratio.exp()
+            weights.append(weight)
+        metrics = self._average(records)
+        last = weights[-2] if len(weights) > 1 else weights[-1]  # the last unit's weight
+        metrics["happo_weight_mean"] = float(last.mean())
+        metrics["happo_weight_max"] = float(last.max())
+        return metrics

@@ -1,0 +1,75 @@
+"""Optimizer steps that the off-policy and on-policy updaters share."""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+
+def adam(params, lr: float) -> torch.optim.Adam:
+    """Adam with its fused kernel (one pass over all parameters; about 4x faster a step
+    than the per-tensor loop on the CPU, at the same update up to float rounding).
+
+    Examples:
+        >>> adam(nn.Linear(2, 1).parameters(), 1e-3).defaults["fused"]
+        True
+    """
+    return torch.optim.Adam(list(params), lr=lr, fused=True)
+
+
+def clipped_step(optimizer: torch.optim.Optimizer, max_grad_norm: float | None) -> None:
+    """Clips the optimizer's gradient norm to ``max_grad_norm`` (``None``: no clipping),
+    then steps it.
+
+    Examples:
+        >>> layer = nn.Linear(1, 1, bias=False); _ = layer.weight.data.fill_(0.0)
+        >>> optimizer = torch.optim.SGD(layer.parameters(), lr=1.0)
+        >>> layer.weight.grad = torch.tensor([[-10.0]])
+        >>> clipped_step(optimizer, 2.0); round(layer.weight.item(), 4)   # the gradient clipped to norm 2
+        2.0
+    """
+    if max_grad_norm is not None:
+        params = [p for g in optimizer.param_groups for p in g["params"]]
+        nn.utils.clip_grad_norm_(params, max_grad_norm)
+    optimizer.step()
+
+
+def has_per_agent_parameters(body: nn.Module) -> bool:
+    """Whether a group's actor body holds one network per agent (stacked parameters).
+
+    Examples:
+        >>> from torchrl.modules import MultiAgentMLP
+        >>> has_per_agent_parameters(MultiAgentMLP(2, 1, 3, centralized=False, share_params=False))
+        True
+    """
+    return not getattr(body, "share_params", True)
+
+
+def step_one_agent(optimizer: torch.optim.Optimizer, step: Callable[[], None], agent: int,
+                   n_agents: int) -> None:
+    """Runs ``step`` (a backward and an optimizer step) but keeps every agent's slice of the
+    stacked per-agent parameters, and of Adam's moments, except ``agent``'s; the shared
+    step counter still advances.
+
+    Examples:
+        >>> weight = nn.Parameter(torch.zeros(3, 1))
+        >>> optimizer = torch.optim.SGD([weight], lr=1.0)
+        >>> def step():
+        ...     optimizer.zero_grad(); (-weight.sum()).backward(); optimizer.step()
+        >>> step_one_agent(optimizer, step, 1, 3); weight.squeeze(-1).tolist()
+        [0.0, 1.0, 0.0]
+    """
+    params = [p for g in optimizer.param_groups for p in g["params"]]
+    keep = torch.ones(n_agents, dtype=torch.bool)
+    keep[agent] = False
+    saved = []
+    for p in params:
+        state = optimizer.state.get(p, {})
+        moments = {k: v[keep].clone() for k, v in state.items() if k != "step" and v.dim() > 0}
+        saved.append((p, p.data[keep].clone(), moments))
+    step()
+    for p, data, moments in saved:
+        p.data[keep] = data
+        for k, v in moments.items():
+            optimizer.state[p][k][keep] = v
