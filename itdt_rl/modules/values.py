@@ -79,7 +79,7 @@ class PooledValue(nn.Module):
         return per_uav.sum(-2)
 
 
-def make_pooled_value(config: ITDTConfig, *, pair_cells: Sequence[int] = (64,),
+def make_pooled_value(config: ITDTConfig, *, pair_cells: Sequence[int] = (16,),
                       head_cells: Sequence[int] = CRITIC_CELLS,
                       activation: str = ACTIVATION) -> TensorDictModule:
     """MAPPO's centralized value by default: a :class:`PooledValue` for ``config`` reading

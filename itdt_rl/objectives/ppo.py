@@ -31,6 +31,8 @@ from itdt_rl.modules.probabilistic import SAMPLE_KEYS, ProbabilisticJointPolicy
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
+#: Where GAE reads the scaled team reward (under ``"next"``).
+SCALED_REWARD = "scaled_reward"
 #: ClipPPOLoss's value-loss distances.
 CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
 
@@ -59,6 +61,8 @@ class MultiGroupPPOLoss(nn.Module):
     Keyword Args:
         gamma: the discount.
         lmbda: GAE's lambda.
+        reward_scale: the factor on the team reward that GAE sees (the values learn the
+            scaled return; the off-policy critics' ``reward_scale`` likewise).
         clip_epsilon: the ratio's clip range ``[1 - eps, 1 + eps]``.
         entropy_coeff: the entropy bonus's coefficient, one for both groups or one per
             group (a mapping ``{"sensor": ..., "uav": ...}``). The UAVs' entropy sums
@@ -94,6 +98,7 @@ class MultiGroupPPOLoss(nn.Module):
         *,
         gamma: float = 0.99,
         lmbda: float = 0.95,
+        reward_scale: float = 1e-4,
         clip_epsilon: float = 0.2,
         entropy_coeff: float | Mapping[str, float] = 0.01,
         loss_critic_type: str = "l2",
@@ -107,6 +112,8 @@ class MultiGroupPPOLoss(nn.Module):
         for name, value, low, high in (("gamma", gamma, 0.0, 1.0), ("lmbda", lmbda, 0.0, 1.0)):
             if not low <= value <= high:
                 raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
+        if not reward_scale > 0:
+            raise ValueError(f"reward_scale must be positive, got {reward_scale!r}")
         if not 0 < clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {clip_epsilon!r}")
         if loss_critic_type not in CRITIC_LOSSES:
@@ -125,6 +132,7 @@ class MultiGroupPPOLoss(nn.Module):
             raise ValueError("value_network must be one module (a centralized value) or one "
                              f"per group of {list(GROUPS)}, got {value_network!r}")
         self.policy = policy
+        self.reward_scale = float(reward_scale)
         self.normalize_advantage = bool(normalize_advantage)
         self.actor_losses = nn.ModuleDict()
         for group in GROUPS:
@@ -142,9 +150,10 @@ class MultiGroupPPOLoss(nn.Module):
                                clip_value=clip_value)
             prefix = () if name == CENTRAL else (name,)
             loss.set_keys(value=(*prefix, "state_value"), advantage=(*prefix, "advantage"),
-                          value_target=(*prefix, "value_target"))
+                          value_target=(*prefix, "value_target"), reward=SCALED_REWARD)
             kind = ValueEstimators.GAE if name == CENTRAL else ValueEstimators.MAGAE
-            loss.make_value_estimator(kind, gamma=gamma, lmbda=lmbda)
+            # no vmap over the value network: its fallback for in-place ops is slower
+            loss.make_value_estimator(kind, gamma=gamma, lmbda=lmbda, deactivate_vmap=True)
             self.value_losses[name] = loss
         self._reads_uav_observation = any(
             ("uav", "observation") in n.in_keys for n in values.values())
@@ -169,6 +178,7 @@ class MultiGroupPPOLoss(nn.Module):
             self.policy.sensor_actor(nxt)
             self.policy.uav_observation(nxt)
             batch.set(("next", "uav", "observation"), nxt.get(("uav", "observation")))
+        batch.set(("next", SCALED_REWARD), batch.get(("next", "reward")) * self.reward_scale)
         for loss in self.value_losses.values():
             loss.value_estimator(batch)
         for group in GROUPS:

@@ -1,0 +1,136 @@
+"""One on-policy iteration: collect B environments x T slots with the current stochastic
+policy, estimate the advantages, epochs x minibatches of updates, discard the batch.
+
+:class:`OnPolicyIteration` is built from parts (the environment, the probabilistic
+policy, the PPO objective and an on-policy updater), so a trainer can call it where an
+off-policy run does its replay updates. Consecutive iterations continue the environments'
+episodes where the last one stopped (an episode may span iterations: a cut at the end of a
+batch bootstraps from the value of the next state, as a truncation does).
+"""
+from __future__ import annotations
+
+import copy
+import time
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+
+from itdt_rl.envs.itdt_env import ITDTEnv
+from itdt_rl.modules.probabilistic import ProbabilisticJointPolicy
+from itdt_rl.objectives.ppo import MultiGroupPPOLoss
+from itdt_rl.updaters.on_policy import OnPolicyUpdater
+
+
+def _env_generator(env: ITDTEnv) -> torch.Generator:
+    """The environment's own generator: its state mid-episode is part of a bit-exact
+    resume (``get_rng_state`` holds the seed and episode count only, enough for resumes
+    at episode boundaries)."""
+    return env._generator  # noqa: SLF001 (see the docstring)
+
+
+class OnPolicyIteration:
+    """Collect, estimate advantages, update, discard: one call is one iteration.
+
+    Args:
+        env: the batched environment (its B environments are the batch's rows).
+        policy: the probabilistic joint policy that collects and is trained.
+        loss: the PPO objective over ``policy``.
+        updater: the on-policy updater over ``loss`` (its optimizers are the run's).
+
+    Keyword Args:
+        steps: T, the slots each environment steps per iteration.
+
+    Calling it returns the diagnostics: the updater's (losses, each group's entropy, KL
+    and clip fraction, the value's explained variance), the collected slots' mean
+    ``utility`` and ``reward``, the UAVs' mean standard deviation ``sigma``, the
+    ``frames`` so far and the iteration's ``frames_per_second``.
+    :meth:`state_dict` holds everything a resumed run needs to continue bit-exactly on
+    the same device and thread count: the networks, the optimizers, the environments'
+    current state and generator, and torch's RNG.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> from itdt_rl.modules.probabilistic import make_probabilistic_policy
+        >>> from itdt_rl.modules.values import make_pooled_value
+        >>> from itdt_rl.updaters.on_policy import SimultaneousPPOUpdater
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3, episode_length=4),
+        ...               batch_size=[4], seed=0)
+        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
+        >>> loss = MultiGroupPPOLoss(policy, make_pooled_value(env.config, pair_cells=[8]))
+        >>> iteration = OnPolicyIteration(env, policy, loss, SimultaneousPPOUpdater(loss), steps=3)
+        >>> metrics = iteration()
+        >>> metrics["frames"], sorted(k for k in metrics if k.startswith("entropy"))
+        (12, ['entropy_sensor', 'entropy_uav'])
+    """
+
+    def __init__(self, env: ITDTEnv, policy: ProbabilisticJointPolicy, loss: MultiGroupPPOLoss,
+                 updater: OnPolicyUpdater, *, steps: int) -> None:
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ValueError(f"steps must be a positive integer, got {steps!r}")
+        if loss.policy is not policy or updater.loss is not loss:
+            raise ValueError("the loss must be over the policy, and the updater over the loss")
+        batch = env.batch_size[0] * steps
+        if batch < updater.minibatches:
+            raise ValueError(f"B x T = {batch} samples cannot make {updater.minibatches} "
+                             "minibatches")
+        self.env, self.policy, self.loss, self.updater = env, policy, loss, updater
+        self.steps = steps
+        self.frames = 0
+        self._carry: TensorDictBase | None = None
+
+    @torch.no_grad()
+    def collect(self) -> TensorDictBase:
+        """``[B, T]`` transitions of the current stochastic policy, continuing the
+        episodes of the last call."""
+        with set_exploration_type(ExplorationType.RANDOM):
+            batch = self.env.rollout(self.steps, self.policy, tensordict=self._carry,
+                                     auto_reset=self._carry is None,
+                                     break_when_any_done=False)
+        self._carry = self.env.maybe_reset(step_mdp(batch[..., -1], exclude_action=False))
+        self.frames += batch.numel()
+        return batch
+
+    def __call__(self) -> dict[str, float]:
+        start = time.perf_counter()
+        batch = self.collect()
+        self.loss.estimate_advantages(batch)
+        metrics = self.updater.update(batch)
+        elapsed = time.perf_counter() - start
+        nxt = batch.get("next")
+        metrics.update({
+            "utility": nxt.get("utility").mean().item(),
+            "reward": nxt.get("reward").mean().item(),
+            "sigma": self.policy.log_std.detach().exp().mean().item(),
+            "frames": self.frames,
+            "frames_per_second": batch.numel() / max(elapsed, 1e-9),
+        })
+        return metrics
+
+    def state_dict(self) -> dict:
+        """Networks, optimizers, frames, the environments' state and generator, torch's RNG:
+        a copy, which later iterations leave as it is."""
+        return copy.deepcopy({
+            "policy": self.policy.state_dict(),
+            "loss": self.loss.state_dict(),
+            "updater": self.updater.state_dict(),
+            "frames": self.frames,
+            "carry": None if self._carry is None else self._carry.state_dict(),
+            "env_rng": self.env.get_rng_state(),
+            "env_generator": _env_generator(self.env).get_state(),
+            "torch_rng": torch.get_rng_state(),
+        })
+
+    def load_state_dict(self, state: dict) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.loss.load_state_dict(state["loss"])
+        self.updater.load_state_dict(state["updater"])
+        self.frames = int(state["frames"])
+        self._carry = None
+        if state["carry"] is not None:
+            self._carry = TensorDict(batch_size=[])
+            self._carry.load_state_dict(state["carry"], strict=False)
+        self.env.set_rng_state(state["env_rng"])
+        _env_generator(self.env).set_state(state["env_generator"])
+        torch.set_rng_state(state["torch_rng"])
