@@ -39,9 +39,10 @@ def build(args) -> tuple[ITDTEnv, OnPolicyIteration]:
     else:
         value = make_pooled_value(config)
     loss = MultiGroupPPOLoss(policy, value, gamma=args.gamma, lmbda=args.lmbda,
-                             entropy_coeff={"sensor": args.sensor_entropy,
-                                            "uav": args.uav_entropy})
-    updater = UPDATERS[args.algo](loss, actor_lr=args.lr, critic_lr=args.lr, epochs=args.epochs,
+                             sensor_entropy_coeff=args.sensor_entropy,
+                             uav_entropy_coeff=args.uav_entropy)
+    updater = UPDATERS[args.algo](loss, actor_lr=args.lr, sensor_actor_lr=args.sensor_lr,
+                                  critic_lr=args.lr, epochs=args.epochs,
                                   minibatches=args.minibatches, shuffle=args.algo == "happo")
     return env, OnPolicyIteration(env, policy, loss, updater, steps=args.steps)
 
@@ -56,6 +57,8 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=5)
     parser.add_argument("--minibatches", type=int, default=2)
     parser.add_argument("--lr", type=float, default=5e-4)
+    parser.add_argument("--sensor-lr", type=float, default=None,
+                        help="the sensors' own rate (default: --lr)")
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--lmbda", type=float, default=0.95)
     parser.add_argument("--sensor-entropy", type=float, default=0.01)

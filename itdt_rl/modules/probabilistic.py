@@ -119,13 +119,18 @@ class ProbabilisticJointPolicy(TensorDictModuleBase):
         mode: the deterministic joint policy whose bodies the actors share.
 
     Examples:
+        The mode is the deterministic joint policy (a ``bounded_output`` UAV body's
+        actions come back through the atanh and the tanh, up to rounding):
+
+        >>> from torchrl.envs.utils import ExplorationType, set_exploration_type
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
-        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
-        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
-        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
-        >>> td = policy(env.reset())
-        >>> td["sensor", "action"].sum(-1).unique().tolist(), td["uav", "log_prob"].shape
-        ([1.0], torch.Size([4, 2]))
+        >>> from itdt_rl.modules.builders import build_joint_policy
+        >>> mode = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
+        >>> state = ITDTEnv(mode.uav_observation.config, batch_size=[4], seed=0).reset()
+        >>> with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        ...     taken = make_probabilistic_policy(mode)(state.clone())["uav", "action"]
+        ...     torch.allclose(taken, mode(state.clone())["uav", "action"], atol=1e-4)
+        True
     """
 
     def __init__(self, sensor_actor: ProbabilisticTensorDictSequential,

@@ -64,9 +64,10 @@ class MultiGroupPPOLoss(nn.Module):
         reward_scale: the factor on the team reward that GAE sees (the values learn the
             scaled return; the off-policy critics' ``reward_scale`` likewise).
         clip_epsilon: the ratio's clip range ``[1 - eps, 1 + eps]``.
-        entropy_coeff: the entropy bonus's coefficient, one for both groups or one per
-            group (a mapping ``{"sensor": ..., "uav": ...}``). The UAVs' entropy sums
-            ``2 + R`` Gaussian dimensions, the sensors' is at most ``log N``.
+        sensor_entropy_coeff: the coefficient of the sensors' entropy bonus (their
+            categorical's entropy is at most ``log N``).
+        uav_entropy_coeff: the UAVs' (their Gaussian's entropy sums ``2 + R``
+            dimensions, and grows without bound with the log-std: none by default).
         loss_critic_type: the value loss's distance (``"l1"``, ``"l2"``, ``"smooth_l1"``).
         clip_value: PPO's value clipping (``None``: none).
         normalize_advantage: standardize each group's advantages over the whole batch
@@ -100,7 +101,8 @@ class MultiGroupPPOLoss(nn.Module):
         lmbda: float = 0.95,
         reward_scale: float = 1e-4,
         clip_epsilon: float = 0.2,
-        entropy_coeff: float | Mapping[str, float] = 0.01,
+        sensor_entropy_coeff: float = 0.01,
+        uav_entropy_coeff: float = 0.0,
         loss_critic_type: str = "l2",
         clip_value: float | None = None,
         normalize_advantage: bool = True,
@@ -119,11 +121,10 @@ class MultiGroupPPOLoss(nn.Module):
         if loss_critic_type not in CRITIC_LOSSES:
             raise ValueError(f"loss_critic_type must be one of {list(CRITIC_LOSSES)}, got "
                              f"{loss_critic_type!r}")
-        coeffs = dict(entropy_coeff) if isinstance(entropy_coeff, Mapping) else dict.fromkeys(
-            GROUPS, entropy_coeff)
-        if sorted(coeffs) != sorted(GROUPS) or any(not float(c) >= 0 for c in coeffs.values()):
-            raise ValueError(f"entropy_coeff must be non-negative, one number or one per group "
-                             f"of {list(GROUPS)}, got {entropy_coeff!r}")
+        coeffs = {"sensor": sensor_entropy_coeff, "uav": uav_entropy_coeff}
+        for group, coeff in coeffs.items():
+            if not coeff >= 0:
+                raise ValueError(f"{group}_entropy_coeff must be non-negative, got {coeff!r}")
         if isinstance(value_network, TensorDictModuleBase):
             values = {CENTRAL: value_network}
         elif isinstance(value_network, Mapping) and sorted(value_network) == sorted(GROUPS):

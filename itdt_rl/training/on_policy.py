@@ -26,7 +26,7 @@ def _env_generator(env: ITDTEnv) -> torch.Generator:
     """The environment's own generator: its state mid-episode is part of a bit-exact
     resume (``get_rng_state`` holds the seed and episode count only, enough for resumes
     at episode boundaries)."""
-    return env._generator  # noqa: SLF001 (see the docstring)
+    return env._generator  # private: see the docstring
 
 
 class OnPolicyIteration:

@@ -13,9 +13,13 @@ from torchrl.objectives import SoftUpdate
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
 from itdt_rl.objectives.behaviour import BehaviourRegularizer
-from itdt_rl.updaters.steps import adam, clipped_step
+from itdt_rl.updaters.steps import (
+    adam,
+    check_round_options,
+    clipped_step,
+    group_learning_rates,
+)
 from itdt_rl.updaters.units import Unit, make_units, round_order
-
 
 #: The learning-rate schedules (``lr_decay``) by name.
 LR_DECAYS = ("constant", "linear", "cosine")
@@ -108,24 +112,14 @@ class ActorCriticUpdater(abc.ABC):
         lr_final_fraction: float = 0.1,
         critic_warmup_updates: int = 0,
     ) -> None:
-        lrs = {g: actor_lr for g in GROUPS}
-        if sensor_actor_lr is not None:
-            lrs["sensor"] = sensor_actor_lr
-        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr),
-                            ("sensor_actor_lr", lrs["sensor"])):
-            if not value > 0:
-                raise ValueError(f"{name} must be positive, got {value!r}")
+        lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
+        check_round_options(shuffle, max_grad_norm)
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be a positive integer, got {policy_delay!r}")
         if not 0 < tau <= 1:
             raise ValueError(f"tau must be in (0, 1], got {tau!r}")
-        if not isinstance(shuffle, bool):  # "no" would be truthy: shuffled rounds
-            raise ValueError(f"shuffle must be a boolean, got {shuffle!r}")
         if teammates not in ("policy", "buffer"):
             raise ValueError(f"teammates must be 'policy' or 'buffer', got {teammates!r}")
-        # clip_grad_norm_ with a negative norm flips the gradients' sign (ascent): refuse it
-        if max_grad_norm is not None and not max_grad_norm > 0:
-            raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
         if lr_decay not in LR_DECAYS:
             raise ValueError(f"lr_decay must be one of {list(LR_DECAYS)}, got {lr_decay!r}")
         if lr_decay != "constant" and (isinstance(lr_decay_updates, bool) or not isinstance(

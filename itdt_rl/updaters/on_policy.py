@@ -26,7 +26,14 @@ from tensordict import TensorDictBase
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.ppo import MultiGroupPPOLoss
-from itdt_rl.updaters.steps import adam, clipped_step, has_per_agent_parameters, step_one_agent
+from itdt_rl.updaters.steps import (
+    adam,
+    check_round_options,
+    clipped_step,
+    group_learning_rates,
+    has_per_agent_parameters,
+    step_one_agent,
+)
 from itdt_rl.updaters.units import Unit, make_units, round_order
 
 
@@ -44,15 +51,15 @@ class OnPolicyUpdater(abc.ABC):
         loss: the multi-group PPO objective.
 
     Keyword Args:
-        actor_lr: each actor's Adam rate.
-        sensor_actor_lr: the sensors' own rate (``None``: ``actor_lr``).
-        critic_lr: the value networks' Adam rate.
         epochs: passes over the batch per update (per unit, for the sequential round).
         minibatches: minibatches per pass (the batch's B x T samples split evenly).
+        actor_lr: each actor's Adam rate.
+        critic_lr: the value networks' Adam rate.
+        sensor_actor_lr: the sensors' own rate (``None``: ``actor_lr``).
+        max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
         unit: ``"group"`` or ``"agent"``: what one actor update covers.
         order: the order of the groups in a round.
         shuffle: shuffle the units at every round instead of ``order``.
-        max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
 
     Examples:
         >>> sorted(OnPolicyUpdater.__abstractmethods__)
@@ -63,27 +70,18 @@ class OnPolicyUpdater(abc.ABC):
         self,
         loss: MultiGroupPPOLoss,
         *,
-        actor_lr: float = 5e-4,
-        sensor_actor_lr: float | None = None,
-        critic_lr: float = 5e-4,
         epochs: int = 5,
         minibatches: int = 2,
+        actor_lr: float = 5e-4,
+        critic_lr: float = 5e-4,
+        sensor_actor_lr: float | None = None,
+        max_grad_norm: float | None = 10.0,
         unit: Literal["group", "agent"] = "group",
         order: Sequence[str] = ("sensor", "uav"),
         shuffle: bool = False,
-        max_grad_norm: float | None = 10.0,
     ) -> None:
-        lrs = dict.fromkeys(GROUPS, actor_lr)
-        if sensor_actor_lr is not None:
-            lrs["sensor"] = sensor_actor_lr
-        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr),
-                            ("sensor_actor_lr", lrs["sensor"])):
-            if not value > 0:
-                raise ValueError(f"{name} must be positive, got {value!r}")
-        if not isinstance(shuffle, bool):
-            raise ValueError(f"shuffle must be a boolean, got {shuffle!r}")
-        if max_grad_norm is not None and not max_grad_norm > 0:
-            raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
+        lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
+        check_round_options(shuffle, max_grad_norm)
         self.epochs = _positive_int("epochs", epochs)
         self.minibatches = _positive_int("minibatches", minibatches)
         self.loss = loss
@@ -180,18 +178,16 @@ class SimultaneousPPOUpdater(OnPolicyUpdater):
     See :class:`OnPolicyUpdater` for the arguments.
 
     Examples:
-        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
-        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> from itdt_rl.envs import ITDTConfig
+        >>> from itdt_rl.modules.builders import build_joint_policy
         >>> from itdt_rl.modules.probabilistic import make_probabilistic_policy
         >>> from itdt_rl.modules.values import make_pooled_value
-        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
-        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
-        >>> loss = MultiGroupPPOLoss(policy, make_pooled_value(env.config, pair_cells=[8]))
-        >>> with torch.no_grad():
-        ...     batch = loss.estimate_advantages(env.rollout(3, policy))
-        >>> metrics = SimultaneousPPOUpdater(loss, epochs=2).update(batch)
-        >>> sorted(k for k in metrics if k.endswith("_uav"))
-        ['clip_fraction_uav', 'entropy_uav', 'kl_approx_uav']
+        >>> config = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> loss = MultiGroupPPOLoss(make_probabilistic_policy(build_joint_policy(config)),
+        ...                          make_pooled_value(config))
+        >>> updater = SimultaneousPPOUpdater(loss, sensor_actor_lr=1e-3)
+        >>> [group["lr"] for group in updater.actor_optimizers["sensor"].param_groups]
+        [0.001]
     """
 
     def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
@@ -222,17 +218,21 @@ class SequentialPPOUpdater(OnPolicyUpdater):
     See :class:`OnPolicyUpdater` for the arguments.
 
     Examples:
+        HAPPO with IPPO's local values, one agent at a time in a random order:
+
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
-        >>> from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+        >>> from itdt_rl.modules import build_joint_policy
         >>> from itdt_rl.modules.probabilistic import make_probabilistic_policy
         >>> from itdt_rl.modules.values import make_local_value
-        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
-        >>> policy = make_probabilistic_policy(build_joint_policy(env.config, ModelConfig([8], [8])))
-        >>> loss = MultiGroupPPOLoss(policy, {g: make_local_value(env.config, g) for g in ("sensor", "uav")})
+        >>> config = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> policy = make_probabilistic_policy(build_joint_policy(config))
+        >>> values = {"sensor": make_local_value(config, "sensor"),
+        ...           "uav": make_local_value(config, "uav")}
+        >>> loss = MultiGroupPPOLoss(policy, values)
         >>> with torch.no_grad():
-        ...     batch = loss.estimate_advantages(env.rollout(3, policy))
+        ...     rollout = ITDTEnv(config, batch_size=[4], seed=0).rollout(3, policy)
         >>> updater = SequentialPPOUpdater(loss, unit="agent", shuffle=True)
-        >>> metrics = updater.update(batch)
+        >>> metrics = updater.update(loss.estimate_advantages(rollout))
         >>> metrics["happo_weight_mean"] > 0
         True
     """

@@ -1,6 +1,8 @@
 """The sequential (heterogeneous-agent) actor update of SU-HATD3 and HADDPG."""
 from __future__ import annotations
 
+from functools import partial
+
 from tensordict import TensorDictBase
 
 from itdt_rl.modules.actors import actor_network
@@ -51,7 +53,7 @@ class SequentialUpdater(ActorCriticUpdater):
             optimizer = self.actor_optimizers[unit.group]
             body = actor_network(self.loss.policy.actor(unit.group), unit.group).body
             if unit.agent is not None and has_per_agent_parameters(body):
-                step_one_agent(optimizer, lambda: self._step(optimizer, loss), unit.agent,
+                step_one_agent(optimizer, partial(self._step, optimizer, loss), unit.agent,
                                self.n_agents[unit.group])
             else:
                 self._step(optimizer, loss)

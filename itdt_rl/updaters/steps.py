@@ -7,6 +7,48 @@ import torch
 from torch import nn
 
 
+def group_learning_rates(actor_lr: float, sensor_actor_lr: float | None, critic_lr: float,
+                         groups: tuple[str, ...] = ("sensor", "uav")) -> dict[str, float]:
+    """Each group's actor rate (the sensors' own where given), after checking that every
+    rate is positive; ``critic_lr`` is only checked.
+
+    Examples:
+        >>> group_learning_rates(1e-4, 3e-4, 1e-3)
+        {'sensor': 0.0003, 'uav': 0.0001}
+        >>> group_learning_rates(1e-4, None, 0.0)
+        Traceback (most recent call last):
+        ...
+        ValueError: critic_lr must be positive, got 0.0
+    """
+    lrs = dict.fromkeys(groups, actor_lr)
+    if sensor_actor_lr is not None:
+        lrs["sensor"] = sensor_actor_lr
+    for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr),
+                        ("sensor_actor_lr", lrs["sensor"])):
+        if not value > 0:
+            raise ValueError(f"{name} must be positive, got {value!r}")
+    return lrs
+
+
+def check_round_options(shuffle: bool, max_grad_norm: float | None) -> None:
+    """Refuses a ``shuffle`` that is not a boolean (``"no"`` would be truthy: shuffled
+    rounds) and a ``max_grad_norm`` that is not positive (``clip_grad_norm_`` with a
+    negative norm flips the gradients' sign: ascent).
+
+    Examples:
+        >>> check_round_options(True, None)
+        >>> check_round_options(False, -1.0)
+        Traceback (most recent call last):
+        ...
+        ValueError: max_grad_norm must be positive or None, got -1.0
+    """
+    if not isinstance(shuffle, bool):
+        raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
+            f"shuffle must be a boolean, got {shuffle!r}")
+    if max_grad_norm is not None and not max_grad_norm > 0:
+        raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
+
+
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam with its fused kernel (one pass over all parameters; about 4x faster a step
     than the per-tensor loop on the CPU, at the same update up to float rounding).

@@ -58,7 +58,7 @@ def tiny_loss(**kwargs) -> MultiGroupPPOLoss:
 
 
 def test_clipped_objective_by_hand():
-    loss, batch = tiny_loss(entropy_coeff=0.0), tiny_batch()
+    loss, batch = tiny_loss(sensor_entropy_coeff=0.0), tiny_batch()
     value, info = loss.actor_loss(batch, "sensor")
     assert value.item() == pytest.approx(-sum(map(sum, GAINS)) / 6, abs=1e-5)  # -0.76667
     assert info["clip_fraction"] == pytest.approx(4 / 6)  # ratios 1.5, 0.5, 0.5, 1.5
@@ -66,13 +66,13 @@ def test_clipped_objective_by_hand():
 
 
 def test_entropy_bonus_and_one_agent_unit():
-    loss, batch = tiny_loss(entropy_coeff={"sensor": 0.1, "uav": 0.0}), tiny_batch()
+    loss, batch = tiny_loss(sensor_entropy_coeff=0.1), tiny_batch()
     value, _ = loss.actor_loss(batch, "sensor", agent=1)  # gains 0.5 and -1.5
     assert value.item() == pytest.approx(-(0.5 - 1.5) / 2 - 0.1 * math.log(2), abs=1e-5)
 
 
 def test_weighted_objective_is_the_weighted_clipped_gain():
-    loss, batch = tiny_loss(entropy_coeff=0.0), tiny_batch()
+    loss, batch = tiny_loss(sensor_entropy_coeff=0.0), tiny_batch()
     weight = torch.tensor([2.0, 0.5])
     value, _ = loss.actor_loss(batch, "sensor", weight=weight)
     expected = -(2.0 * sum(GAINS[0]) + 0.5 * sum(GAINS[1])) / 6  # -1.441667
@@ -150,7 +150,7 @@ def test_local_values_read_the_next_uav_observation():
 
 
 @pytest.mark.parametrize("kwargs,match", [
-    ({"entropy_coeff": {"sensor": 0.1}}, "entropy_coeff"),
+    ({"sensor_entropy_coeff": -0.1}, "sensor_entropy_coeff"),
     ({"clip_epsilon": 1.5}, "clip_epsilon"),
     ({"loss_critic_type": "huber"}, "loss_critic_type"),
     ({"gamma": 1.5}, "gamma"),
