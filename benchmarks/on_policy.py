@@ -4,7 +4,8 @@ Builds the library's default joint policy for N UAVs and R sensors, its probabil
 form, a value (MAPPO and HAPPO: the centralized pooled value; IPPO: per-agent values on
 local observations), the PPO objective and an on-policy updater, then calls
 :class:`~itdt_rl.training.on_policy.OnPolicyIteration` until the budget is spent. It scores
-the deterministic policy (the mode) on the scoring episodes before and after, and prints
+the deterministic policy (the mode) on the validation and the scoring episodes before and
+after (settings are compared on the former), and prints
 the frames, frames per second and the last iteration's diagnostics. One thread.
 
     python benchmarks/on_policy.py --algo mappo --minutes 4          # N=5, R=40
@@ -18,7 +19,7 @@ import time
 import torch
 
 from itdt_rl.envs import ITDTConfig, ITDTEnv
-from itdt_rl.metrics import evaluate_policy
+from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED, evaluate_policy
 from itdt_rl.modules.builders import build_joint_policy
 from itdt_rl.modules.probabilistic import make_probabilistic_policy
 from itdt_rl.modules.values import make_local_value, make_pooled_value
@@ -42,9 +43,17 @@ def build(args) -> tuple[ITDTEnv, OnPolicyIteration]:
                              sensor_entropy_coeff=args.sensor_entropy,
                              uav_entropy_coeff=args.uav_entropy)
     updater = UPDATERS[args.algo](loss, actor_lr=args.lr, sensor_actor_lr=args.sensor_lr,
-                                  critic_lr=args.lr, epochs=args.epochs,
+                                  critic_lr=args.critic_lr or args.lr, epochs=args.epochs,
                                   minibatches=args.minibatches, shuffle=args.algo == "happo")
     return env, OnPolicyIteration(env, policy, loss, updater, steps=args.steps)
+
+
+def score(iteration: OnPolicyIteration, config: ITDTConfig, episodes: int) -> dict[str, float]:
+    """The mode's utility per slot on the validation episodes (what settings are compared
+    on) and on the scoring episodes (what is reported)."""
+    return {name: evaluate_policy(iteration.policy.mode, config, episodes=episodes,
+                                  seed=seed)[0]["utility"]
+            for name, seed in (("validation", VALIDATION_SEED), ("scoring", SCORING_SEED))}
 
 
 def main() -> None:
@@ -57,6 +66,8 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=5)
     parser.add_argument("--minibatches", type=int, default=2)
     parser.add_argument("--lr", type=float, default=5e-4)
+    parser.add_argument("--critic-lr", type=float, default=None,
+                        help="the values' rate (default: --lr)")
     parser.add_argument("--sensor-lr", type=float, default=None,
                         help="the sensors' own rate (default: --lr)")
     parser.add_argument("--gamma", type=float, default=0.99)
@@ -71,7 +82,7 @@ def main() -> None:
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     env, iteration = build(args)
-    before, _ = evaluate_policy(iteration.policy.mode, env.config, episodes=args.episodes)
+    before = score(iteration, env.config, args.episodes)
     start, metrics, iterations = time.perf_counter(), {}, 0
     while time.perf_counter() - start < args.minutes * 60:
         metrics = iteration()
@@ -83,11 +94,12 @@ def main() -> None:
               f"{metrics['clip_fraction_uav']:.3f} explained variance "
               f"{metrics['explained_variance']:.3f} sigma {metrics['sigma']:.3f}", flush=True)
     elapsed = time.perf_counter() - start
-    after, _ = evaluate_policy(iteration.policy.mode, env.config, episodes=args.episodes)
+    after = score(iteration, env.config, args.episodes)
     print(f"{args.algo} N={args.num_uavs} R={args.num_sensors} B={args.num_envs} T={args.steps} "
           f"epochs={args.epochs} minibatches={args.minibatches} seed={args.seed}")
-    print(f"utility per slot (mode, {args.episodes} scoring episodes): before "
-          f"{before['utility']:+.1f}, after {after['utility']:+.1f}")
+    for name in ("validation", "scoring"):
+        print(f"utility per slot (mode, {args.episodes} {name} episodes): before "
+              f"{before[name]:+.1f}, after {after[name]:+.1f}")
     print(f"frames {iteration.frames} in {elapsed:.0f} s: {iteration.frames / elapsed:.0f} "
           f"frames/s over {iterations} iterations")
 
