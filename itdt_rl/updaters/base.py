@@ -13,8 +13,13 @@ from torchrl.objectives import SoftUpdate
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
 from itdt_rl.objectives.behaviour import BehaviourRegularizer
-from itdt_rl.updaters.units import Unit, make_units
-
+from itdt_rl.updaters.steps import (
+    adam,
+    check_round_options,
+    clipped_step,
+    group_learning_rates,
+)
+from itdt_rl.updaters.units import Unit, make_units, round_order
 
 #: The learning-rate schedules (``lr_decay``) by name.
 LR_DECAYS = ("constant", "linear", "cosine")
@@ -37,12 +42,6 @@ def decay_factor(kind: str, update: int, horizon: int | None, final: float) -> f
     if kind == "linear":
         return 1.0 - (1.0 - final) * done
     return final + (1.0 - final) * 0.5 * (1.0 + math.cos(math.pi * done))
-
-
-def _adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with its fused kernel (one pass over all parameters; about 4x faster a step
-    than the per-tensor loop on the CPU, at the same update up to float rounding)."""
-    return torch.optim.Adam(list(params), lr=lr, fused=True)
 
 
 class ActorCriticUpdater(abc.ABC):
@@ -113,24 +112,14 @@ class ActorCriticUpdater(abc.ABC):
         lr_final_fraction: float = 0.1,
         critic_warmup_updates: int = 0,
     ) -> None:
-        lrs = {g: actor_lr for g in GROUPS}
-        if sensor_actor_lr is not None:
-            lrs["sensor"] = sensor_actor_lr
-        for name, value in (("actor_lr", actor_lr), ("critic_lr", critic_lr),
-                            ("sensor_actor_lr", lrs["sensor"])):
-            if not value > 0:
-                raise ValueError(f"{name} must be positive, got {value!r}")
+        lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
+        check_round_options(shuffle, max_grad_norm)
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ValueError(f"policy_delay must be a positive integer, got {policy_delay!r}")
         if not 0 < tau <= 1:
             raise ValueError(f"tau must be in (0, 1], got {tau!r}")
-        if not isinstance(shuffle, bool):  # "no" would be truthy: shuffled rounds
-            raise ValueError(f"shuffle must be a boolean, got {shuffle!r}")
         if teammates not in ("policy", "buffer"):
             raise ValueError(f"teammates must be 'policy' or 'buffer', got {teammates!r}")
-        # clip_grad_norm_ with a negative norm flips the gradients' sign (ascent): refuse it
-        if max_grad_norm is not None and not max_grad_norm > 0:
-            raise ValueError(f"max_grad_norm must be positive or None, got {max_grad_norm!r}")
         if lr_decay not in LR_DECAYS:
             raise ValueError(f"lr_decay must be one of {list(LR_DECAYS)}, got {lr_decay!r}")
         if lr_decay != "constant" and (isinstance(lr_decay_updates, bool) or not isinstance(
@@ -157,11 +146,11 @@ class ActorCriticUpdater(abc.ABC):
         self.teammates = teammates
         self.policy_delay = policy_delay
         self.max_grad_norm = max_grad_norm
-        self.critic_optimizer = _adam(loss.qvalue_network_params.values(True, True), critic_lr)
-        self.actor_optimizers = {g: _adam(policy.actor(g).parameters(), lrs[g]) for g in GROUPS}
+        self.critic_optimizer = adam(loss.qvalue_network_params.values(True, True), critic_lr)
+        self.actor_optimizers = {g: adam(policy.actor(g).parameters(), lrs[g]) for g in GROUPS}
         self.alpha_optimizer: torch.optim.Optimizer | None = None
         if callable(getattr(loss, "alpha_loss", None)):
-            self.alpha_optimizer = _adam(loss.alpha_parameters(), getattr(loss, "alpha_lr", actor_lr))
+            self.alpha_optimizer = adam(loss.alpha_parameters(), getattr(loss, "alpha_lr", actor_lr))
         self.target_updater = SoftUpdate(loss, tau=tau)
         self.num_updates = 0
         #: TD3+BC's term on a reference's frames, added to each actor unit's loss when
@@ -189,16 +178,11 @@ class ActorCriticUpdater(abc.ABC):
 
     def _clipped_step(self, optimizer: torch.optim.Optimizer) -> None:
         """Clips the optimizer's gradient norm (if configured), then steps it."""
-        if self.max_grad_norm is not None:
-            params = [p for g in optimizer.param_groups for p in g["params"]]
-            torch.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-        optimizer.step()
+        clipped_step(optimizer, self.max_grad_norm)
 
     def round_units(self) -> list[Unit]:
         """The units of the next actor round, in order (shuffled with torch's RNG)."""
-        if not self.shuffle:
-            return list(self.units)
-        return [self.units[i] for i in torch.randperm(len(self.units)).tolist()]
+        return round_order(self.units, self.shuffle)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update step on a replay batch; returns scalar metrics."""
