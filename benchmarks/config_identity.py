@@ -1,0 +1,139 @@
+"""Byte-identity of a refactor: every composition's resolved config and seeded tiny runs.
+
+``record DIR`` writes, under ``DIR``, the ``--cfg job`` of every composition of
+``conf/`` (each algorithm, preset, ``model=paper`` and experiment; the references'
+experiments through the evaluate app) and the CSVs of seeded tiny runs of every
+algorithm and preset; ``compare BEFORE AFTER`` compares two such records key by key and
+byte by byte (the wall-clock columns aside) and exits non-zero on any difference::
+
+    python benchmarks/config_identity.py record /tmp/before
+    python benchmarks/config_identity.py compare /tmp/before /tmp/after
+
+Run from the repository root; each tiny run takes seconds on one thread.
+"""
+from __future__ import annotations
+
+import argparse
+import filecmp
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+#: Scalars that measure the machine's speed, not what was learned.
+WALL_CLOCK = ("frames_per_s",)
+TINY = [
+    "env.num_uavs=2", "env.num_sensors=3", "env.episode_length=5",
+    "model.actor_cells=[8]", "model.sensor_actor_cells=[8]", "model.critic_cells=[8]",
+    "replay.capacity=1000", "replay.batch_size=8", "train.num_envs=2",
+    "train.total_frames=30", "train.updates_per_iteration=2", "train.eval_every=1",
+    "train.eval_episodes=2", "train.threads=1", "train.progress=false",
+    "algo.exploration.warmup_frames=10", "seed=3",
+]
+#: The presets at tiny sizes: the clone fits 2 envs' episode, its warm-up 2 updates.
+PRESET_TINY = {
+    "paper_literal": [],
+    "clone_optimum_bc": ["train.clone_frames=10", "train.clone_envs=2", "train.clone_steps=3",
+                         "algo.updater.critic_warmup_updates=2"],
+}
+
+
+def compositions() -> dict[str, tuple[str, list[str]]]:
+    """name -> (app, overrides) of every composition the yaml of ``conf/`` allows."""
+    out: dict[str, tuple[str, list[str]]] = {"default": ("train", [])}
+    for path in sorted((CONF / "algo").glob("*.yaml")):
+        out[f"algo_{path.stem}"] = ("train", [f"algo={path.stem}"])
+    for path in sorted((CONF / "preset").glob("*.yaml")):
+        out[f"preset_{path.stem}"] = ("train", [f"+preset={path.stem}"])
+        out[f"preset_{path.stem}_matd3"] = ("train", [f"+preset={path.stem}", "algo=matd3"])
+    out["model_paper"] = ("train", ["model=paper"])
+    for path in sorted((CONF / "experiment").glob("*.yaml")):
+        app = "evaluate" if path.stem.endswith("_references") else "train"
+        out[f"experiment_{path.stem}"] = (app, [f"+experiment={path.stem}"])
+    out["evaluate_default"] = ("evaluate", [])
+    return out
+
+
+def runs() -> dict[str, list[str]]:
+    """name -> overrides of the seeded tiny runs: every algorithm and preset."""
+    out = {f"run_{p.stem}": [f"algo={p.stem}"] for p in sorted((CONF / "algo").glob("*.yaml"))}
+    for preset, extra in PRESET_TINY.items():
+        out[f"run_preset_{preset}"] = [f"+preset={preset}", *extra]
+    return out
+
+
+def _python(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "HYDRA_FULL_ERROR": "1", "MPLBACKEND": "Agg",
+           "OMP_NUM_THREADS": "1"}
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, check=True)
+
+
+def record(out: Path) -> None:
+    (out / "configs").mkdir(parents=True, exist_ok=True)
+    for name, (app, overrides) in compositions().items():
+        job = _python(["-m", f"itdt_rl.{app}", *overrides, "--cfg", "job", "--resolve"], ROOT).stdout
+        (out / "configs" / f"{name}.yaml").write_text(job)
+    for name, overrides in runs().items():
+        run_dir = out / "runs" / name
+        _python(["-m", "itdt_rl.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"], ROOT)
+        print(name, "done", flush=True)
+
+
+def _diff(a, b, where: str) -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b), key=str)
+                for d in (_diff(a.get(k, "<absent>"), b.get(k, "<absent>"), f"{where}.{k}")
+                          if k in a and k in b else [f"{where}.{k}: {a.get(k, '<absent>')!r} "
+                                                     f"!= {b.get(k, '<absent>')!r}"])]
+    return [] if a == b and type(a) is type(b) else [f"{where}: {a!r} != {b!r}"]
+
+
+def compare(before: Path, after: Path) -> int:
+    problems: list[str] = []
+    for path in sorted((before / "configs").glob("*.yaml")):
+        other = after / "configs" / path.name
+        if not other.is_file():
+            problems.append(f"{path.name}: missing")
+            continue
+        problems += _diff(yaml.safe_load(path.read_text()), yaml.safe_load(other.read_text()),
+                          path.stem)
+    for run in sorted((before / "runs").iterdir()):
+        scalars = sorted((run / "csv" / "scalars").glob("*.csv"))
+        if not scalars:
+            problems.append(f"{run.name}: no CSVs")
+        for csv in scalars:
+            if csv.stem in WALL_CLOCK:
+                continue
+            other = after / "runs" / run.name / "csv" / "scalars" / csv.name
+            if not other.is_file() or not filecmp.cmp(csv, other, shallow=False):
+                problems.append(f"{run.name}/{csv.name} differs")
+        mine = {p.name for p in scalars}
+        theirs = {p.name for p in (after / "runs" / run.name / "csv" / "scalars").glob("*.csv")}
+        problems += [f"{run.name}/{n}: new" for n in sorted(theirs - mine)]
+    configs = len(list((before / "configs").glob("*.yaml")))
+    print("\n".join(problems) or f"identical: {configs} configs key by key, "
+          f"{len(list((before / 'runs').iterdir()))} runs' CSVs byte by byte")
+    return 1 if problems else 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("record").add_argument("out", type=Path)
+    cmp = sub.add_parser("compare")
+    cmp.add_argument("before", type=Path)
+    cmp.add_argument("after", type=Path)
+    args = parser.parse_args()
+    if args.command == "record":
+        record(args.out.resolve())
+        return 0
+    return compare(args.before, args.after)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
