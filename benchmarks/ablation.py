@@ -98,7 +98,7 @@ CLONE = ["train.clone_from=greedy"]
 CLONE_OPTIMUM = ["train.clone_from=optimum", "train.clone_frames=800", "train.clone_envs=16"]
 CRITIC_FIRST = ["algo.updater.critic_warmup_updates=1000"]
 #: The optimum's clone, critics first, then TD3+BC: the library's preset, named, so the
-#: benchmark's rows and ``conf/preset/clone_optimum_bc.yaml`` are one learner.
+#: benchmark's rows and ``itdt_rl/conf/preset/clone_optimum_bc.yaml`` are one learner.
 CLONE_OPTIMUM_BC = ["+preset=clone_optimum_bc"]
 
 #: The levers on the time to a good policy, on the defaults (same layout as ABLATION).

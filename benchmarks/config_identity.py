@@ -1,7 +1,7 @@
 """Byte-identity of a refactor: every composition's resolved config and seeded tiny runs.
 
 ``record DIR`` writes, under ``DIR``, the ``--cfg job`` of every composition of
-``conf/`` (each algorithm, preset, ``model=paper`` and experiment; the references'
+``itdt_rl/conf/`` (each algorithm, preset, ``model=paper`` and experiment; the references'
 experiments through the evaluate app) and the CSVs of seeded tiny runs of every
 algorithm and preset; ``compare BEFORE AFTER`` compares two such records key by key and
 byte by byte (the wall-clock columns aside) and exits non-zero on any difference::
@@ -23,7 +23,7 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-CONF = ROOT / "conf"
+CONF = ROOT / "itdt_rl" / "conf"
 #: Scalars that measure the machine's speed, not what was learned.
 WALL_CLOCK = ("frames_per_s",)
 TINY = [
@@ -43,7 +43,7 @@ PRESET_TINY = {
 
 
 def compositions() -> dict[str, tuple[str, list[str]]]:
-    """name -> (app, overrides) of every composition the yaml of ``conf/`` allows."""
+    """name -> (app, overrides) of every composition the yaml of ``itdt_rl/conf/`` allows."""
     out: dict[str, tuple[str, list[str]]] = {"default": ("train", [])}
     for path in sorted((CONF / "algo").glob("*.yaml")):
         out[f"algo_{path.stem}"] = ("train", [f"algo={path.stem}"])
@@ -112,6 +112,7 @@ def compare(before: Path, after: Path) -> int:
             other = after / "runs" / run.name / "csv" / "scalars" / csv.name
             if not other.is_file() or not filecmp.cmp(csv, other, shallow=False):
                 problems.append(f"{run.name}/{csv.name} differs")
+                break  # one differing scalar says the run differs
         mine = {p.name for p in scalars}
         theirs = {p.name for p in (after / "runs" / run.name / "csv" / "scalars").glob("*.csv")}
         problems += [f"{run.name}/{n}: new" for n in sorted(theirs - mine)]

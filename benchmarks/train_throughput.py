@@ -2,7 +2,7 @@
 
 Runs a few iterations of the real Trainer per algorithm, timing collection and updates
 separately, and prints a markdown table. Each algorithm is the one the CLI trains: its
-yaml of ``conf/algo/`` composed with Hydra's compose API into the full run config
+yaml of ``itdt_rl/conf/algo/`` composed with Hydra's compose API into the full run config
 (``python -m itdt_rl.train algo=<name>``), with the benchmark's sizes as overrides.
 
     python benchmarks/train_throughput.py --algos su_hatd3 matd3 --iterations 3
@@ -25,7 +25,7 @@ from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
 from itdt_rl.utils.performance import keep_freed_memory
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "itdt_rl" / "conf"
 #: The algorithms of conf/algo/ (one yaml each), as the CLI's ``algo=<name>`` sees them.
 ALGOS = sorted(p.stem for p in (CONF / "algo").glob("*.yaml"))
 

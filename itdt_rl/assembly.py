@@ -4,7 +4,7 @@ networks.
 SU-HATD3, HADDPG, MATD3 and MADDPG differ only in the two parts that the paper compares
 (critic count with smoothing, and sequential or simultaneous actor updates); HASAC and
 MASAC swap the objective for the soft actor-critic one. Each algorithm is a yaml in
-``conf/algo/`` choosing an ``objective``, an ``updater`` and an ``exploration``; this
+``itdt_rl/conf/algo/`` choosing an ``objective``, an ``updater`` and an ``exploration``; this
 module reads such a config and builds the parts. Every part, the library's (by its short
 name, e.g. ``kind: td3``) as a user's, is named by ``_target_`` and read by
 :func:`itdt_rl.config.target_config`: a new algorithm is a new yaml over the same parts.

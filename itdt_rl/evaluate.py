@@ -296,7 +296,7 @@ def _env_override_keys(overrides: list[str]) -> list[str]:
     return [k[len("env."):] for k in keys if k.startswith("env.")]
 
 
-@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+@hydra.main(config_path="conf", config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     """The Hydra app; returns the mean episode return (for sweepers)."""
     container = OmegaConf.to_container(cfg, resolve=True)

@@ -80,7 +80,7 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
     return trainer.train()
 
 
-@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+@hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     """The Hydra app; returns the final evaluation return (for sweepers)."""
     keep_freed_memory()  # reuse big freed buffers: the update's pair tensors are tens of MB

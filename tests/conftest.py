@@ -1,7 +1,7 @@
 """Suite-wide settings.
 
 The parts' defaults are registered in Hydra's ConfigStore, for the tests that compose
-``conf/`` themselves (the apps register them on import: ``itdt_rl.config.store``).
+``itdt_rl/conf/`` themselves (the apps register them on import: ``itdt_rl.config.store``).
 
 ``ITDT_TEST_THREADS=N`` runs the suite with torch at ``N`` intra-op threads (each run of
 the trainer still sets its own ``train.threads``). A float comparison that holds at one

@@ -6,12 +6,12 @@ objective's, an updater's, an exploration's, a network's), the rest in a config 
 networks' factories, :class:`~itdt_rl.replay.ReplayConfig`,
 :class:`~itdt_rl.training.config.TrainConfig`, :class:`~itdt_rl.envs.ITDTConfig`,
 :class:`~itdt_rl.metrics.ScoringConfig` for the scoring app). The
-yaml files of ``conf/`` hold only what an algorithm, a preset or an experiment changes;
+yaml files of ``itdt_rl/conf/`` hold only what an algorithm, a preset or an experiment changes;
 :func:`register` puts the full defaults into Hydra's ConfigStore under the names that the
 yaml's defaults lists use (``algo/objective/td3``, ``algo/updater/sequential``,
 ``algo/exploration/gaussian``, ``model/default``, ``replay/default``, ``train/default``,
 ``env/itdt``, ``evaluate_defaults``, ...), so that ``python -m itdt_rl.train --cfg job``
-(and ``python -m itdt_rl.evaluate --cfg job``) shows every resolved value. The apps call it on import; so must any code that composes ``conf/`` itself
+(and ``python -m itdt_rl.evaluate --cfg job``) shows every resolved value. The apps call it on import; so must any code that composes ``itdt_rl/conf/`` itself
 (``import itdt_rl.train`` does).
 
 This is the one module of :mod:`itdt_rl.config` that reads the parts themselves (it is

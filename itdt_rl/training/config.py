@@ -55,7 +55,7 @@ class TrainConfig:
             iteration that crosses it is the last (evaluated and checkpointed). The
             default, 27, makes ``python -m itdt_rl.train`` end within half an hour;
             ``None``: only ``total_frames`` ends the run (the sweeps of
-            ``conf/experiment/`` set that).
+            ``itdt_rl/conf/experiment/`` set that).
         eval_policy: the policy that the run evaluates and saves (the one
             ``python -m itdt_rl.evaluate policy=<run dir>`` scores): ``"target"``, the
             Polyak average of the actors (the target actors, tau per actor update),

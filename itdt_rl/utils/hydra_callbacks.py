@@ -1,4 +1,4 @@
-"""Hydra callbacks of the apps (``hydra.callbacks`` in ``conf/config.yaml``)."""
+"""Hydra callbacks of the apps (``hydra.callbacks`` in ``itdt_rl/conf/config.yaml``)."""
 from __future__ import annotations
 
 import logging

@@ -27,7 +27,7 @@ from itdt_rl.updaters import SequentialUpdater, SimultaneousUpdater
 
 from .conftest import TINY_OVERRIDES
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
+CONF = Path(__file__).resolve().parents[2] / "itdt_rl" / "conf"
 
 #: The spec's table (docs/algorithms.md): critics, actor update, teammates, delay.
 TABLE = {

@@ -49,7 +49,7 @@ def trained_run(tmp_path_factory) -> Path:
 
 
 def test_config_composes_to_the_env_defaults() -> None:
-    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
+    with initialize_config_dir(str(ROOT / "itdt_rl" / "conf"), version_base="1.3"):
         cfg = compose("evaluate")
     assert ITDTConfig.from_mapping(cfg.env) == ITDTConfig()
     assert (cfg.policy, cfg.episodes, cfg.seed, cfg.plot_trajectories) == ("greedy", 16, 12345, True)

@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 from itdt_rl.envs import ITDTConfig
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
+CONF = Path(__file__).resolve().parents[2] / "itdt_rl" / "conf"
 
 
 def _env(*overrides: str) -> dict:

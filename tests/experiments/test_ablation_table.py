@@ -93,7 +93,7 @@ def test_every_variant_composes_into_a_valid_run_config(variant_set):
     from itdt_rl.training.config import RunConfig
 
     variants = ablation.SETS[variant_set][0]
-    with initialize_config_dir(str(BENCHMARKS.parent / "conf"), version_base="1.3"):
+    with initialize_config_dir(str(BENCHMARKS.parent / "itdt_rl" / "conf"), version_base="1.3"):
         for name, (_, overrides) in variants.items():
             overrides = [o.replace(ablation.HORIZON, "2000") for o in overrides]
             cfg = compose("config", overrides=["algo=su_hatd3", *overrides])

@@ -27,7 +27,7 @@ from itdt_rl.training.config import RunConfig
 from itdt_rl.training.logs import make_logger
 
 ROOT = Path(__file__).resolve().parents[2]
-CONF = ROOT / "conf"
+CONF = ROOT / "itdt_rl" / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 TRAINING = [e for e in EXPERIMENTS if not e.endswith("_references")]
 REFERENCES = [e for e in EXPERIMENTS if e.endswith("_references")]
