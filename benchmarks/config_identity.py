@@ -73,11 +73,25 @@ def _python(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
                           text=True, check=True)
 
 
-def record(out: Path) -> None:
+def dump_configs(out: Path) -> None:
+    """Writes each composition's resolved job config (what ``--cfg job --resolve``
+    prints), composed in this process with Hydra's compose API."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    import itdt_rl.evaluate  # noqa: F401 (the apps register the defaults that conf/ composes)
+    import itdt_rl.train  # noqa: F401
+
     (out / "configs").mkdir(parents=True, exist_ok=True)
-    for name, (app, overrides) in compositions().items():
-        job = _python(["-m", f"itdt_rl.{app}", *overrides, "--cfg", "job", "--resolve"], ROOT).stdout
-        (out / "configs" / f"{name}.yaml").write_text(job)
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        for name, (app, overrides) in compositions().items():
+            cfg = compose("config" if app == "train" else "evaluate", overrides=overrides)
+            job = yaml.safe_dump(OmegaConf.to_container(cfg, resolve=True), sort_keys=False)
+            (out / "configs" / f"{name}.yaml").write_text(job)
+
+
+def record(out: Path) -> None:
+    _python([__file__, "configs", str(out)], ROOT)
     for name, overrides in runs().items():
         run_dir = out / "runs" / name
         _python(["-m", "itdt_rl.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"], ROOT)
@@ -126,10 +140,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("record").add_argument("out", type=Path)
+    sub.add_parser("configs").add_argument("out", type=Path)
     cmp = sub.add_parser("compare")
     cmp.add_argument("before", type=Path)
     cmp.add_argument("after", type=Path)
     args = parser.parse_args()
+    if args.command == "configs":
+        dump_configs(args.out.resolve())
+        return 0
     if args.command == "record":
         record(args.out.resolve())
         return 0
