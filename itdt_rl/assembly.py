@@ -7,37 +7,159 @@ MASAC swap the objective for the soft actor-critic one. Each algorithm is a yaml
 ``itdt_rl/conf/algo/`` choosing an ``objective``, an ``updater`` and an ``exploration``; this
 module reads such a config and builds the parts. Every part, the library's (by its short
 name, e.g. ``kind: td3``) as a user's, is named by ``_target_`` and read by
-:func:`itdt_rl.config.target_config`: a new algorithm is a new yaml over the same parts.
+:func:`itdt_rl.config.read_part`: a new algorithm is a new yaml over the same parts.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import torch
 from torch import nn
+from torchrl.objectives import LossModule
 
-from itdt_rl.config import PARTS, REWARD_KEYS, TargetConfig, build_part, is_target, target_config
-from itdt_rl.envs.config import ITDTConfig
+from itdt_rl import modules, objectives, updaters
+from itdt_rl.config import TARGET, build_part, read_part
+from itdt_rl.envs import REWARD_KEYS, ITDTConfig
+from itdt_rl.modules import EXPLORATIONS, Exploration
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.policy import JointPolicy
+from itdt_rl.objectives import OBJECTIVES, Objective
+from itdt_rl.updaters import UPDATERS, Updater
 from itdt_rl.utils.config import from_mapping, to_container
 
-__all__ = ["REWARD_KEYS", "AlgoConfig", "Algorithm", "build_algorithm", "part_config"]
-
-#: The sections of an algorithm and the kind of part each holds.
-SECTIONS = {"objective": "objective", "updater": "updater", "exploration": "exploration"}
+__all__ = ["AlgoConfig", "Algorithm", "ObjectiveKeys", "build_algorithm", "part_config"]
 
 
-def part_config(mapping: Mapping[str, Any] | TargetConfig | None, name: str) -> TargetConfig:
+@dataclass
+class ObjectiveKeys:
+    """The keys of ``algo.objective`` that the assembly reads beside the loss's arguments.
+
+    Args:
+        num_critics: how many critics the assembly builds and passes; an objective's own
+            signature gives its default (TD3's 2, DDPG's 1), this one is a user's
+            objective's that has none.
+        reward: what the critics regress on (:data:`~itdt_rl.envs.REWARD_KEYS`): each
+            UAV's share of the reward (``per_uav``: a critic with one value head per UAV)
+            or the one ``shared`` reward. Passed to the loss as its ``reward_key``.
+
+    Examples:
+        >>> part_config({"kind": "td3", "reward": "shared"}, "objective").reward
+        'shared'
+    """
+
+    num_critics: int = 2
+    reward: str = "per_uav"
+
+
+@dataclass(frozen=True)
+class Section:
+    """A part of an algorithm: its library options, how it is called and what it builds.
+
+    Args:
+        options: the library's parts by short name (the config group's options, the
+            first the default).
+        package: where the library exports them (their ``_target_``'s module).
+        leading: what the assembly passes positionally.
+        passed: the keyword arguments the assembly passes (not in the config).
+        accepts: whether a class can build such a part (checked on reading).
+        builds: whether a built object is such a part (checked on building).
+        what: what the part must be, for errors.
+        base: keys of the section that the assembly reads beside the factory's arguments.
+
+    Examples:
+        >>> SECTIONS["updater"].path("simultaneous")
+        'itdt_rl.updaters.SimultaneousUpdater'
+    """
+
+    options: Mapping[str, type]
+    package: str
+    leading: tuple[str, ...]
+    accepts: Callable[[type], bool]
+    builds: Callable[[Any], bool]
+    what: str
+    passed: tuple[str, ...] = ()
+    base: type | None = None
+
+    def path(self, name: str) -> str:
+        """The ``_target_`` of the library part ``name``."""
+        return f"{self.package}.{self.options[name].__name__}"
+
+    def read(self, values: Mapping[str, Any], section: str) -> Any:
+        """The part's config (:func:`itdt_rl.config.read_part`)."""
+        return read_part(values, section, self.leading, passed=self.passed, base=self.base,
+                         accepts=self.accepts, what=self.what)
+
+
+def _has(*names: str) -> Callable[[Any], bool]:
+    return lambda obj: all(callable(getattr(obj, n, None)) for n in names)
+
+
+#: The sections of an algorithm (``algo.<name>``).
+SECTIONS = {
+    "objective": Section(
+        OBJECTIVES, objectives.__name__, ("policy", "critics"),
+        lambda c: issubclass(c, LossModule) and _has("value_loss", "actor_loss")(c),
+        lambda o: isinstance(o, LossModule) and isinstance(o, Objective),
+        "a LossModule with value_loss and actor_loss", passed=("reward_key",),
+        base=ObjectiveKeys),
+    "updater": Section(
+        UPDATERS, updaters.__name__, ("loss",), _has("update", "state_dict", "load_state_dict"),
+        lambda o: isinstance(o, Updater),
+        "an updater (update, state_dict, load_state_dict, num_updates)"),
+    "exploration": Section(
+        EXPLORATIONS, modules.__name__, ("policy",),
+        lambda c: issubclass(c, nn.Module) and _has("step")(c),
+        lambda o: isinstance(o, nn.Module) and isinstance(o, Exploration),
+        "an nn.Module policy with step, frames, sigma and warmup_frames"),
+}
+
+
+def resolve_short_name(values: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """The mapping of ``algo.<name>`` with its short name (``kind``) replaced by its
+    ``_target_``; a mapping with neither names the section's default part.
+
+    Examples:
+        >>> resolve_short_name({"kind": "td3", "gamma": 0.9}, "objective")
+        {'_target_': 'itdt_rl.objectives.MultiGroupTD3Loss', 'gamma': 0.9}
+        >>> resolve_short_name({"kind": "ppo"}, "objective")
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.objective.kind must be one of ['ddpg', 'sac', 'td3'], got 'ppo'
+    """
+    values, section = dict(values), SECTIONS[name]
+    if TARGET in values:
+        if "kind" in values:
+            raise ValueError(
+                f"algo.{name}.kind and algo.{name}._target_ both name the part, got "
+                f"{values['kind']!r} and {values[TARGET]!r}; choose a library part by its "
+                f"group (algo/{name}=<name>), or give _target_ alone")
+        return values
+    kind = values.pop("kind", next(iter(section.options)))
+    if kind not in section.options:
+        raise ValueError(f"algo.{name}.kind must be one of {sorted(section.options)}, got {kind!r}")
+    return {TARGET: section.path(kind), **values}
+
+
+def short_name(config: Any, name: str) -> str | None:
+    """The library's short name of the part ``algo.<name>`` (``None`` for a user's).
+
+    Examples:
+        >>> short_name(part_config({"kind": "ddpg"}, "objective"), "objective")
+        'ddpg'
+    """
+    section = SECTIONS[name]
+    return next((k for k in section.options if section.path(k) == getattr(config, TARGET)), None)
+
+
+def part_config(mapping: Mapping[str, Any] | None, name: str) -> Any:
     """``algo.<name>``: a library part by ``kind`` (or the section's default part when
     the mapping names none) or any part by ``_target_``, with its arguments.
 
-    ``algo.objective`` also holds the reserved keys ``num_critics`` (how many critics are
-    built and passed; default: the loss's ``num_qvalue_nets`` default, else 2) and
-    ``reward`` (``per_uav`` or ``shared``; default ``per_uav``).
+    ``algo.objective`` also holds the keys of :class:`ObjectiveKeys` (``reward``,
+    ``num_critics``).
 
     Examples:
         >>> part_config({"kind": "sac", "gamma": 0.9}, "objective").gamma
@@ -47,11 +169,20 @@ def part_config(mapping: Mapping[str, Any] | TargetConfig | None, name: str) -> 
         >>> part_config({"kind": "sac", "policy_noise": 0.2}, "objective")
         Traceback (most recent call last):
         ...
-        ValueError: algo.objective.policy_noise is not an argument of itdt_rl.objectives.MultiGroupSACLoss, got 0.2 (its arguments: ['num_qvalue_nets', 'alpha_init', 'alpha_lr', 'sensor_entropy_fraction', 'uav_entropy_per_dim', 'gumbel_temperature', 'log_std_init', 'gamma', 'reward_scale'])
+        ValueError: algo.objective.policy_noise is not an argument of itdt_rl.objectives.MultiGroupSACLoss, got 0.2 (its arguments: ['alpha_init', 'alpha_lr', 'sensor_entropy_fraction', 'uav_entropy_per_dim', 'gumbel_temperature', 'log_std_init', 'gamma', 'reward_scale', 'num_critics', 'reward'])
     """
-    if isinstance(mapping, TargetConfig):
-        return mapping
-    return target_config(to_container(mapping) or {}, f"algo.{name}", PARTS[SECTIONS[name]])
+    if mapping is not None and not isinstance(mapping, Mapping) and hasattr(mapping, TARGET):
+        return mapping  # already read
+    values = resolve_short_name(to_container(mapping) or {}, name)
+    config = SECTIONS[name].read(values, f"algo.{name}")
+    if name == "objective":
+        n = config.num_critics
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"algo.objective.num_critics must be a positive integer, got {n!r}")
+        if config.reward not in REWARD_KEYS:
+            raise ValueError(f"algo.objective.reward must be one of {sorted(REWARD_KEYS)}, "
+                             f"got {config.reward!r}")
+    return config
 
 
 @dataclass
@@ -63,7 +194,7 @@ class AlgoConfig:
 
     Examples:
         >>> algo = AlgoConfig.from_mapping({"name": "x", "updater": {"kind": "simultaneous"}})
-        >>> algo.objective.target, algo.updater.teammates
+        >>> algo.objective._target_, algo.updater.teammates
         ('itdt_rl.objectives.MultiGroupTD3Loss', 'buffer')
         >>> AlgoConfig.from_mapping({"name": "x", "objective": {"kind": "ppo"}})
         Traceback (most recent call last):
@@ -104,9 +235,9 @@ class Algorithm:
     """
 
     policy: JointPolicy
-    exploration: Any
-    loss: Any
-    updater: Any
+    exploration: Exploration
+    loss: Objective
+    updater: Updater
 
     def networks(self) -> list[nn.Module]:
         """The networks an update runs forward: each group's actor body, then the critic
@@ -122,6 +253,12 @@ class Algorithm:
         bodies = [actor_network(getattr(self.policy, f"{g}_actor"), g).body
                   for g in ("sensor", "uav")]
         return [*bodies, self.loss.qvalue_network.module]
+
+
+def _build(name: str, config: Any, *leading: Any, **passed: Any) -> Any:
+    section = SECTIONS[name]
+    return build_part(config, f"algo.{name}", *leading, check=section.builds, what=section.what,
+                      **passed)
 
 
 def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Algorithm:
@@ -144,16 +281,18 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
         ('MultiGroupSACLoss', 'SamplingPolicy')
     """
     o = algo.objective
-    if o.reward == "per_uav" and not is_target(model.critic) and model.critic != "pooled":
-        raise ValueError(
-            "algo.objective.reward=per_uav needs one value head per UAV (model.critic=pooled), "
-            f"got model.critic={model.critic!r}; use algo.objective.reward=shared"
-        )
     policy = build_joint_policy(env, model)
-    loss = build_part(o, policy, build_critics(env, model, o.num_critics))
-    loss.set_keys(reward=REWARD_KEYS[o.reward])
-    updater = build_part(algo.updater, loss)
-    exploration = build_part(algo.exploration, loss.policy)
+    critics = build_critics(env, model, o.num_critics)
+    heads = getattr(critics[0].module, "value_heads", None) if critics else None
+    if o.reward == "per_uav" and heads is not None and heads != env.num_uavs:
+        raise ValueError(
+            "algo.objective.reward=per_uav needs a critic with one value head per UAV "
+            f"(model.critic=pooled), got model.critic={model.critic!r} with {heads}; use "
+            "algo.objective.reward=shared")
+    loss = _build("objective", o, policy, critics, drop=("reward",),
+                  reward_key=REWARD_KEYS[o.reward])
+    updater = _build("updater", algo.updater, loss)
+    exploration = _build("exploration", algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater)
 
 

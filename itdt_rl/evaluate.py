@@ -42,7 +42,7 @@ from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
-from itdt_rl.config.store import register
+from itdt_rl.registry import register
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, ScoringConfig, evaluate_policy, rollout_metrics
 from itdt_rl.training.checkpoint import checkpoint_path
@@ -56,7 +56,7 @@ from itdt_rl.utils.config import to_container
 
 logger = logging.getLogger(__name__)
 
-register()  # the defaults of conf/evaluate.yaml's defaults list (env/itdt: itdt_rl.config.store)
+register()  # the defaults of conf/evaluate.yaml's defaults list (env/itdt: itdt_rl.registry)
 
 COLUMNS = ("episode", *METRICS)
 #: The metrics that the upper bound reports (a bound on the return and per-slot reward).

@@ -23,7 +23,7 @@ VALIDATION_SEED = 777
 class ScoringConfig:
     """The scoring protocol's defaults: those of :func:`itdt_rl.evaluate.evaluate` and of
     ``python -m itdt_rl.evaluate`` (registered as its ``evaluate_defaults`` by
-    :mod:`itdt_rl.config.store`), written once, here.
+    :mod:`itdt_rl.registry`), written once, here.
 
     Args:
         episodes: parallel episodes, the same for every policy given the seed.

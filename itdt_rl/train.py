@@ -19,7 +19,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
 from itdt_rl.assembly import check_algorithm
-from itdt_rl.config.store import register
+from itdt_rl.registry import register
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer, run_config_dict
@@ -28,7 +28,7 @@ from itdt_rl.utils.performance import keep_freed_memory
 logger = logging.getLogger(__name__)
 CONFIG_FILE = "config.yaml"
 
-register()  # the parts' defaults, for the yaml's defaults lists (itdt_rl.config.store)
+register()  # the parts' defaults, for the yaml's defaults lists (itdt_rl.registry)
 
 # `hydra.run.dir: ${itdt_or:${resume},outputs/...}`: a resumed run keeps its own directory.
 if not OmegaConf.has_resolver("itdt_or"):

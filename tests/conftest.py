@@ -1,7 +1,7 @@
 """Suite-wide settings.
 
 The parts' defaults are registered in Hydra's ConfigStore, for the tests that compose
-``itdt_rl/conf/`` themselves (the apps register them on import: ``itdt_rl.config.store``).
+``itdt_rl/conf/`` themselves (the apps register them on import: ``itdt_rl.registry``).
 
 ``ITDT_TEST_THREADS=N`` runs the suite with torch at ``N`` intra-op threads (each run of
 the trainer still sets its own ``train.threads``). A float comparison that holds at one
@@ -17,7 +17,7 @@ import os
 
 import torch
 
-from itdt_rl.config.store import register
+from itdt_rl.registry import register
 
 register()
 

@@ -1,5 +1,5 @@
 # The run config of `python -m itdt_rl.train`: one group per part of the library. The
-# defaults are registered from the code (itdt_rl.config.store); docs/configuration.md
+# defaults are registered from the code (itdt_rl.registry); docs/configuration.md
 # lists every key.
 defaults:
   - env: itdt            # itdt_rl/envs        (ITDTConfig)

@@ -1,35 +1,5 @@
-"""Config reading: the parts named by ``_target_`` (or a short alias) and their checks
-(:mod:`itdt_rl.config.parts`), and the defaults Hydra composes (:mod:`itdt_rl.config.store`)."""
-from itdt_rl.config.parts import (
-    ALIASES,
-    DEFAULT_ALIAS,
-    PARTS,
-    REWARD_KEYS,
-    TARGET,
-    PartKind,
-    TargetConfig,
-    build_part,
-    check_arguments,
-    is_target,
-    locate,
-    resolve_alias,
-    signature_defaults,
-    target_config,
-)
+"""Config reading: parts named by ``_target_``, their configs generated from their
+signatures (hydra-zen) and built with errors that name the key (:mod:`itdt_rl.config.parts`)."""
+from itdt_rl.config.parts import TARGET, arguments, build_part, is_target, locate, part_node, read_part
 
-__all__ = [
-    "ALIASES",
-    "DEFAULT_ALIAS",
-    "PARTS",
-    "REWARD_KEYS",
-    "TARGET",
-    "PartKind",
-    "TargetConfig",
-    "build_part",
-    "check_arguments",
-    "is_target",
-    "locate",
-    "resolve_alias",
-    "signature_defaults",
-    "target_config",
-]
+__all__ = ["TARGET", "arguments", "build_part", "is_target", "locate", "part_node", "read_part"]

@@ -1,380 +1,272 @@
-"""Parts named in config by Hydra's ``_target_`` (or a short alias): the library's or a user's.
+"""Parts named in config by Hydra's ``_target_``: configs generated from the parts'
+signatures (hydra-zen), read and built with errors that name the config key.
 
-Every part of an algorithm (the objective, the critics, the actors, the updater, the
-exploration and the replay buffer) can be named in its yaml by a ``_target_``, the dotted
-path of a class or factory function on the Python path, with the factory's keyword
-arguments beside it::
+A part (an objective, an updater, an exploration, a network, a replay buffer: the
+library's or a user's) is a class or factory named by the dotted path ``_target_``, with
+its keyword arguments beside it::
 
     exploration:
       _target_: my_parts.ExponentialNoise   # a file my_parts.py on the python path
       sigma_init: 0.3
-      half_life_frames: 2000
       warmup_frames: 160
 
-Each kind of part has one factory signature (:data:`PARTS`): the library passes the
-leading arguments positionally and the yaml's keys as keyword arguments. The library's
-own parts are named the same way; their short names (:data:`ALIASES`: ``kind: td3``,
-``kind: sequential``, ...) are aliases of their ``_target_``, kept for the command line.
-A key the yaml leaves out takes the factory's default (its signature is the one place a
-default is written), and is filled into the config, so that the run's config.yaml shows
-every value the part was built with.
+Its config is the dataclass that hydra-zen's ``builds(factory,
+populate_full_signature=True)`` generates (:func:`part_node`): ``_target_`` and every
+argument at its signature's default, the one place where a default is written (a class
+that forwards ``**kwargs`` to its base takes the base's arguments too). The library
+passes the leading arguments itself (the policy, the critics, the environment's config);
+they are left out of the config. :func:`read_part` fills a yaml into that dataclass (a key the
+signature lacks is refused; the values are kept as given, for the part to check) and
+:func:`build_part` calls the factory (hydra-zen's ``instantiate``), where each part checks
+its values; each failure is a :class:`ValueError` naming the key, before any work starts.
 
-| part | yaml key | factory | returns |
-| --- | --- | --- | --- |
-| objective | ``algo.objective`` | ``factory(policy, critics, **args)`` | a LossModule with ``value_loss``, ``actor_loss`` and ``policy`` |
-| critic | ``model.critic`` | ``factory(env_config, **args)`` | a TensorDictModule writing ``"state_action_value"`` |
-| actor | ``model.sensor_actor``, ``model.uav_actor`` | ``factory(env_config, group, **args)`` | an ``nn.Module``: ``[*B, n_agents, obs] -> [*B, n_agents, action]`` |
-| updater | ``algo.updater`` | ``factory(loss, **args)`` | an object with ``update``, ``state_dict``, ``load_state_dict``, ``num_updates`` |
-| exploration | ``algo.exploration`` | ``factory(policy, **args)`` | an ``nn.Module`` policy with ``step``, ``frames``, ``sigma``, ``warmup_frames`` (the trainer's warm-up) |
-| replay | ``replay`` | ``factory(env_config, **args)`` | a TorchRL ``ReplayBuffer`` with a batch size |
-
-A config is checked when it is read, before any work: the target must import, and its
-keys must be arguments of the factory (``inspect.signature``); a class target must be of
-the right kind. A factory function's result is checked when it is built. Each failure is
-a :class:`ValueError` naming the key.
+This module names no part of the library: the layers above it say which parts there are.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import inspect
+import logging
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields, make_dataclass
 from typing import Any
 
 import hydra.utils
+from hydra.errors import InstantiationException
+from hydra_zen import builds, instantiate
 from omegaconf import DictConfig, OmegaConf
-
-from itdt_rl.config.signatures import (
-    accepted_arguments,
-    check_arguments,
-    locate,
-    parameter_default,
-    signature_defaults,
-)
 
 #: Hydra's key for the dotted path of a class or factory.
 TARGET = "_target_"
 
 
-@dataclass(frozen=True)
-class PartKind:
-    """A kind of part: how its factory is called and what it must build.
+def locate(path: str, key: str) -> Callable:
+    """The class or function at a dotted path (Hydra's ``get_object``).
 
-    Args:
-        leading: the names of the positional arguments the library passes first.
-        what: what the part must be, for error messages.
-        class_ok: whether a class target can build such a part (checked on reading).
-        instance_ok: whether a built object is such a part (checked on building).
-        reserved: config keys that the library reads itself, with their defaults; they
-            are not passed to the factory. A default given as ``(argument, fallback)`` is
-            the factory's default of that argument (``fallback`` if it has none), and the
-            library passes the key's value to that argument when the factory takes it.
-        check: validates the reserved keys' values (a ValueError naming the key).
+    Raises:
+        ValueError: naming ``key``, when ``path`` is not a string or does not import.
 
     Examples:
-        >>> kind = PartKind(("env_config",), "a module", lambda c: True, lambda o: True)
-        >>> kind.leading
-        ('env_config',)
+        >>> locate("itdt_rl.modules.ExplorationPolicy", "algo.exploration._target_").__name__
+        'ExplorationPolicy'
+        >>> locate("my_missing_module.Thing", "algo.objective._target_")
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.objective._target_ does not import, got 'my_missing_module.Thing': ModuleNotFoundError: No module named 'my_missing_module'
     """
-
-    leading: tuple[str, ...]
-    what: str
-    class_ok: Callable[[type], bool]
-    instance_ok: Callable[[Any], bool]
-    reserved: Mapping[str, Any] = None  # type: ignore[assignment]
-    check: Callable[[Any], None] | None = None
-
-    def reserved_defaults(self, factory: Callable | None = None) -> dict[str, Any]:
-        """The reserved keys and their defaults for ``factory`` (none: an empty mapping)."""
-        out = {}
-        for key, default in (self.reserved or {}).items():
-            if isinstance(default, tuple):
-                argument, fallback = default
-                value = parameter_default(factory, argument) if factory else fallback
-                default = fallback if value is inspect.Parameter.empty or value is None else value
-            out[key] = default
-        return out
-
-    def passed(self) -> dict[str, str]:
-        """The factory arguments fed from reserved keys: argument -> key."""
-        return {d[0]: k for k, d in (self.reserved or {}).items() if isinstance(d, tuple)}
+    if not isinstance(path, str) or not path:
+        raise ValueError(f"{key} must be the dotted path of a class or function, got {path!r}")
+    hydra_log = logging.getLogger("hydra.utils")  # get_object logs what it raises
+    was_disabled, hydra_log.disabled = hydra_log.disabled, True
+    try:
+        obj = hydra.utils.get_object(path)
+    except Exception as error:  # any import failure is a config error
+        cause = error.__cause__ or error
+        raise ValueError(f"{key} does not import, got {path!r}: {type(cause).__name__}: "
+                         f"{cause}") from error
+    finally:
+        hydra_log.disabled = was_disabled
+    if not callable(obj):
+        raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
+            f"{key} must name a class or function, got {path!r} ({type(obj).__name__})")
+    return obj
 
 
-class TargetConfig:
-    """The base of the config of a part named by ``_target_``.
+def _forwarded_base(factory: Callable) -> type | None:
+    """The base class whose ``__init__`` a class's ``**kwargs`` go to (``None``: none)."""
+    if not inspect.isclass(factory):
+        return None
+    owners = [k for k in factory.__mro__ if "__init__" in vars(k)]
+    if not owners or owners[0] is object:
+        return None
+    kinds = [p.kind for p in inspect.signature(owners[0].__init__).parameters.values()]
+    if inspect.Parameter.VAR_KEYWORD not in kinds or len(owners) < 2 or owners[1] is object:
+        return None
+    return owners[1]
 
-    The config of each such part is a dataclass with the field ``_target_`` and one field
-    per argument of its factory (the yaml's, then the defaults of the others) and per
-    reserved key, so :func:`dataclasses.asdict` gives back every value it is built with
-    (for config.yaml and checkpoints).
+
+@functools.cache
+def part_node(factory: Callable, path: str, leading: int = 0, passed: tuple[str, ...] = (),
+              base: type | None = None) -> type:
+    """The config dataclass of ``factory``, named ``path``: hydra-zen's
+    ``builds(factory, populate_full_signature=True)`` without its first ``leading``
+    positional arguments and the keyword arguments ``passed`` (the library gives them),
+    over the node of the base that a class forwards ``**kwargs`` to and over ``base``
+    (keys that the library reads beside the factory's arguments).
 
     Examples:
-        >>> cfg = target_config({"_target_": "itdt_rl.replay.compact_replay",
-        ...                      "capacity": 100}, "replay", PARTS["replay"])
-        >>> cfg.target, cfg.arguments()["capacity"]
-        ('itdt_rl.replay.compact_replay', 100)
+        >>> def make(env_config, *, cells=(8,), scale=0.5): ...
+        >>> node = part_node(make, "m.make", 1)
+        >>> OmegaConf.to_container(OmegaConf.structured(node))
+        {'_target_': 'm.make', 'cells': [8], 'scale': 0.5}
     """
-
-    _kind: PartKind
-    _section: str
-
-    @property
-    def target(self) -> str:
-        """The dotted path of the factory."""
-        return getattr(self, TARGET)
-
-    @property
-    def kind(self) -> str | None:
-        """The library's short name of the part (:data:`ALIASES`), ``None`` for a user's."""
-        aliases = ALIASES.get(self._section, {})
-        return next((alias for alias, path in aliases.items() if path == self.target), None)
-
-    def arguments(self) -> dict[str, Any]:
-        """The factory's keyword arguments: every key but ``_target_`` and reserved keys."""
-        reserved = self._kind.reserved or {}
-        return {f.name: getattr(self, f.name) for f in fields(self)
-                if f.name != TARGET and f.name not in reserved}
+    forwarded = _forwarded_base(factory)
+    excluded = (*_leading_names(factory, leading), *passed)
+    own = builds(factory, populate_full_signature=True, zen_exclude=excluded)
+    inherited = () if forwarded is None else (part_node(
+        forwarded, f"{forwarded.__module__}.{forwarded.__qualname__}", leading, passed),)
+    node = builds(factory, populate_full_signature=True, zen_exclude=excluded,
+                  builds_bases=inherited)
+    # the keys in the order a reader looks for them: the factory's own arguments, then
+    # those it forwards to its base, then the library's keys (``base``)
+    last = [f.name for f in dataclasses.fields(base)] if base is not None else []
+    order = [n for n in [f.name for c in (own, *inherited) for f in dataclasses.fields(c)]
+             if n != TARGET and n not in last]
+    by_name = {f.name: f for f in (*dataclasses.fields(base or _Empty), *dataclasses.fields(node))}
+    return dataclasses.make_dataclass(node.__name__, kw_only=True, fields=[
+        (TARGET, str, dataclasses.field(default=path)),
+        *[(n, by_name[n].type, _plain_default(by_name[n])) for n in dict.fromkeys([*order, *last])]])
 
 
-_CLASSES: dict[tuple, type] = {}
+@dataclasses.dataclass
+class _Empty:
+    """No keys."""
 
 
-def _config_class(section: str, kind: PartKind, keys: tuple[str, ...]) -> type:
-    """One dataclass per (section, keys), so that equal configs compare equal."""
-    cache_key = (section, id(kind), keys)
-    if cache_key not in _CLASSES:
-        name = "".join(p.title() for p in section.replace("_", ".").split(".")) + "Part"
-        cls = make_dataclass(name, [(TARGET, str), *[(k, Any) for k in keys]],
-                             bases=(TargetConfig,))
-        cls._kind, cls._section = kind, section
-        _CLASSES[cache_key] = cls
-    return _CLASSES[cache_key]
+def _plain_default(field: dataclasses.Field) -> dataclasses.Field:
+    """A field's default as a yaml writes it: a tuple as a list."""
+    if isinstance(field.default, tuple):
+        value = list(field.default)
+        return dataclasses.field(default_factory=lambda: list(value))
+    return dataclasses.field(default=field.default, default_factory=field.default_factory)
+
+
+def _leading_names(factory: Callable, leading: int) -> tuple[str, ...]:
+    """The names of the first ``leading`` positional arguments of ``factory``."""
+    try:
+        params = inspect.signature(factory).parameters.values()
+    except (TypeError, ValueError):
+        return ()
+    kind = inspect.Parameter
+    return tuple(p.name for p in params if p.kind in (kind.POSITIONAL_ONLY,
+                                                      kind.POSITIONAL_OR_KEYWORD))[:leading]
 
 
 def is_target(value: Any) -> bool:
     """Whether a config value names its part by ``_target_`` (a mapping with the key, or
-    an already read :class:`TargetConfig`).
+    a config read by :func:`read_part`).
 
     Examples:
         >>> is_target({"_target_": "x.y"}), is_target("pooled")
         (True, False)
     """
-    return isinstance(value, TargetConfig) or (isinstance(value, Mapping) and TARGET in value)
+    if isinstance(value, Mapping) or dataclasses.is_dataclass(value):
+        return TARGET in (value if isinstance(value, Mapping) else vars(value))
+    return False
 
 
-def target_config(mapping: Mapping[str, Any] | TargetConfig, section: str,
-                  kind: PartKind) -> TargetConfig:
-    """Reads and checks the config of a part named by ``_target_``.
+def _positional(factory: Callable, leading: tuple[str, ...], section: str, path: str) -> None:
+    """Checks that ``factory`` takes ``leading`` positionally."""
+    try:
+        params = list(inspect.signature(factory).parameters.values())
+    except (TypeError, ValueError):  # no signature to read (some builtins): trust it
+        return
+    kind = inspect.Parameter
+    positional = [p for p in params if p.kind in (kind.POSITIONAL_ONLY, kind.POSITIONAL_OR_KEYWORD)]
+    if len(positional) < len(leading) and not any(p.kind is kind.VAR_POSITIONAL for p in params):
+        raise ValueError(f"{section}._target_ must take the positional arguments "
+                         f"({', '.join(leading)}), got {path!r}{inspect.signature(factory)}")
+
+
+def read_part(values: Mapping[str, Any], section: str, leading: tuple[str, ...] = (), *,
+              passed: tuple[str, ...] = (), base: type | None = None,
+              accepts: Callable[[type], bool] | None = None, what: str = "") -> Any:
+    """The config of the part that ``values`` names by ``_target_``: its node
+    (:func:`part_node`) with ``values`` filled in, every other argument at its default.
 
     Args:
-        mapping: the yaml of the part: ``_target_`` and the factory's keyword arguments
-            (and the kind's reserved keys).
-        section: the config key of the part, e.g. ``"algo.objective"`` (for errors).
-        kind: what part it is (:data:`PARTS`).
+        values: ``_target_`` and the factory's keyword arguments.
+        section: the config key of the part, e.g. ``"algo.exploration"`` (for errors).
+        leading: the arguments the library passes positionally (not in the config).
+        passed: the keyword arguments the library passes (not in the config either).
+        base: a dataclass of keys the library reads beside the factory's arguments.
+        accepts: whether a class target can build such a part (``what`` names it).
 
     Examples:
-        >>> cfg = target_config({"_target_": "itdt_rl.modules.ExplorationPolicy",
-        ...                      "sigma_init": 0.5, "warmup_frames": 10},
-        ...                     "algo.exploration", PARTS["exploration"])
-        >>> cfg.warmup_frames, cfg.arguments()  # the others: the signature's defaults
-        (10, {'sigma_init': 0.5, 'sigma_end': 0.05, 'annealing_frames': 500000, 'warmup_frames': 10})
-        >>> target_config({"_target_": "itdt_rl.modules.ExplorationPolicy", "sigma": 0.5},
-        ...               "algo.exploration", PARTS["exploration"])
+        >>> cfg = read_part({"_target_": "itdt_rl.modules.ExplorationPolicy",
+        ...                  "sigma_init": 0.5, "warmup_frames": 10}, "algo.exploration", ("policy",))
+        >>> cfg.sigma_init, cfg.annealing_frames  # the other: its signature's default
+        (0.5, 500000)
+        >>> read_part({"_target_": "itdt_rl.modules.ExplorationPolicy", "sigma": 0.5},
+        ...           "algo.exploration", ("policy",))
         Traceback (most recent call last):
         ...
         ValueError: algo.exploration.sigma is not an argument of itdt_rl.modules.ExplorationPolicy, got 0.5 (its arguments: ['sigma_init', 'sigma_end', 'annealing_frames', 'warmup_frames'])
     """
-    if isinstance(mapping, TargetConfig):
-        return mapping
-    values = dict(OmegaConf.to_container(mapping, resolve=True)
-                  if isinstance(mapping, DictConfig) else mapping)
-    values = resolve_alias(values, section)
-    target = values.pop(TARGET)
-    factory = locate(target, f"{section}.{TARGET}")
-    if inspect.isclass(factory) and not kind.class_ok(factory):
-        raise ValueError(f"{section}.{TARGET} must name {kind.what}, got {target!r}")
-    reserved = kind.reserved_defaults(factory)
-    check_arguments(factory, kind.leading, {k: v for k, v in values.items() if k not in reserved},
-                    section, target)
-    defaults = signature_defaults(factory, len(kind.leading))
-    for argument in kind.passed():
-        defaults.pop(argument, None)
-    values = {**defaults, **values}
-    values.update({k: values.get(k, v) for k, v in reserved.items()})
-    if kind.check is not None:
-        kind.check(values, section)
-    cls = _config_class(section, kind, tuple(values))
-    return cls(**{TARGET: target}, **values)
+    values = dict(OmegaConf.to_container(values, resolve=True)
+                  if isinstance(values, DictConfig) else values)
+    path = values.get(TARGET)
+    factory = locate(path, f"{section}.{TARGET}")
+    if inspect.isclass(factory) and accepts is not None and not accepts(factory):
+        raise ValueError(f"{section}.{TARGET} must name {what}, got {path!r}")
+    _positional(factory, leading, section, path)
+    node = part_node(factory, path, len(leading), passed, base)
+    names = [f.name for f in dataclasses.fields(node) if f.name != TARGET]
+    for key, value in values.items():
+        if key in (*leading, *passed, *_leading_names(factory, len(leading))):
+            raise ValueError(f"{section}.{key} is passed by the library (as one of "
+                             f"{[*leading, *passed]}), not from config, got {value!r}")
+        if key not in names and key != TARGET:
+            raise ValueError(f"{section}.{key} is not an argument of {path}, got {value!r} "
+                             f"(its arguments: {names})")
+    missing = [n for n in names if n not in values and _required(node, n)]
+    if missing:
+        raise ValueError(f"{section}.{missing[0]} is required by {path}")
+    return node(**values)  # the values as given: each part checks its own
 
 
-def resolve_alias(values: Mapping[str, Any], section: str) -> dict[str, Any]:
-    """The mapping of a part with its short name (``kind``) replaced by its
-    ``_target_`` (:data:`ALIASES`); a mapping with neither names the section's default.
+def _required(node: type, name: str) -> bool:
+    field = next(f for f in dataclasses.fields(node) if f.name == name)
+    return field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
+
+
+def arguments(config: Any) -> dict[str, Any]:
+    """A part config's keyword arguments: every field but ``_target_``.
 
     Examples:
-        >>> resolve_alias({"kind": "td3", "gamma": 0.9}, "algo.objective")
-        {'_target_': 'itdt_rl.objectives.MultiGroupTD3Loss', 'gamma': 0.9}
-        >>> resolve_alias({"kind": "ppo"}, "algo.objective")
-        Traceback (most recent call last):
-        ...
-        ValueError: algo.objective.kind must be one of ['ddpg', 'sac', 'td3'], got 'ppo'
+        >>> arguments(read_part({"_target_": "itdt_rl.replay.compact_replay"}, "replay",
+        ...                     ("env_config",)))
+        {'capacity': 1000000, 'batch_size': 256}
     """
-    values = dict(values)
-    aliases = ALIASES.get(section, {})
-    if TARGET in values:
-        if "kind" in values:
-            raise ValueError(
-                f"{section}.kind and {section}._target_ both name the part, got "
-                f"{values['kind']!r} and {values[TARGET]!r}; choose a library part by its "
-                f"group ({section.replace('.', '/')}=<name>), or give _target_ alone")
-        return values
-    if not aliases:
-        raise ValueError(f"{section} must name its part by _target_, got {sorted(values)}")
-    kind = values.pop("kind", DEFAULT_ALIAS[section])
-    if kind not in aliases:
-        raise ValueError(f"{section}.kind must be one of {sorted(aliases)}, got {kind!r}")
-    return {TARGET: aliases[kind], **values}
+    return {k: v for k, v in dataclasses.asdict(config).items() if k != TARGET}
 
 
-def _instantiate_nested(value: Any) -> Any:
-    """Nested ``_target_`` mappings in the arguments, instantiated by Hydra."""
-    if isinstance(value, Mapping) and TARGET in value:
-        return hydra.utils.instantiate(dict(value), _convert_="all")
-    if isinstance(value, Mapping):
-        return {k: _instantiate_nested(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_instantiate_nested(v) for v in value]
-    return value
-
-
-def build_part(config: TargetConfig, *leading: Any) -> Any:
-    """Calls the factory of ``config`` as ``factory(*leading, **arguments)`` and checks
-    that it built the right kind of part.
+def build_part(config: Any, section: str, *leading: Any, check: Callable[[Any], bool] | None = None,
+               what: str = "", drop: tuple[str, ...] = (), **passed: Any) -> Any:
+    """``factory(*leading, **arguments, **passed)`` for a config of :func:`read_part`
+    (hydra-zen's ``instantiate``), without the keys ``drop`` (those of its ``base``);
+    ``check`` tells whether the result is ``what`` the section needs.
 
     Raises:
-        ValueError: naming the config key, when the part is of the wrong kind or its
-            factory refuses its arguments with a ValueError.
+        ValueError: naming ``section``, when the factory raises one (naming the argument
+            too when its message starts with that argument's name), or builds the wrong
+            kind of object.
 
     Examples:
+        >>> cfg = read_part({"_target_": "itdt_rl.replay.compact_replay", "capacity": 0},
+        ...                 "replay", ("env_config",))
         >>> from itdt_rl.envs import ITDTConfig
-        >>> cfg = target_config({"_target_": "itdt_rl.replay.compact_replay", "batch_size": 4},
-        ...                     "replay", PARTS["replay"])
-        >>> build_part(cfg, ITDTConfig(num_uavs=1, num_sensors=2)).batch_size
-        4
-        >>> bad = target_config({"_target_": "copy.copy"}, "replay", PARTS["replay"])
-        >>> build_part(bad, ITDTConfig())
+        >>> build_part(cfg, "replay", ITDTConfig())
         Traceback (most recent call last):
         ...
-        ValueError: replay._target_ must build a TorchRL ReplayBuffer with a batch size, got ITDTConfig from 'copy.copy'
+        ValueError: replay.capacity must be a positive integer, got 0
     """
-    section, kind = config._section, config._kind
-    factory = locate(config.target, f"{section}.{TARGET}")
-    arguments = {k: _instantiate_nested(v) for k, v in config.arguments().items()}
-    for argument, key in kind.passed().items():
-        if argument in accepted_arguments(factory):
-            arguments[argument] = getattr(config, key)
-    try:
-        part = factory(*leading, **arguments)
-    except ValueError as error:
-        message = str(error)
-        named = next((k for k in arguments if message.startswith(f"{k} ")), None)
-        if named is not None:  # "actor_lr must be positive" -> "algo.updater.actor_lr ..."
-            raise ValueError(f"{section}.{message}") from error
-        raise ValueError(f"{section} ({config.target}): {error}") from error
-    if not kind.instance_ok(part):
-        raise ValueError(f"{section}.{TARGET} must build {kind.what}, got "
-                         f"{type(part).__name__} from {config.target!r}")
+    values = {k: v for k, v in dataclasses.asdict(config).items() if k not in drop}
+    try:  # the config's arguments as plain values; the library's objects passed as they are
+        part = instantiate(values, _partial_=True, _convert_="all")(*leading, **passed)
+    except TypeError as error:  # the factory does not take what the library passes
+        raise ValueError(f"{section} ({values[TARGET]}): {error}") from error
+    except (InstantiationException, ValueError) as error:
+        cause = error.__cause__ if isinstance(error, InstantiationException) else error
+        if not isinstance(cause, ValueError):
+            raise
+        message = str(cause)
+        if any(message.startswith(f"{k} ") for k in (*values, *passed)):
+            raise ValueError(f"{section}.{message}") from cause
+        if message.startswith(f"{section}."):
+            raise cause from None
+        raise ValueError(f"{section} ({values[TARGET]}): {message}") from cause
+    if check is not None and not check(part):
+        raise ValueError(f"{section}.{TARGET} must build {what}, got {type(part).__name__} "
+                         f"from {values[TARGET]!r}")
     return part
-
-
-def _has(*names: str) -> Callable[[Any], bool]:
-    return lambda obj: all(hasattr(obj, n) for n in names)
-
-
-def _module(cls_or_obj, *names: str) -> bool:
-    import torch.nn
-
-    is_module = (issubclass(cls_or_obj, torch.nn.Module) if inspect.isclass(cls_or_obj)
-                 else isinstance(cls_or_obj, torch.nn.Module))
-    return is_module and _has(*names)(cls_or_obj)
-
-
-def _loss_class(cls) -> bool:
-    from torchrl.objectives import LossModule
-
-    return issubclass(cls, LossModule) and _has("value_loss", "actor_loss")(cls)
-
-
-def _loss(obj) -> bool:
-    return _loss_class(type(obj)) and callable(obj.value_loss) and hasattr(obj, "policy")
-
-
-def _critic(obj) -> bool:
-    from tensordict.nn import TensorDictModuleBase
-
-    return isinstance(obj, TensorDictModuleBase) and "state_action_value" in obj.out_keys
-
-
-def _replay(cls_or_obj) -> bool:
-    from torchrl.data import ReplayBuffer
-
-    if inspect.isclass(cls_or_obj):
-        return issubclass(cls_or_obj, ReplayBuffer)
-    return isinstance(cls_or_obj, ReplayBuffer) and cls_or_obj._batch_size is not None
-
-
-#: What the critics regress on: the shared reward, or each UAV's share of it.
-REWARD_KEYS = {"shared": "reward", "per_uav": ("uav", "reward_share")}
-
-
-def _check_objective(values: Mapping[str, Any], section: str) -> None:
-    n = values["num_critics"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"{section}.num_critics must be a positive integer, got {n!r}")
-    if values["reward"] not in REWARD_KEYS:
-        raise ValueError(f"{section}.reward must be one of {sorted(REWARD_KEYS)}, "
-                         f"got {values['reward']!r}")
-
-
-#: The library's own parts by short name: ``kind: <alias>`` is ``_target_: <path>``.
-ALIASES: dict[str, dict[str, str]] = {
-    "algo.objective": {"td3": "itdt_rl.objectives.MultiGroupTD3Loss",
-                       "ddpg": "itdt_rl.objectives.MultiGroupDDPGLoss",
-                       "sac": "itdt_rl.objectives.MultiGroupSACLoss"},
-    "algo.updater": {"sequential": "itdt_rl.updaters.SequentialUpdater",
-                     "simultaneous": "itdt_rl.updaters.SimultaneousUpdater"},
-    "algo.exploration": {"gaussian": "itdt_rl.modules.ExplorationPolicy",
-                         "sample": "itdt_rl.modules.SamplingPolicy"},
-    # the networks: ``model.sensor_actor: per_uav`` (ModelConfig's keys set their arguments)
-    "model.sensor_actor": {"per_uav": "itdt_rl.modules.set_actors.per_uav_score_actor",
-                           "mlp": "itdt_rl.modules.actors.mlp_actor"},
-    "model.uav_actor": {"per_sensor": "itdt_rl.modules.set_actors.per_sensor_step_actor",
-                        "mlp": "itdt_rl.modules.actors.mlp_actor"},
-    "model.critic": {"pooled": "itdt_rl.modules.pooled_critic.make_pooled_critic",
-                     "mlp": "itdt_rl.modules.critics.make_central_critic"},
-}
-#: The part a section without ``kind`` or ``_target_`` names (a network: by default).
-DEFAULT_ALIAS = {"algo.objective": "td3", "algo.updater": "sequential",
-                 "algo.exploration": "gaussian", "model.sensor_actor": "per_uav",
-                 "model.uav_actor": "per_sensor", "model.critic": "pooled"}
-
-#: The kinds of parts, by name; see the module docstring for the factory signatures.
-PARTS: dict[str, PartKind] = {
-    "objective": PartKind(
-        ("policy", "critics"), "a LossModule with value_loss and actor_loss", _loss_class, _loss,
-        # num_critics: how many critics the library builds (the loss's num_qvalue_nets);
-        # reward: what they regress on (REWARD_KEYS)
-        reserved={"num_critics": ("num_qvalue_nets", 2), "reward": "per_uav"},
-        check=_check_objective),
-    "critic": PartKind(("env_config",), "a TensorDictModule writing 'state_action_value'",
-                       lambda c: _module(c), _critic),
-    "actor": PartKind(("env_config", "group"), "an nn.Module", lambda c: _module(c),
-                      lambda o: _module(o)),
-    "updater": PartKind(("loss",), "an updater (update, state_dict, load_state_dict, "
-                        "num_updates)", _has("update", "state_dict", "load_state_dict"),
-                        _has("update", "state_dict", "load_state_dict", "num_updates")),
-    "exploration": PartKind(("policy",), "an nn.Module policy with step, frames, sigma and "
-                            "warmup_frames", lambda c: _module(c, "step"),
-                            lambda o: _module(o, "step", "frames", "sigma", "warmup_frames")),
-    "replay": PartKind(("env_config",), "a TorchRL ReplayBuffer with a batch size", _replay,
-                       _replay),
-}

@@ -326,3 +326,8 @@ class ITDTEnv(EnvBase):
         out.set("truncated", truncated)
         out.set("terminated", torch.zeros_like(truncated))
         return out
+
+
+#: The rewards a critic can regress on, by name: the shared reward, or each UAV's share of
+#: it (the terms of ``"reward"`` by UAV, ``[*B, N]``).
+REWARD_KEYS = {"shared": "reward", "per_uav": ("uav", "reward_share")}

@@ -9,6 +9,7 @@ from itdt_rl.modules.actors import (
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.critics import CentralCritic, make_central_critic
 from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
+from itdt_rl.modules.protocol import Exploration
 from itdt_rl.modules.stochastic import (
     CategoricalOffloading,
     SamplingPolicy,
@@ -17,10 +18,15 @@ from itdt_rl.modules.stochastic import (
     make_stochastic_policy,
 )
 
+#: The library's collecting policies by short name: the options of ``algo/exploration``.
+EXPLORATIONS = {"gaussian": ExplorationPolicy, "sample": SamplingPolicy}
+
 __all__ = [
     "BodyAndHead",
     "CategoricalOffloading",
     "CentralCritic",
+    "EXPLORATIONS",
+    "Exploration",
     "ExplorationPolicy",
     "JointPolicy",
     "ModelConfig",

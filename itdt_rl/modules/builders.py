@@ -1,91 +1,118 @@
 """Builds the joint policy and the critics of an ITDT environment from a network config."""
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import torch
+from omegaconf import OmegaConf
+from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from itdt_rl.config import (
-    ALIASES,
-    DEFAULT_ALIAS,
-    PARTS,
-    TARGET,
-    TargetConfig,
-    build_part,
-    is_target,
-    locate,
-    signature_defaults,
-    target_config,
-)
+from itdt_rl.config import TARGET, arguments, build_part, is_target, part_node, read_part
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
-from itdt_rl.modules.actors import ACTIVATIONS, group_dims, make_group_actor
+from itdt_rl.modules.actors import ACTIVATIONS, group_dims, make_group_actor, mlp_actor
+from itdt_rl.modules.critics import make_central_critic
 from itdt_rl.modules.policy import JointPolicy
+from itdt_rl.modules.pooled_critic import make_pooled_critic
+from itdt_rl.modules.set_actors import per_sensor_step_actor, per_uav_score_actor
 from itdt_rl.utils.config import from_mapping
 
-#: How the keys of :class:`ModelConfig` set the arguments of each library network's
-#: factory (its ``_target_``, :data:`~itdt_rl.config.parts.ALIASES`): network -> short
-#: name -> {factory argument: ModelConfig key}. A key sets the same hyperparameter
+#: The library's networks by short name (the values of ``model.sensor_actor``,
+#: ``model.uav_actor`` and ``model.critic``), the first of each its default, and how the
+#: keys of :class:`ModelConfig` set each one's arguments: network -> short name ->
+#: (factory, {factory argument: ModelConfig key}). A key sets the same hyperparameter
 #: whatever the architecture (``sensor_actor_cells`` is the sensor actor's ``num_cells``,
 #: per-UAV or flat); a key that the chosen factory does not take is unused.
-MODEL_KEYS: dict[str, dict[str, dict[str, str]]] = {
+NETWORKS: dict[str, dict[str, tuple[Callable, dict[str, str]]]] = {
     "sensor_actor": {
-        "per_uav": {"num_cells": "sensor_actor_cells", "activation": "activation",
-                    "distance_prior": "distance_prior", "pair_chunks": "pair_chunks"},
-        "mlp": {"num_cells": "sensor_actor_cells", "activation": "activation",
-                "share_params": "share_params"},
+        "per_uav": (per_uav_score_actor, {"num_cells": "sensor_actor_cells",
+                                          "activation": "activation",
+                                          "distance_prior": "distance_prior",
+                                          "pair_chunks": "pair_chunks"}),
+        "mlp": (mlp_actor, {"num_cells": "sensor_actor_cells", "activation": "activation",
+                            "share_params": "share_params"}),
     },
     "uav_actor": {
-        "per_sensor": {"num_cells": "actor_cells", "activation": "activation",
-                       "centroid_prior": "centroid_prior"},
-        "mlp": {"num_cells": "actor_cells", "activation": "activation",
-                "share_params": "share_params"},
+        "per_sensor": (per_sensor_step_actor, {"num_cells": "actor_cells",
+                                               "activation": "activation",
+                                               "centroid_prior": "centroid_prior"}),
+        "mlp": (mlp_actor, {"num_cells": "actor_cells", "activation": "activation",
+                            "share_params": "share_params"}),
     },
     "critic": {
-        "pooled": {"pair_cells": "pair_cells", "head_cells": "critic_cells",
-                   "activation": "activation", "temperature": "offloading_temperature"},
-        "mlp": {"num_cells": "critic_cells", "activation": "activation"},
+        "pooled": (make_pooled_critic, {"pair_cells": "pair_cells", "head_cells": "critic_cells",
+                                        "activation": "activation",
+                                        "temperature": "offloading_temperature"}),
+        "mlp": (make_central_critic, {"num_cells": "critic_cells", "activation": "activation"}),
     },
 }
+#: The arguments that the library passes to a network's factory positionally.
+LEADING = {"sensor_actor": ("env_config", "group"), "uav_actor": ("env_config", "group"),
+           "critic": ("env_config",)}
 
 
-def _kind(network: str):
-    return PARTS["critic" if network == "critic" else "actor"]
+def network_path(factory: Callable) -> str:
+    """The ``_target_`` of a library network's factory.
+
+    Examples:
+        >>> network_path(make_pooled_critic)
+        'itdt_rl.modules.pooled_critic.make_pooled_critic'
+    """
+    return f"{factory.__module__}.{factory.__qualname__}"
+
+
+def _network_node(network: str, name: str) -> type:
+    factory = NETWORKS[network][name][0]
+    return part_node(factory, network_path(factory), len(LEADING[network]))
 
 
 def _default(key: str) -> Any:
     """The default of :class:`ModelConfig`'s ``key``: that of the argument it sets in the
-    first library factory that gives it one (each network's default part first), the one
-    place where it is written.
+    first library network that takes it (each network's default first), read from the
+    config that hydra-zen generates from its factory's signature, the one place where it
+    is written.
 
     Examples:
         >>> _default("sensor_actor_cells"), _default("share_params")
         ([32], True)
     """
-    for network, parts in MODEL_KEYS.items():
-        section = f"model.{network}"
-        for alias in sorted(parts, key=lambda a: a != DEFAULT_ALIAS[section]):
-            factory = locate(ALIASES[section][alias], section)
-            defaults = signature_defaults(factory, len(_kind(network).leading))
-            for argument, name in parts[alias].items():
-                if name == key and defaults.get(argument) is not None:
+    for network, parts in NETWORKS.items():
+        for name, (_, keys) in parts.items():
+            defaults = OmegaConf.to_container(OmegaConf.structured(_network_node(network, name)))
+            for argument, model_key in keys.items():
+                if model_key == key and defaults.get(argument) is not None:
                     return defaults[argument]
     raise KeyError(f"no library network takes model.{key}")
+
+
+def _is_module_class(cls: type) -> bool:
+    return issubclass(cls, nn.Module)
+
+
+def _builds(network: str) -> Callable[[Any], bool]:
+    if network == "critic":
+        return lambda obj: isinstance(obj, TensorDictModuleBase) and (
+            "state_action_value" in obj.out_keys)
+    return lambda obj: isinstance(obj, nn.Module)
+
+
+#: What each network's factory must build, for errors.
+WHAT = {"sensor_actor": "an nn.Module", "uav_actor": "an nn.Module",
+        "critic": "a TensorDictModule writing 'state_action_value'"}
 
 
 @dataclass
 class ModelConfig:
     """Network shapes of the actors and critics (``model``; its defaults are registered as
-    ``model/default`` by :mod:`itdt_rl.config.store`).
+    ``model/default`` by :mod:`itdt_rl.registry`).
 
     Each network is a library part named by its short name (``sensor_actor``,
-    ``uav_actor``, ``critic``; an alias of its factory's ``_target_``), whose arguments the
-    other keys set (:data:`MODEL_KEYS`), or any part named by ``_target_``. Every default
-    is read from the signature of a library network's factory: a key's value is written
-    once, there.
+    ``uav_actor``, ``critic``: :data:`NETWORKS`), whose arguments the other keys set, or
+    any part named by ``_target_``. Every default is read from the signature of a library
+    network's factory: a key's value is written once, there.
 
     Args:
         actor_cells: hidden layer sizes of the UAV actors.
@@ -147,9 +174,9 @@ class ModelConfig:
     share_params: bool = field(default_factory=lambda: _default("share_params"))
     offloading_head: str = "gumbel"
     gumbel_temperature: float = 1.0
-    sensor_actor: str = DEFAULT_ALIAS["model.sensor_actor"]
-    uav_actor: str = DEFAULT_ALIAS["model.uav_actor"]
-    critic: str = DEFAULT_ALIAS["model.critic"]
+    sensor_actor: str = next(iter(NETWORKS["sensor_actor"]))
+    uav_actor: str = next(iter(NETWORKS["uav_actor"]))
+    critic: str = next(iter(NETWORKS["critic"]))
     pair_cells: list[int] = field(default_factory=lambda: _default("pair_cells"))
     offloading_temperature: float = field(
         default_factory=lambda: _default("offloading_temperature"))
@@ -158,10 +185,11 @@ class ModelConfig:
     pair_chunks: int = field(default_factory=lambda: _default("pair_chunks"))
 
     def __post_init__(self) -> None:
-        for name, parts in MODEL_KEYS.items():
+        for name, parts in NETWORKS.items():
             value = getattr(self, name)
             if is_target(value):
-                setattr(self, name, target_config(value, f"model.{name}", _kind(name)))
+                setattr(self, name, read_part(value, f"model.{name}", LEADING[name],
+                                              accepts=_is_module_class, what="an nn.Module"))
             elif value not in parts:
                 raise ValueError(f"model.{name} must be one of {list(parts)}, got {value!r}")
         for name in ("actor_cells", "critic_cells", "sensor_actor_cells", "pair_cells"):
@@ -202,34 +230,36 @@ class ModelConfig:
         """Builds the config from a (Hydra) mapping; unknown keys are an error."""
         return from_mapping(cls, mapping, "model")
 
-    def part(self, network: str) -> TargetConfig:
+    def part(self, network: str) -> Any:
         """The config of ``network`` (``"sensor_actor"``, ``"uav_actor"`` or ``"critic"``):
-        a ``_target_`` part as given, or the library part that its short name aliases,
-        with the arguments that this config's keys set (:data:`MODEL_KEYS`).
+        a ``_target_`` part as given, or the library part of its short name, with the
+        arguments that this config's keys set (:data:`NETWORKS`).
 
         Examples:
             >>> part = ModelConfig(sensor_actor="mlp", sensor_actor_cells=[8]).part("sensor_actor")
-            >>> part.target, part.arguments()
+            >>> part._target_, arguments(part)
             ('itdt_rl.modules.actors.mlp_actor', {'num_cells': [8], 'activation': 'relu', 'share_params': True})
         """
         value = getattr(self, network)
-        if isinstance(value, TargetConfig):
+        if is_target(value):
             return value
-        section = f"model.{network}"
-        arguments = {arg: getattr(self, key) for arg, key in MODEL_KEYS[network][value].items()}
-        return target_config({TARGET: ALIASES[section][value], **arguments}, section,
-                             _kind(network))
+        factory, keys = NETWORKS[network][value]
+        arguments = {arg: getattr(self, key) for arg, key in keys.items()}
+        return read_part({TARGET: network_path(factory), **arguments}, f"model.{network}",
+                         LEADING[network])
 
 
-def _built_body(config: TargetConfig, env_config: ITDTConfig, group: str) -> nn.Module:
+def _built_body(config: Any, env_config: ITDTConfig, group: str) -> nn.Module:
     """An actor body, checked on a dummy batch: ``[1, n, obs] -> [1, n, action]``."""
-    body = build_part(config, env_config, group)
+    section = f"model.{group}_actor"
+    body = build_part(config, section, env_config, group, check=_builds(section[6:]),
+                      what=WHAT["sensor_actor"])
     n, obs, act = group_dims(env_config, group)
     with torch.no_grad():
         shape = tuple(body(torch.zeros(1, n, obs)).shape)
     if shape != (1, n, act):
         raise ValueError(f"model.{group}_actor._target_ must map [*B, {n}, {obs}] to "
-                         f"[*B, {n}, {act}], got {list(shape)} from {config.target!r}")
+                         f"[*B, {n}, {act}], got {list(shape)} from {config._target_!r}")
     return body
 
 
@@ -267,4 +297,5 @@ def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics
     if isinstance(num_critics, bool) or not isinstance(num_critics, int) or num_critics < 1:
         raise ValueError(f"num_critics must be a positive integer, got {num_critics!r}")
     part = model.part("critic")
-    return [build_part(part, env_config) for _ in range(num_critics)]
+    return [build_part(part, "model.critic", env_config, check=_builds("critic"),
+                       what=WHAT["critic"]) for _ in range(num_critics)]

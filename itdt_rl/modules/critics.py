@@ -43,6 +43,9 @@ class CentralCritic(nn.Module):
         torch.Size([5, 1])
     """
 
+    #: one value: the critic of the one shared reward
+    value_heads = 1
+
     def __init__(self, input_dim: int, num_cells: Sequence[int], activation: str) -> None:
         super().__init__()
         self.mlp = MLP(

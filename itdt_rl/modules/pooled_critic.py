@@ -112,6 +112,7 @@ class PooledCritic(nn.Module):
         if not 0 <= low <= high:
             raise ValueError(f"speed_range must be 0 <= low <= high, got {speed_range!r}")
         self.num_uavs, self.temperature = num_uavs, float(temperature)
+        self.value_heads = num_uavs  # one value per UAV: the critic of the per-UAV reward
         self.speed_range = (float(low), float(high))
         # own, then the pair's scalars (d_n,r where present, the step weight), then
         # the UAV's own features: the scalars enter as broadcast products, not matmuls

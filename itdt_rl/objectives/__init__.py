@@ -7,14 +7,20 @@ from itdt_rl.objectives.actor_critic import (
     MultiGroupTD3Loss,
 )
 from itdt_rl.objectives.behaviour import BehaviourRegularizer, behaviour_losses
+from itdt_rl.objectives.protocol import Objective
 from itdt_rl.objectives.sac import MultiGroupSACLoss
+
+#: The library's objectives by short name: the options of the config group ``algo/objective``.
+OBJECTIVES = {"td3": MultiGroupTD3Loss, "ddpg": MultiGroupDDPGLoss, "sac": MultiGroupSACLoss}
 
 __all__ = [
     "LOSSES",
+    "OBJECTIVES",
     "BehaviourRegularizer",
     "MultiGroupActorCriticLoss",
     "MultiGroupDDPGLoss",
     "MultiGroupSACLoss",
     "MultiGroupTD3Loss",
+    "Objective",
     "behaviour_losses",
 ]

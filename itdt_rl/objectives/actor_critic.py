@@ -38,7 +38,7 @@ class MultiGroupActorCriticLoss(CentralCriticsLoss):
 
     Value heads: a critic may write K values ``[*, K]`` (e.g. one per UAV, see
     :class:`~itdt_rl.modules.pooled_critic.PooledCritic`) whose sum is Q. With a reward
-    key of K terms (``set_keys(reward=("uav", "reward_share"))``, the per-UAV shares of
+    key of K terms (``reward_key=("uav", "reward_share")``, the per-UAV shares of
     the reward) each head is regressed on its own term, ``y_k = reward_scale * r_k +
     gamma * (1 - terminated) * Q'_{i*,k}`` with ``i*`` the critic whose total is lowest
     (the hybrid reward architecture of van Seijen et al., 2017); with the one shared
@@ -57,14 +57,15 @@ class MultiGroupActorCriticLoss(CentralCriticsLoss):
 
     Args:
         actor_network: the joint policy.
-        qvalue_network: one critic, or a list of ``num_qvalue_nets`` independently
+        qvalue_network: one critic, or a list of ``num_critics`` independently
             initialized critics (their parameters are stacked and run with ``vmap``).
 
     Keyword Args:
-        num_qvalue_nets: 2 for TD3's twin critics, 1 for DDPG.
+        num_critics: 2 for TD3's twin critics, 1 for DDPG.
         policy_noise: std of the target policy smoothing noise (0 disables it).
         noise_clip: the smoothing noise is clipped to +-noise_clip.
-        gamma, reward_scale: see :class:`~itdt_rl.objectives.central.CentralCriticsLoss`.
+        gamma, reward_scale, reward_key: see
+            :class:`~itdt_rl.objectives.central.CentralCriticsLoss`.
 
     Its defaults are TD3's (:class:`MultiGroupTD3Loss` is this loss by its name).
 
@@ -121,7 +122,7 @@ class MultiGroupActorCriticLoss(CentralCriticsLoss):
         actor_network: JointPolicy,
         qvalue_network: TensorDictModule | list[TensorDictModule],
         *,
-        num_qvalue_nets: int = 2,
+        num_critics: int = 2,
         policy_noise: float = 0.2,
         noise_clip: float = 0.5,
         **kwargs,
@@ -133,7 +134,7 @@ class MultiGroupActorCriticLoss(CentralCriticsLoss):
                 f"{noise_clip!r}"
             )
         self.convert_to_functional(actor_network, "actor_network", create_target_params=True)
-        self._functional_critics(qvalue_network, num_qvalue_nets)
+        self._functional_critics(qvalue_network, num_critics)
         self.policy_noise = float(policy_noise)
         self.noise_clip = float(noise_clip)
 
@@ -241,9 +242,9 @@ class MultiGroupDDPGLoss(MultiGroupActorCriticLoss):
         (1, 0.0)
     """
 
-    def __init__(self, actor_network, qvalue_network, *, num_qvalue_nets: int = 1,
+    def __init__(self, actor_network, qvalue_network, *, num_critics: int = 1,
                  policy_noise: float = 0.0, noise_clip: float = 0.0, **kwargs) -> None:
-        super().__init__(actor_network, qvalue_network, num_qvalue_nets=num_qvalue_nets,
+        super().__init__(actor_network, qvalue_network, num_critics=num_critics,
                          policy_noise=policy_noise, noise_clip=noise_clip, **kwargs)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 from torchrl.objectives.utils import _vmap_func
 
@@ -21,6 +22,9 @@ class CentralCriticsLoss(LossModule):
     Keyword Args:
         gamma: discount factor (the paper's 0.99).
         reward_scale: constant factor on the reward (the utility is in the hundreds).
+        reward_key: what the critics regress on, read under ``"next"``: the shared
+            ``"reward"`` or a reward of K terms such as ``("uav", "reward_share")``
+            (:data:`itdt_rl.envs.REWARD_KEYS`); the key ``reward`` of :meth:`set_keys`.
 
     Examples:
         >>> CentralCriticsLoss(gamma=0.9).reward_scale
@@ -31,8 +35,11 @@ class CentralCriticsLoss(LossModule):
         ValueError: gamma must be in [0, 1], got 1.5
     """
 
-    def __init__(self, *, gamma: float = 0.99, reward_scale: float = 0.01) -> None:
+    def __init__(self, *, gamma: float = 0.99, reward_scale: float = 0.01,
+                 reward_key: NestedKey = "reward") -> None:
         super().__init__()
+        if reward_key != "reward":
+            self.set_keys(reward=reward_key)
         if not 0.0 <= gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {gamma!r}")
         if not reward_scale > 0:
@@ -41,17 +48,18 @@ class CentralCriticsLoss(LossModule):
         self.reward_scale = float(reward_scale)
 
     def _functional_critics(
-        self, qvalue_network: TensorDictModule | list[TensorDictModule], num_qvalue_nets: int | None
+        self, qvalue_network: TensorDictModule | list[TensorDictModule], num_critics: int
     ) -> None:
-        """Stacks the critics' parameters (and their targets) as ``qvalue_network_params``:
-        a list of ``num_qvalue_nets`` (``None``: the list's length) independently
-        initialized critics, or one critic expanded (resampled) ``num_qvalue_nets`` times."""
+        """Stacks the critics' parameters (and their targets) as ``qvalue_network_params``
+        (``num_qvalue_nets`` of them, TorchRL's name): a list of ``num_critics``
+        independently initialized critics, or one critic expanded (resampled)
+        ``num_critics`` times."""
         critics = list(qvalue_network) if isinstance(qvalue_network, (list, tuple)) else None
-        n = num_qvalue_nets if num_qvalue_nets is not None else len(critics or [None])
+        n = num_critics
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ValueError(f"num_qvalue_nets must be a positive integer, got {n!r}")
+            raise ValueError(f"num_critics must be a positive integer, got {n!r}")
         if critics is not None and len(critics) != n:
-            raise ValueError(f"got {len(critics)} critics for num_qvalue_nets={n}")
+            raise ValueError(f"got {len(critics)} critics for num_critics={n}")
         if critics is not None and len(critics) == 1:
             # TensorDict.from_modules cannot stack a single module into a leaf parameter;
             # expanding one module resamples it in its own init range, as TorchRL does.

@@ -63,7 +63,7 @@ class MultiGroupSACLoss(CentralCriticsLoss):
         qvalue_network: a list of independently initialized critics (or one, expanded).
 
     Keyword Args:
-        num_qvalue_nets: critics (``None``: the list's length; 1 for one module).
+        num_critics: critics (twin by default).
         gamma, reward_scale: see :class:`~itdt_rl.objectives.central.CentralCriticsLoss`.
         alpha_init: every group's initial temperature.
         alpha_lr: the learning rate the updaters give the temperatures' optimizer.
@@ -118,7 +118,7 @@ class MultiGroupSACLoss(CentralCriticsLoss):
         actor_network: JointPolicy,
         qvalue_network: TensorDictModule | list[TensorDictModule],
         *,
-        num_qvalue_nets: int | None = None,
+        num_critics: int = 2,
         alpha_init: float = 0.02,
         alpha_lr: float = 3e-4,
         sensor_entropy_fraction: float = 0.5,
@@ -136,7 +136,7 @@ class MultiGroupSACLoss(CentralCriticsLoss):
                 actor_network, gumbel_temperature=gumbel_temperature, log_std_init=log_std_init
             )
         self.convert_to_functional(actor_network, "actor_network")
-        self._functional_critics(qvalue_network, num_qvalue_nets)
+        self._functional_critics(qvalue_network, num_critics)
         self.alpha_lr = alpha_lr
         self.log_alpha = nn.ParameterDict(
             {g: nn.Parameter(torch.tensor(math.log(alpha_init))) for g in GROUPS}

@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torchrl.data import ReplayBuffer
 
-from itdt_rl.config import PARTS, TargetConfig, build_part, is_target, target_config
+from itdt_rl.config import build_part, is_target, read_part
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.replay.buffer import (
     RebuildObservations,
@@ -36,7 +36,11 @@ def compact_replay(env_config: ITDTConfig, *, capacity: int = ReplayConfig.capac
     return make_replay_buffer(ReplayConfig(capacity=capacity, batch_size=batch_size), env_config)
 
 
-def replay_config(mapping: Mapping[str, Any] | None) -> ReplayConfig | TargetConfig:
+def _is_buffer(obj: Any) -> bool:
+    return isinstance(obj, ReplayBuffer) and obj._batch_size is not None
+
+
+def replay_config(mapping: Mapping[str, Any] | None) -> Any:
     """The ``replay`` config: :class:`ReplayConfig`, or a part named by ``_target_``.
 
     Examples:
@@ -49,11 +53,12 @@ def replay_config(mapping: Mapping[str, Any] | None) -> ReplayConfig | TargetCon
     """
     values = to_container(mapping) or {}
     if is_target(values):
-        return target_config(values, "replay", PARTS["replay"])
+        return read_part(values, "replay", ("env_config",), what="a TorchRL ReplayBuffer",
+                         accepts=lambda cls: issubclass(cls, ReplayBuffer))
     return ReplayConfig.from_mapping(values)
 
 
-def build_replay(config: ReplayConfig | TargetConfig, env_config: ITDTConfig, *,
+def build_replay(config: Any, env_config: ITDTConfig, *,
                  device: torch.device | str = "cpu") -> ReplayBuffer:
     """The replay buffer of a ``replay`` config, its storage on ``device`` (the
     trainer's ``train.device``; the arguments of
@@ -71,13 +76,14 @@ def build_replay(config: ReplayConfig | TargetConfig, env_config: ITDTConfig, *,
         >>> build_replay(replay_config({}), ITDTConfig(), device="cpu").storage.device
         device(type='cpu')
     """
-    if not isinstance(config, TargetConfig):
+    if isinstance(config, ReplayConfig):
         return make_replay_buffer(config, env_config, device=device)
-    buffer = build_part(config, env_config)
+    buffer = build_part(config, "replay", env_config, check=_is_buffer,
+                        what="a TorchRL ReplayBuffer with a batch size")
     where = getattr(buffer.storage, "device", None)
     if where not in (None, "auto") and torch.device(where).type != torch.device(device).type:
         raise ValueError(
-            f"replay: {config.target} stores on {str(where)!r} but train.device is "
+            f"replay: {config._target_} stores on {str(where)!r} but train.device is "
             f"{str(device)!r}; build its storage on train.device"
         )
     return buffer

@@ -8,7 +8,6 @@ from typing import Any
 import torch
 
 from itdt_rl.assembly import AlgoConfig
-from itdt_rl.config import TargetConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED
 from itdt_rl.modules.builders import ModelConfig
@@ -20,7 +19,7 @@ from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 @dataclass
 class TrainConfig:
     """How long and how a run trains (``train``; its defaults are registered as
-    ``train/default`` by :mod:`itdt_rl.config.store`).
+    ``train/default`` by :mod:`itdt_rl.registry`).
 
     One iteration collects ``episodes_per_iteration`` whole episodes in each of the
     ``num_envs`` parallel environments, then (after warm-up) makes
@@ -209,7 +208,7 @@ class RunConfig:
     env: ITDTConfig
     algo: AlgoConfig
     model: ModelConfig
-    replay: ReplayConfig | TargetConfig
+    replay: Any  # ReplayConfig, or a replay part's config (itdt_rl.replay.replay_config)
     train: TrainConfig
     seed: int = 0
 

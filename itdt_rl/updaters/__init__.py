@@ -1,9 +1,11 @@
 """Updaters: when and in which order the losses' terms step which optimizers."""
 from itdt_rl.updaters.base import ActorCriticUpdater
+from itdt_rl.updaters.protocol import Updater
 from itdt_rl.updaters.sequential import SequentialUpdater
 from itdt_rl.updaters.simultaneous import SimultaneousUpdater
 from itdt_rl.updaters.units import Unit, make_units, union_mask
 
+#: The library's updaters by short name: the options of the config group ``algo/updater``.
 UPDATERS = {"sequential": SequentialUpdater, "simultaneous": SimultaneousUpdater}
 
 __all__ = [
@@ -12,6 +14,7 @@ __all__ = [
     "SequentialUpdater",
     "SimultaneousUpdater",
     "Unit",
+    "Updater",
     "make_units",
     "union_mask",
 ]

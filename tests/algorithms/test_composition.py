@@ -11,7 +11,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from itdt_rl.assembly import AlgoConfig, build_algorithm
+from itdt_rl.assembly import AlgoConfig, build_algorithm, short_name
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.modules import ExplorationPolicy, ModelConfig, build_critics, build_joint_policy
 from itdt_rl.objectives import LOSSES
@@ -37,11 +37,12 @@ def by_hand(env, model, algo):
     """The paper's parts built straight from their classes, in the order of the old code."""
     o, u, e = algo.objective, algo.updater, algo.exploration
     policy = build_joint_policy(env, model)
-    loss = LOSSES[o.kind](policy, build_critics(env, model, o.num_critics),
-                          num_qvalue_nets=o.num_critics, policy_noise=o.policy_noise,
-                          noise_clip=o.noise_clip, gamma=o.gamma, reward_scale=o.reward_scale)
+    loss = LOSSES[short_name(o, "objective")](
+        policy, build_critics(env, model, o.num_critics), num_critics=o.num_critics,
+        policy_noise=o.policy_noise, noise_clip=o.noise_clip, gamma=o.gamma,
+        reward_scale=o.reward_scale)
     loss.set_keys(reward={"per_uav": ("uav", "reward_share"), "shared": "reward"}[o.reward])
-    updater = UPDATERS[u.kind](loss, actor_lr=u.actor_lr, critic_lr=u.critic_lr,
+    updater = UPDATERS[short_name(u, "updater")](loss, actor_lr=u.actor_lr, critic_lr=u.critic_lr,
                                policy_delay=u.policy_delay, tau=u.tau, unit=u.unit, order=u.order,
                                shuffle=u.shuffle, teammates=u.teammates,
                                max_grad_norm=u.max_grad_norm, sensor_actor_lr=u.sensor_actor_lr)
@@ -139,7 +140,7 @@ def needs_depth(env_config, *, depth):
     return wide_critic(env_config)
 
 
-def not_a_loss(policy, critics):
+def not_a_loss(policy, critics, *, num_critics=2, reward_key="reward"):
     return policy
 
 
@@ -220,7 +221,7 @@ def test_user_parts_plug_in_from_yaml_and_train(user_conf, tmp_path):
 
 def test_a_user_part_can_be_chosen_on_the_command_line(user_conf):
     algo = composed("algo=su_hatd3", "algo/exploration=constant", searchpath=str(user_conf)).algo
-    assert AlgoConfig.from_mapping(algo).exploration.target == "my_test_parts.ConstantNoise"
+    assert AlgoConfig.from_mapping(algo).exploration._target_ == "my_test_parts.ConstantNoise"
 
 
 def test_a_user_replay_part(user_conf):

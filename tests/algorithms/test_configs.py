@@ -14,7 +14,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import MissingConfigException
 from omegaconf import OmegaConf
 
-from itdt_rl.assembly import AlgoConfig, build_algorithm
+from itdt_rl.assembly import AlgoConfig, build_algorithm, short_name
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.plotting.aggregate import flatten
@@ -49,8 +49,8 @@ def test_algorithm_config_composes_as_the_spec_says(name):
     kind, critics, updater, teammates, delay = TABLE[name]
     algo = AlgoConfig.from_mapping(composed(f"algo={name}").algo)
     assert algo.name == name
-    assert (algo.objective.kind, algo.objective.num_critics) == (kind, critics)
-    assert (algo.updater.kind, algo.updater.teammates, algo.updater.policy_delay) == (
+    assert (short_name(algo.objective, "objective"), algo.objective.num_critics) == (kind, critics)
+    assert (short_name(algo.updater, "updater"), algo.updater.teammates, algo.updater.policy_delay) == (
         updater, teammates, delay)
     assert algo.updater.order == ["sensor", "uav"]  # the paper: sensors first
     assert algo.updater.tau == 0.005 and algo.objective.gamma == 0.99  # the paper's values
@@ -94,7 +94,7 @@ def test_unknown_algorithm_name_is_a_clear_error():
 
 # ----------------------------------------------------------------------------- drift
 # No yaml repeats a default: the parts' signatures and the config dataclasses hold them,
-# registered by itdt_rl.config.store (tests/algorithms/test_defaults.py holds their values).
+# registered by itdt_rl.registry (tests/algorithms/test_defaults.py holds their values).
 def test_composed_sections_are_their_dataclass_defaults():
     container = OmegaConf.to_container(composed(), resolve=True)
     assert container["model"] == asdict(ModelConfig())
@@ -106,7 +106,7 @@ def test_composed_sections_are_their_dataclass_defaults():
 def test_no_component_yaml_repeats_a_registered_default():
     """Where a group's default node is registered, no yaml of the same name stands beside
     it (a file would shadow or repeat the node)."""
-    from itdt_rl.config.store import defaults
+    from itdt_rl.registry import defaults
 
     assert [path for path in defaults() if (CONF / f"{path}.yaml").exists()] == []
 

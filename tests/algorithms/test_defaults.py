@@ -14,9 +14,10 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from itdt_rl.assembly import AlgoConfig, build_algorithm, part_config
-from itdt_rl.config import ALIASES, PARTS, build_part, locate, target_config
-from itdt_rl.config.store import defaults
+from itdt_rl.assembly import SECTIONS, AlgoConfig, build_algorithm, part_config
+from itdt_rl.config import arguments, locate
+from itdt_rl.envs import REWARD_KEYS
+from itdt_rl.registry import defaults
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.modules import (
     ModelConfig,
@@ -25,7 +26,8 @@ from itdt_rl.modules import (
     build_joint_policy,
     make_stochastic_policy,
 )
-from itdt_rl.modules.builders import MODEL_KEYS
+from itdt_rl.modules.builders import NETWORKS as LIBRARY_NETWORKS
+from itdt_rl.modules.builders import network_path
 from itdt_rl.replay import ReplayConfig, build_replay, compact_replay, replay_config
 from itdt_rl.training.config import TrainConfig
 
@@ -70,41 +72,50 @@ def hyperparameters(obj, seen=None) -> dict:
 
 def _built(section: str, config, *, seed: int = 0):
     """The part of ``config`` for ``section``, built around fresh seeded networks."""
+    from itdt_rl.assembly import _build
+
     torch.manual_seed(seed)
+    name = section.removeprefix("algo.")
     policy = build_joint_policy(ENV, ModelConfig())
-    if section == "algo.objective":
-        return build_part(config, policy, build_critics(ENV, ModelConfig(), config.num_critics))
-    loss_cfg = part_config({"kind": "sac" if config.kind == "sample" else "td3"}, "objective")
-    loss = build_part(loss_cfg, policy, build_critics(ENV, ModelConfig(), loss_cfg.num_critics))
-    return build_part(config, loss if section == "algo.updater" else loss.policy)
+    if name == "objective":
+        return _build(name, config, policy, build_critics(ENV, ModelConfig(), config.num_critics),
+                      drop=("reward",), reward_key=REWARD_KEYS[config.reward])
+    sac = config._target_.endswith("SamplingPolicy")
+    loss_cfg = part_config({"kind": "sac" if sac else "td3"}, "objective")
+    loss = _build("objective", loss_cfg, policy,
+                  build_critics(ENV, ModelConfig(), loss_cfg.num_critics), drop=("reward",),
+                  reward_key=REWARD_KEYS[loss_cfg.reward])
+    return _build(name, config, loss if name == "updater" else loss.policy)
 
 
 def _python(section: str, path: str, *, seed: int = 0):
-    """The same part by a plain Python call of its class, no arguments but the leading."""
+    """The same part by a plain Python call of its class, no arguments but the leading
+    (and the per-UAV reward of the default run)."""
     torch.manual_seed(seed)
     cls = locate(path, section)
     policy = build_joint_policy(ENV, ModelConfig())
+    per_uav = REWARD_KEYS["per_uav"]
     if section == "algo.objective":
         n = {"MultiGroupDDPGLoss": 1}.get(cls.__name__, 2)
-        return cls(policy, build_critics(ENV, ModelConfig(), n))
+        return cls(policy, build_critics(ENV, ModelConfig(), n), reward_key=per_uav)
     if section == "algo.updater":
-        loss_cls = locate(ALIASES["algo.objective"]["td3"], "")
-        return cls(loss_cls(policy, build_critics(ENV, ModelConfig(), 2)))
+        loss_cls = locate(SECTIONS["objective"].path("td3"), "")
+        return cls(loss_cls(policy, build_critics(ENV, ModelConfig(), 2), reward_key=per_uav))
     if cls.__name__ == "SamplingPolicy":
         return cls(make_stochastic_policy(policy))
     return cls(policy)
 
 
-PARTS_BY_ALIAS = [(section, alias) for section, aliases in ALIASES.items()
-                  if section.startswith("algo.") for alias in aliases]
+PARTS_BY_ALIAS = [(f"algo.{name}", alias) for name, section in SECTIONS.items()
+                  for alias in section.options]
 
 
 @pytest.mark.parametrize("section,alias", PARTS_BY_ALIAS, ids=lambda v: v)
 def test_short_name_target_and_constructor_build_the_same_part(section, alias):
-    path = ALIASES[section][alias]
-    kind = PARTS[section.split(".")[-1]]
-    by_alias = _built(section, target_config({"kind": alias}, section, kind))
-    by_target = _built(section, target_config({"_target_": path}, section, kind))
+    name = section.removeprefix("algo.")
+    path = SECTIONS[name].path(alias)
+    by_alias = _built(section, part_config({"kind": alias}, name))
+    by_target = _built(section, part_config({"_target_": path}, name))
     by_python = _python(section, path)
     assert type(by_alias) is type(by_target) is type(by_python) is locate(path, section)
     expected = hyperparameters(by_python)
@@ -113,7 +124,14 @@ def test_short_name_target_and_constructor_build_the_same_part(section, alias):
 
 
 # ----------------------------------------------------------------------------- the networks
-NETWORKS = [(network, alias) for network, parts in MODEL_KEYS.items() for alias in parts]
+NETWORKS = [(network, alias) for network, parts in LIBRARY_NETWORKS.items() for alias in parts]
+#: The ModelConfig keys of each library network: network -> short name -> {argument: key}.
+MODEL_KEYS = {network: {alias: keys for alias, (_, keys) in parts.items()}
+              for network, parts in LIBRARY_NETWORKS.items()}
+
+
+def _path(network: str, alias: str) -> str:
+    return network_path(LIBRARY_NETWORKS[network][alias][0])
 
 
 def _network(network: str, model: ModelConfig):
@@ -128,7 +146,7 @@ def _network(network: str, model: ModelConfig):
 def _called(network: str, alias: str, **arguments):
     """The same network by a plain Python call of its factory."""
     torch.manual_seed(0)
-    factory = locate(ALIASES[f"model.{network}"][alias], network)
+    factory = locate(_path(network, alias), network)
     if network == "critic":
         return factory(ENV, **arguments)
     return factory(ENV, network.removesuffix("_actor"), **arguments)
@@ -136,7 +154,7 @@ def _called(network: str, alias: str, **arguments):
 
 @pytest.mark.parametrize("network,alias", NETWORKS, ids=lambda v: v)
 def test_a_network_by_short_name_by_target_and_by_call_is_the_same(network, alias):
-    path = ALIASES[f"model.{network}"][alias]
+    path = _path(network, alias)
     by_alias = _network(network, ModelConfig(**{network: alias}))
     by_target = _network(network, ModelConfig(**{network: {"_target_": path}}))
     expected = hyperparameters(_called(network, alias))
@@ -153,12 +171,12 @@ CHANGED = {"sensor_actor_cells": [7], "actor_cells": [9], "critic_cells": [11, 5
 @pytest.mark.parametrize("network,alias", NETWORKS, ids=lambda v: v)
 def test_the_model_keys_set_the_arguments_they_name(network, alias):
     model = ModelConfig(**{network: alias}, **CHANGED)
-    arguments = {arg: getattr(model, key) for arg, key in MODEL_KEYS[network][alias].items()}
-    assert model.part(network).arguments() == arguments
+    keys = {arg: getattr(model, key) for arg, key in MODEL_KEYS[network][alias].items()}
+    assert arguments(model.part(network)) == keys
     by_alias = hyperparameters(_network(network, model))
     by_target = hyperparameters(_network(network, ModelConfig(**{network: {
-        "_target_": ALIASES[f"model.{network}"][alias], **arguments}})))
-    assert by_alias == by_target == hyperparameters(_called(network, alias, **arguments))
+        "_target_": _path(network, alias), **keys}})))
+    assert by_alias == by_target == hyperparameters(_called(network, alias, **keys))
     assert by_alias != hyperparameters(_network(network, ModelConfig(**{network: alias})))
 
 
@@ -279,8 +297,8 @@ def network_rows() -> dict[tuple[str, str], tuple[str, dict[str, str]]]:
 
 def test_the_config_reference_names_every_network_its_target_and_keys():
     assert network_rows() == {
-        (network, alias): (ALIASES[f"model.{network}"][alias], arguments)
-        for network, parts in MODEL_KEYS.items() for alias, arguments in parts.items()}
+        (network, alias): (_path(network, alias), keys)
+        for network, parts in MODEL_KEYS.items() for alias, keys in parts.items()}
 
 
 def test_the_composed_default_run_is_the_reference():

@@ -279,7 +279,7 @@ def test_live_agent_with_shared_params_and_untouched_critics():
         ({"gamma": 1.5}, "gamma"),
         ({"reward_scale": 0.0}, "reward_scale"),
         ({"policy_noise": -0.1}, "policy_noise"),
-        ({"num_qvalue_nets": 0}, "num_qvalue_nets"),
+        ({"num_critics": 0}, "num_critics"),
     ],
 )
 def test_loss_rejects_bad_arguments(kwargs, match):
@@ -289,5 +289,5 @@ def test_loss_rejects_bad_arguments(kwargs, match):
 
 def test_loss_rejects_a_wrong_number_of_critics():
     cfg, model = tiny_config(), ModelConfig(actor_cells=[4], sensor_actor_cells=[4], critic_cells=[4])
-    with pytest.raises(ValueError, match="got 1 critics for num_qvalue_nets=2"):
+    with pytest.raises(ValueError, match="got 1 critics for num_critics=2"):
         MultiGroupTD3Loss(build_joint_policy(cfg, model), build_critics(cfg, model, 1))

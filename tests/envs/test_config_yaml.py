@@ -1,5 +1,5 @@
 """The env group that Hydra composes: ``env/itdt`` is ITDTConfig's defaults (registered by
-itdt_rl.config.store, no yaml repeats them), and overrides or an env yaml of one's own
+itdt_rl.registry, no yaml repeats them), and overrides or an env yaml of one's own
 change what they name."""
 from __future__ import annotations
 

@@ -144,6 +144,8 @@ def test_a_replay_factory_must_store_on_the_device(monkeypatch):
     def meta_replay(env_config):
         return ReplayBuffer(storage=LazyTensorStorage(10, device="meta"), batch_size=2)
 
+    # a module-level name of itdt_rl.replay, as a _target_ is (hydra-zen reads its path)
+    meta_replay.__module__, meta_replay.__qualname__ = "itdt_rl.replay", "meta_replay"
     monkeypatch.setattr(replay, "meta_replay", meta_replay, raising=False)
     config = replay.replay_config({"_target_": "itdt_rl.replay.meta_replay"})
     with pytest.raises(ValueError, match="itdt_rl.replay.meta_replay stores on 'meta' but "
