@@ -20,7 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from itdt_rl.config.store import register
+from itdt_rl.registry import register
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.trainer import Trainer
 from itdt_rl.utils.performance import keep_freed_memory
