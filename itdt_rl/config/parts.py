@@ -47,12 +47,12 @@ def locate(path: str, key: str) -> Callable:
         ValueError: naming ``key``, when ``path`` is not a string or does not import.
 
     Examples:
-        >>> locate("itdt_rl.modules.ExplorationPolicy", "algo.exploration._target_").__name__
-        'ExplorationPolicy'
-        >>> locate("my_missing_module.Thing", "algo.objective._target_")
+        >>> locate("statistics.NormalDist", "noise._target_").__name__
+        'NormalDist'
+        >>> locate("my_missing_module.Thing", "noise._target_")
         Traceback (most recent call last):
         ...
-        ValueError: algo.objective._target_ does not import, got 'my_missing_module.Thing': ModuleNotFoundError: No module named 'my_missing_module'
+        ValueError: noise._target_ does not import, got 'my_missing_module.Thing': ModuleNotFoundError: No module named 'my_missing_module'
     """
     if not isinstance(path, str) or not path:
         raise ValueError(f"{key} must be the dotted path of a class or function, got {path!r}")
@@ -183,15 +183,13 @@ def read_part(values: Mapping[str, Any], section: str, leading: tuple[str, ...] 
         accepts: whether a class target can build such a part (``what`` names it).
 
     Examples:
-        >>> cfg = read_part({"_target_": "itdt_rl.modules.ExplorationPolicy",
-        ...                  "sigma_init": 0.5, "warmup_frames": 10}, "algo.exploration", ("policy",))
-        >>> cfg.sigma_init, cfg.annealing_frames  # the other: its signature's default
-        (0.5, 500000)
-        >>> read_part({"_target_": "itdt_rl.modules.ExplorationPolicy", "sigma": 0.5},
-        ...           "algo.exploration", ("policy",))
+        >>> cfg = read_part({"_target_": "statistics.NormalDist", "mu": 2.0}, "noise")
+        >>> cfg.mu, cfg.sigma  # the other: its signature's default
+        (2.0, 1.0)
+        >>> read_part({"_target_": "statistics.NormalDist", "sd": 0.5}, "noise")
         Traceback (most recent call last):
         ...
-        ValueError: algo.exploration.sigma is not an argument of itdt_rl.modules.ExplorationPolicy, got 0.5 (its arguments: ['sigma_init', 'sigma_end', 'annealing_frames', 'warmup_frames'])
+        ValueError: noise.sd is not an argument of statistics.NormalDist, got 0.5 (its arguments: ['mu', 'sigma'])
     """
     values = dict(OmegaConf.to_container(values, resolve=True)
                   if isinstance(values, DictConfig) else values)
@@ -224,9 +222,8 @@ def arguments(config: Any) -> dict[str, Any]:
     """A part config's keyword arguments: every field but ``_target_``.
 
     Examples:
-        >>> arguments(read_part({"_target_": "itdt_rl.replay.compact_replay"}, "replay",
-        ...                     ("env_config",)))
-        {'capacity': 1000000, 'batch_size': 256}
+        >>> arguments(read_part({"_target_": "statistics.NormalDist"}, "noise"))
+        {'mu': 0.0, 'sigma': 1.0}
     """
     return {k: v for k, v in dataclasses.asdict(config).items() if k != TARGET}
 
@@ -243,13 +240,13 @@ def build_part(config: Any, section: str, *leading: Any, check: Callable[[Any], 
             kind of object.
 
     Examples:
-        >>> cfg = read_part({"_target_": "itdt_rl.replay.compact_replay", "capacity": 0},
-        ...                 "replay", ("env_config",))
-        >>> from itdt_rl.envs import ITDTConfig
-        >>> build_part(cfg, "replay", ITDTConfig())
+        >>> build_part(read_part({"_target_": "statistics.NormalDist", "mu": 2.0}, "noise"), "noise")
+        NormalDist(mu=2.0, sigma=1.0)
+        >>> build_part(read_part({"_target_": "statistics.NormalDist", "sigma": -1.0}, "noise"),
+        ...            "noise")
         Traceback (most recent call last):
         ...
-        ValueError: replay.capacity must be a positive integer, got 0
+        ValueError: noise.sigma must be non-negative
     """
     values = {k: v for k, v in dataclasses.asdict(config).items() if k not in drop}
     try:  # the config's arguments as plain values; the library's objects passed as they are
