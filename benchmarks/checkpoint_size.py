@@ -39,7 +39,7 @@ def measure(frames: int, out: Path) -> dict:
     batch = env.rollout(env.config.episode_length, trainer.algo.exploration).reshape(-1)
     while len(trainer.replay) < frames:
         trainer.replay.extend(batch[: frames - len(trainer.replay)])
-    trainer.iteration = 1
+    trainer.state.iteration = 1
     results = {"transitions": len(trainer.replay)}
     directory = out / "run" / ckpt.CHECKPOINT_DIR
 

@@ -15,7 +15,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import torch
 from torch import nn
 from torchrl.objectives import LossModule
 
@@ -106,7 +105,8 @@ SECTIONS = {
         "a LossModule with value_loss and actor_loss", passed=("reward_key",),
         base=ObjectiveKeys),
     "updater": Section(
-        UPDATERS, updaters.__name__, ("loss",), _has("update", "state_dict", "load_state_dict"),
+        UPDATERS, updaters.__name__, ("loss", "env_config"),
+        _has("update", "state_dict", "load_state_dict"),
         lambda o: isinstance(o, Updater),
         "an updater (update, state_dict, load_state_dict, num_updates)"),
     "exploration": Section(
@@ -291,22 +291,6 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
             "algo.objective.reward=shared")
     loss = _build("objective", o, policy, critics, drop=("reward",),
                   reward_key=REWARD_KEYS[o.reward])
-    updater = _build("updater", algo.updater, loss)
+    updater = _build("updater", algo.updater, loss, env)
     exploration = _build("exploration", algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater)
-
-
-def check_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> None:
-    """Builds the algorithm once and drops it, the RNG left as it was: each part checks
-    its own values when it is built (its class is where they are defined), so this is
-    how a run checks them before it writes anything.
-
-    Examples:
-        >>> bad = AlgoConfig.from_mapping({"updater": {"tau": 0}})
-        >>> check_algorithm(ITDTConfig(num_uavs=1, num_sensors=2), ModelConfig([8], [8]), bad)
-        Traceback (most recent call last):
-        ...
-        ValueError: algo.updater.tau must be in (0, 1], got 0
-    """
-    with torch.random.fork_rng(devices=[]):
-        build_algorithm(env, model, algo)

@@ -42,9 +42,9 @@ from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
-from itdt_rl.registry import register
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, ScoringConfig, evaluate_policy, rollout_metrics
+from itdt_rl.registry import register
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.policy_file import (
     flat_parts,

@@ -18,7 +18,6 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
-from itdt_rl.assembly import check_algorithm
 from itdt_rl.registry import register
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.config import RunConfig
@@ -66,16 +65,17 @@ def train(cfg: DictConfig | dict, run_dir: Path | str | None = None) -> dict:
         saved = yaml.safe_load((run_dir / CONFIG_FILE).read_text())
         return Trainer(RunConfig.from_mapping(saved), run_dir, resume=True).train()
     run = RunConfig.from_mapping(container)
-    check_algorithm(run.env, run.model, run.algo)  # each part checks its values: before any work
     if run_dir is None:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
     if checkpoint_path(run_dir).exists():
         raise FileExistsError(
             f"{str(run_dir)!r} already holds a run; pass resume={str(run_dir)!r} to continue it"
         )
-    trainer = Trainer(run, run_dir)  # builds every part first: a bad factory fails here
+    # The one build of the run: each part checks its values as it is built, before the
+    # trainer writes anything into run_dir.
+    trainer = Trainer(run, run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(run_config_dict(run), sort_keys=False))
     return trainer.train()
 

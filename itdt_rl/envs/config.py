@@ -216,12 +216,12 @@ class ITDTConfig:
     @property
     def sensor_obs_dim(self) -> int:
         """Length of one sensor's observation vector."""
-        return 5 + (4 if self.distance_features else 3) * self.num_uavs
+        return SENSOR_OWN + self.sensor_per_uav_dim * self.num_uavs
 
     @property
     def uav_obs_dim(self) -> int:
         """Length of one UAV's observation vector."""
-        return 3 + (7 if self.distance_features else 6) * self.num_sensors
+        return UAV_OWN + self.uav_per_sensor_dim * self.num_sensors
 
     @property
     def sensor_action_dim(self) -> int:
@@ -232,3 +232,27 @@ class ITDTConfig:
     def uav_action_dim(self) -> int:
         """Heading, speed, and one step weight per sensor slot."""
         return 2 + self.num_sensors
+
+    @property
+    def sensor_per_uav_dim(self) -> int:
+        """Length of a sensor's features of one UAV (:data:`SENSOR_PER_UAV`, + d_n,r)."""
+        return len(SENSOR_PER_UAV) + int(self.distance_features)
+
+    @property
+    def uav_per_sensor_dim(self) -> int:
+        """Length of a UAV's features of one sensor slot (:data:`UAV_PER_SENSOR`, + d_n,r)."""
+        return len(UAV_PER_SENSOR) + int(self.distance_features)
+
+
+# The observation layout (docs/model.md, eqs. 15 and 18), defined here only: a sensor
+# observes its own features, then each UAV's; a UAV its own, then each sensor slot's; with
+# ``distance_features`` the distance d_n,r closes each per-UAV and per-sensor block.
+SENSOR_OWN = 5  #: S^max, F^max, x_r, y_r, s_r,t
+UAV_OWN = 3  #: x_n, y_n, f_n
+#: A sensor's features of one UAV (before d_n,r).
+SENSOR_PER_UAV = ("x", "y", "frequency")
+#: A UAV's features of one sensor slot (before d_n,r): whether the sensor offloads to it,
+#: then the sensor's S^max, F^max, position and data size.
+UAV_PER_SENSOR = ("alpha", "s_max", "f_max", "x", "y", "data_size")
+#: Where a sensor slot's position lies in a UAV's features of it.
+UAV_SLOT_POSITION = slice(UAV_PER_SENSOR.index("x"), UAV_PER_SENSOR.index("y") + 1)

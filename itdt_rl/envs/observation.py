@@ -29,7 +29,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
 
-from itdt_rl.envs.config import ITDTConfig
+from itdt_rl.envs.config import SENSOR_OWN, UAV_OWN, ITDTConfig
 from itdt_rl.envs.physics import offloading_decision, own_squared_distance
 
 #: The environment-state keys that observations are built from.
@@ -106,8 +106,8 @@ def sensor_observation(
     """
     *batch, r, _ = sensor_position.shape
     n = uav_position.shape[-2]
-    per = 4 if config.distance_features else 3
-    rows = sensor_position.new_empty(5 + (n if config.distance_features else 0), *batch, r)
+    per = config.sensor_per_uav_dim
+    rows = sensor_position.new_empty(SENSOR_OWN + (n if config.distance_features else 0), *batch, r)
     if config.distance_features:  # rows 5.. = d_{n,r} / d_max, [N, *B, R]
         sx, sy = rows[2].copy_(sensor_position[..., 0]), rows[3].copy_(sensor_position[..., 1])
         d = torch.sub(uav_position[..., 0].movedim(-1, 0).unsqueeze(-1), sx, out=rows[5:])
@@ -115,11 +115,11 @@ def sensor_observation(
         d.square_().addcmul_(dy, dy).add_(config.altitude**2)
         d.sqrt_().div_(config.max_distance).clamp_max_(1.0)
     _write_sensor_rows(rows, sensor_position, data_size, s_max, f_max, config)
-    columns = (0, 1, 2, 3, 4) + tuple(5 + per * i + 3 for i in range(n if per == 4 else 0))
-    out = _lay_out(rows, columns, 5 + per * n)
+    last = [SENSOR_OWN + per * (i + 1) - 1 for i in range(n)] if config.distance_features else []
+    out = _lay_out(rows, (*range(SENSOR_OWN), *last), SENSOR_OWN + per * n)  # d_n,r: each block's last
     uav = sensor_position.new_zeros(*batch, 1, n, per)  # [x_n, y_n, f_n, 0] for every r
     _write_uav_features(uav, uav_position.unsqueeze(-3), frequency.unsqueeze(-2), config)
-    out[..., 5:].add_(uav.flatten(-2))
+    out[..., SENSOR_OWN:].add_(uav.flatten(-2))
     return out
 
 
@@ -198,7 +198,7 @@ def _uav_observation(
     """:func:`uav_observation` given n(r) and (with distance features) d^2_{n(r),r}."""
     *batch, r, _ = sensor_position.shape
     n = uav_position.shape[-2]
-    per = 7 if config.distance_features else 6
+    per = config.uav_per_sensor_dim
     rows = sensor_position.new_empty(per, *batch, r)  # alpha, S, F, x, y, s[, d]
     rows[0].fill_(1.0)
     _write_sensor_rows(rows[1:], sensor_position, data_size, s_max, f_max, config)
@@ -206,9 +206,9 @@ def _uav_observation(
         torch.sqrt(squared_distance, out=rows[6])
         rows[6].div_(config.max_distance).clamp_max_(1.0)
     own = rows.movedim(0, -1).unsqueeze(-3)  # [*B, 1, R, per] (a strided view of the rows)
-    out = sensor_position.new_zeros(*batch, n, 3 + per * r)
+    out = sensor_position.new_zeros(*batch, n, UAV_OWN + per * r)
     _write_uav_features(out, uav_position, frequency, config)
-    per_sensor = out[..., 3:].unflatten(-1, (r, per))  # [*B, N, R, per], a view of out
+    per_sensor = out[..., UAV_OWN:].unflatten(-1, (r, per))  # [*B, N, R, per], a view of out
     index = uav_index.unsqueeze(-2).unsqueeze(-1).expand(*batch, 1, r, per)
     per_sensor.scatter_(-3, index, own)  # each sensor's row lands at its own UAV only
     return out

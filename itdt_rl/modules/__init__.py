@@ -22,10 +22,10 @@ from itdt_rl.modules.stochastic import (
 EXPLORATIONS = {"gaussian": ExplorationPolicy, "sample": SamplingPolicy}
 
 __all__ = [
+    "EXPLORATIONS",
     "BodyAndHead",
     "CategoricalOffloading",
     "CentralCritic",
-    "EXPLORATIONS",
     "Exploration",
     "ExplorationPolicy",
     "JointPolicy",

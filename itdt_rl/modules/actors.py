@@ -99,6 +99,10 @@ def mlp_actor(env_config: ITDTConfig, group: str, *, num_cells: Sequence[int] | 
     return _mlp_body(group, *group_dims(env_config, group), num_cells, activation, share_params)
 
 
+#: The softmax temperature of the Gumbel offloading heads (straight-through and sampled).
+GUMBEL_TEMPERATURE = 1.0
+
+
 class StraightThroughGumbelHead(nn.Module):
     """Turns offloading scores into a one-hot choice, with straight-through gradients.
 
@@ -117,7 +121,7 @@ class StraightThroughGumbelHead(nn.Module):
         tensor([[-1.,  1., -1.]])
     """
 
-    def __init__(self, temperature: float = 1.0) -> None:
+    def __init__(self, temperature: float = GUMBEL_TEMPERATURE) -> None:
         super().__init__()
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature!r}")
@@ -189,7 +193,7 @@ def make_group_actor(
     num_cells: Sequence[int] | None = None,
     activation: str = ACTIVATION,
     head: str = "tanh",
-    gumbel_temperature: float = 1.0,
+    gumbel_temperature: float = GUMBEL_TEMPERATURE,
     body: nn.Module | None = None,
 ) -> TensorDictModule:
     """A deterministic actor for every agent of ``group``, reading ``(group, "observation")``.

@@ -10,10 +10,16 @@ from omegaconf import OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from itdt_rl.config import TARGET, arguments, build_part, is_target, part_node, read_part
+from itdt_rl.config import TARGET, build_part, is_target, part_node, read_part
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
-from itdt_rl.modules.actors import ACTIVATIONS, group_dims, make_group_actor, mlp_actor
+from itdt_rl.modules.actors import (
+    ACTIVATIONS,
+    GUMBEL_TEMPERATURE,
+    group_dims,
+    make_group_actor,
+    mlp_actor,
+)
 from itdt_rl.modules.critics import make_central_critic
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.modules.pooled_critic import make_pooled_critic
@@ -173,7 +179,7 @@ class ModelConfig:
     activation: str = field(default_factory=lambda: _default("activation"))
     share_params: bool = field(default_factory=lambda: _default("share_params"))
     offloading_head: str = "gumbel"
-    gumbel_temperature: float = 1.0
+    gumbel_temperature: float = GUMBEL_TEMPERATURE
     sensor_actor: str = next(iter(NETWORKS["sensor_actor"]))
     uav_actor: str = next(iter(NETWORKS["uav_actor"]))
     critic: str = next(iter(NETWORKS["critic"]))
@@ -237,6 +243,7 @@ class ModelConfig:
 
         Examples:
             >>> part = ModelConfig(sensor_actor="mlp", sensor_actor_cells=[8]).part("sensor_actor")
+            >>> from itdt_rl.config import arguments
             >>> part._target_, arguments(part)
             ('itdt_rl.modules.actors.mlp_actor', {'num_cells': [8], 'activation': 'relu', 'share_params': True})
         """

@@ -22,8 +22,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-SENSOR_OWN = 5  #: S^max, F^max, x_r, y_r, s_r,t
-UAV_OWN = 3  #: x_n, y_n, f_n
+from itdt_rl.envs.config import SENSOR_OWN, UAV_OWN
 
 
 def split_sensor_observation(observation: Tensor, num_uavs: int) -> tuple[Tensor, Tensor]:

@@ -31,6 +31,7 @@ import torch
 from torch import Tensor, nn
 from torchrl.modules import MLP
 
+from itdt_rl.envs.config import UAV_SLOT_POSITION
 from itdt_rl.modules.actors import ACTIVATION, ACTOR_CELLS, activation_class
 from itdt_rl.modules.chunked import chunked
 from itdt_rl.modules.entities import (
@@ -215,7 +216,7 @@ class PerSensorStepActor(nn.Module):
         sensors (zero for a UAV without one, or on it): the learnable lean of the
         direction, ``[*, N, 3]`` (no speed part)."""
         count = alpha.sum(-1, keepdim=True)  # [*, N, 1]
-        centroid = (alpha.unsqueeze(-1) * slots[..., 3:5]).sum(-2) / count.clamp_min(1.0)
+        centroid = (alpha.unsqueeze(-1) * slots[..., UAV_SLOT_POSITION]).sum(-2) / count.clamp_min(1.0)
         toward = torch.where(count > 0, centroid - own[..., :2], torch.zeros_like(centroid))
         toward = toward / toward.norm(dim=-1, keepdim=True).clamp_min(1e-3)
         return nn.functional.pad(self.centroid_weight * toward, (0, 1))

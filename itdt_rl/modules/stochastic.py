@@ -22,7 +22,7 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import Tensor, nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-from itdt_rl.modules.actors import BodyAndHead, actor_network
+from itdt_rl.modules.actors import GUMBEL_TEMPERATURE, BodyAndHead, actor_network
 from itdt_rl.modules.entities import one_hot_choice, softmax_over_choices
 from itdt_rl.modules.policy import JointPolicy
 
@@ -71,7 +71,7 @@ class CategoricalOffloading(nn.Module):
         True
     """
 
-    def __init__(self, temperature: float = 1.0) -> None:
+    def __init__(self, temperature: float = GUMBEL_TEMPERATURE) -> None:
         super().__init__()
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature!r}")
@@ -167,7 +167,7 @@ def _body(policy: JointPolicy, group: str) -> tuple[nn.Module, bool]:
 
 
 def make_stochastic_policy(
-    policy: JointPolicy, *, gumbel_temperature: float = 1.0, log_std_init: float = 0.0
+    policy: JointPolicy, *, gumbel_temperature: float = GUMBEL_TEMPERATURE, log_std_init: float = 0.0
 ) -> StochasticJointPolicy:
     """The stochastic policy around ``policy``, sharing its actors' bodies (parameters).
 

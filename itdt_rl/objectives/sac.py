@@ -24,6 +24,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from itdt_rl.modules.actors import GUMBEL_TEMPERATURE
 from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.stochastic import StochasticJointPolicy, make_stochastic_policy
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
@@ -123,7 +124,7 @@ class MultiGroupSACLoss(CentralCriticsLoss):
         alpha_lr: float = 3e-4,
         sensor_entropy_fraction: float = 0.5,
         uav_entropy_per_dim: float = -1.0,
-        gumbel_temperature: float = 1.0,
+        gumbel_temperature: float = GUMBEL_TEMPERATURE,
         log_std_init: float = -0.5,
         **kwargs,
     ) -> None:

@@ -11,7 +11,7 @@ from itdt_rl.assembly import AlgoConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED
 from itdt_rl.modules.builders import ModelConfig
-from itdt_rl.replay import ReplayConfig, replay_config
+from itdt_rl.replay import replay_config
 from itdt_rl.training.behaviour_cloning import CLONE_REFERENCES
 from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 

@@ -119,13 +119,8 @@ class Trainer:
         if t.compile:
             compile_networks(self.algo.networks())
         self.replay = build_replay(run.replay, run.env, device=self.device)
-        self.iteration, self.frames, self.elapsed = 0, 0, 0.0
-        self.best_eval: float | None = None
-        self.best_iteration: int | None = None
+        self.state = ckpt.RunState()  # what a checkpoint saves of the run's progress
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
-        self.last_eval: dict[str, float] = {}
-        self.warm_started: dict[str, int] | None = None  # tensors loaded by train.init_from
-        self.cloned: dict[str, float] | None = None  # train.clone_from's fit
         if resume:
             if t.clone_regularization is not None:  # its frames are not checkpointed: rolled
                 self.algo.updater.behaviour = behaviour_regularizer(  # out again, same seeds
@@ -133,10 +128,10 @@ class Trainer:
             self._resume()  # (and restores its draws' RNG with the updater, after them)
         else:
             if t.init_from is not None:
-                self.warm_started = warm_start(self.algo, t.init_from)
-                logger.info("warm start from %s: %s", t.init_from, self.warm_started)
+                self.state.warm_start = warm_start(self.algo, t.init_from)
+                logger.info("warm start from %s: %s", t.init_from, self.state.warm_start)
             if t.clone_from is not None:
-                self.cloned = self._clone(t)
+                self.state.clone = self._clone(t)
         self.logger = make_logger(self.run_dir)
 
     def _clone(self, t) -> dict[str, float]:
@@ -150,7 +145,7 @@ class Trainer:
         self.replay.extend(data)
         self.algo.updater.behaviour = behaviour_regularizer(self.run, data, self.device)
         seconds = time.perf_counter() - start
-        self.elapsed += seconds
+        self.state.elapsed += seconds
         logger.info("cloned %s: %d frames, %d steps, %.0f s, final losses %s", t.clone_from,
                     data.numel(), t.clone_steps, seconds, losses)
         return {"reference_frames": float(data.numel()), "seconds": seconds,
@@ -169,17 +164,9 @@ class Trainer:
         replay = ckpt.load_replay(state, path)  # a finished run's is gone: a clear error
 
         def counters() -> None:
-            self.iteration, self.frames = int(state["iteration"]), int(state["frames"])
-            self.elapsed = float(state["elapsed"])
-            best = state["best_eval"]
-            self.best_eval = None if best is None else float(best)
-            best_iteration = state.get("best_iteration")
-            self.best_iteration = None if best_iteration is None else int(best_iteration)
-            if self.run.train.deliver == "best" and self.best_iteration is not None:
+            self.state = ckpt.RunState.from_checkpoint(state)
+            if self.run.train.deliver == "best" and self.state.best_iteration is not None:
                 self.best_policy = dict(state["policy"])  # the delivered policy is the best
-            self.warm_started = state.get("warm_start")
-            self.cloned = state.get("clone")
-            self.last_eval = {str(k): float(v) for k, v in dict(state["last_eval"]).items()}
 
         # Everything is restored in memory before the run directory is touched (the CSV
         # truncation): a checkpoint that does not restore leaves the directory as it was.
@@ -199,8 +186,8 @@ class Trainer:
                 raise ckpt.CheckpointError(
                     f"{str(path)!r}: its {name} state does not restore: {error}"
                 ) from error
-        truncate_scalars(self.run_dir, self.iteration)
-        logger.info("resumed %s at iteration %d", self.run_dir, self.iteration)
+        truncate_scalars(self.run_dir, self.state.iteration)
+        logger.info("resumed %s at iteration %d", self.run_dir, self.state.iteration)
 
     def _evaluated_state_dict(self) -> dict:
         with self.delivered_policy() as policy:
@@ -229,14 +216,7 @@ class Trainer:
             "format": ckpt.CHECKPOINT_FORMAT,
             "version": ckpt.VERSION,
             "config": run_config_dict(self.run),
-            "iteration": self.iteration,
-            "frames": self.frames,
-            "elapsed": self.elapsed,
-            "best_eval": self.best_eval,
-            "best_iteration": self.best_iteration,
-            "warm_start": self.warm_started,
-            "clone": self.cloned,
-            "last_eval": self.last_eval,
+            **self.state.to_checkpoint(),
             "policy": self._delivered_state_dict(),
             "loss": self.algo.loss.state_dict(),
             "updater": self.algo.updater.state_dict(),
@@ -251,7 +231,7 @@ class Trainer:
     # ------------------------------------------------------------------ loop
     def _update(self) -> dict[str, float]:
         t = self.run.train
-        if self.frames < self.algo.exploration.warmup_frames or t.updates_per_iteration == 0:
+        if self.state.frames < self.algo.exploration.warmup_frames or t.updates_per_iteration == 0:
             return {}
         sums: dict[str, list[float]] = {}
         for _ in range(t.updates_per_iteration):
@@ -293,8 +273,9 @@ class Trainer:
             metrics, _ = evaluate_policy(
                 policy, self.run.env, episodes=t.eval_episodes, seed=t.eval_seed
             )
-        if self.best_eval is None or metrics["return"] > self.best_eval:
-            self.best_eval, self.best_iteration = metrics["return"], self.iteration
+        if self.state.best_eval is None or metrics["return"] > self.state.best_eval:
+            self.state.best_eval = metrics["return"]
+            self.state.best_iteration = self.state.iteration
             if t.deliver == "best":
                 self.best_policy = self._evaluated_state_dict()
         return {f"eval_{k}": v for k, v in metrics.items()}
@@ -324,54 +305,55 @@ class Trainer:
                 f"{self.run.train.device!r}; create them on the default device"
             )
         bar = tqdm(
-            total=self.total_iterations, initial=self.iteration, disable=not t.progress,
+            total=self.total_iterations, initial=self.state.iteration, disable=not t.progress,
             desc=self.run.algo.name,
         )
         batches = iter(collector)
-        if self.iteration == 0 and t.deliver == "best" and (self.warm_started or self.cloned):
+        started = self.state.warm_start or self.state.clone
+        if self.state.iteration == 0 and t.deliver == "best" and started:
             # A started policy (train.init_from, train.clone_from) is a candidate itself:
             # training it on against fresh critics can make it worse, and "best" then
             # delivers it. Evaluated at iteration 0, before any update; its time counts in
             # the wall-clock budget, as every evaluation's does.
             start = time.perf_counter()
-            self.last_eval = self._evaluate()
-            for name, value in {"frames": 0.0, **self.last_eval}.items():
+            self.state.last_eval = self._evaluate()
+            for name, value in {"frames": 0.0, **self.state.last_eval}.items():
                 self.logger.log_scalar(name, value, step=0)
-            self.elapsed += time.perf_counter() - start
+            self.state.elapsed += time.perf_counter() - start
         try:
-            while self.iteration < self.total_iterations:
+            while self.state.iteration < self.total_iterations:
                 start = time.perf_counter()
                 data = next(batches)
                 self.replay.extend(data.reshape(-1))
                 self.algo.exploration.step(data.numel())
-                self.frames += data.numel()
-                self.iteration += 1
-                metrics = {"frames": float(self.frames), **rollout_metrics(data, self.run.env)}
+                self.state.frames += data.numel()
+                self.state.iteration += 1
+                metrics = {"frames": float(self.state.frames), **rollout_metrics(data, self.run.env)}
                 metrics["sigma"] = self.algo.exploration.sigma
                 metrics.update(self._update())
                 out_of_time = t.max_minutes is not None and (
-                    self.elapsed + time.perf_counter() - start >= 60.0 * t.max_minutes
+                    self.state.elapsed + time.perf_counter() - start >= 60.0 * t.max_minutes
                 )
-                last = self.iteration == self.total_iterations or out_of_time
-                if self.iteration % t.eval_every == 0 or last:
-                    self.last_eval = self._evaluate()
-                    metrics.update(self.last_eval)
+                last = self.state.iteration == self.total_iterations or out_of_time
+                if self.state.iteration % t.eval_every == 0 or last:
+                    self.state.last_eval = self._evaluate()
+                    metrics.update(self.state.last_eval)
                 metrics["frames_per_s"] = data.numel() / (time.perf_counter() - start)
                 for name, value in metrics.items():
-                    self.logger.log_scalar(name, value, step=self.iteration)
-                check_finite(self.iteration, metrics, self.run.algo)  # before any checkpoint
-                if self.iteration % t.checkpoint_every == 0 or last:
+                    self.logger.log_scalar(name, value, step=self.state.iteration)
+                check_finite(self.state.iteration, metrics, self.run.algo)  # before any checkpoint
+                if self.state.iteration % t.checkpoint_every == 0 or last:
                     # the budget is wall clock: the writing counts (a replay of a million
                     # frames is gigabytes), in the checkpoint's elapsed time and after it
-                    self.elapsed += time.perf_counter() - start
+                    self.state.elapsed += time.perf_counter() - start
                     start = time.perf_counter()
                     self.save_checkpoint(final=last)
-                self.elapsed += time.perf_counter() - start
+                self.state.elapsed += time.perf_counter() - start
                 bar.update(1)
                 bar.set_postfix(ret=f"{metrics['return']:.0f}", fps=f"{metrics['frames_per_s']:.0f}")
                 if out_of_time:
                     logger.info("train.max_minutes=%s reached after %d iterations",
-                                t.max_minutes, self.iteration)
+                                t.max_minutes, self.state.iteration)
                     break
         except DivergenceError as error:
             self._write_summary(status="diverged", error=str(error))
@@ -385,18 +367,18 @@ class Trainer:
         summary = {
             "algo": self.run.algo.name,
             "seed": self.run.seed,
-            "iterations": self.iteration,
-            "frames": self.frames,
+            "iterations": self.state.iteration,
+            "frames": self.state.frames,
             "updates": self.algo.updater.num_updates,
-            "wall_seconds": self.elapsed,
-            "best_eval_return": self.best_eval,
-            "best_iteration": self.best_iteration,
+            "wall_seconds": self.state.elapsed,
+            "best_eval_return": self.state.best_eval,
+            "best_iteration": self.state.best_iteration,
             "delivered": self.run.train.deliver,
-            "delivered_iteration": (self.best_iteration if self.run.train.deliver == "best"
-                                    else self.iteration),
-            "warm_start": self.warm_started,
-            "clone": self.cloned,
-            **self.last_eval,
+            "delivered_iteration": (self.state.best_iteration if self.run.train.deliver == "best"
+                                    else self.state.iteration),
+            "warm_start": self.state.warm_start,
+            "clone": self.state.clone,
+            **self.state.last_eval,
             **status,
         }
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -10,6 +10,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate
 
+from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
 from itdt_rl.objectives.behaviour import BehaviourRegularizer
@@ -56,6 +57,8 @@ class ActorCriticUpdater(abc.ABC):
 
     Args:
         loss: the multi-group loss.
+        env_config: the environment's config (its numbers of sensors and UAVs: the agents
+            of each group).
 
     Keyword Args:
         actor_lr: learning rate of every actor's Adam optimizer (one per group).
@@ -97,6 +100,7 @@ class ActorCriticUpdater(abc.ABC):
     def __init__(
         self,
         loss: MultiGroupActorCriticLoss,
+        env_config: ITDTConfig,
         *,
         actor_lr: float = 1e-4,
         sensor_actor_lr: float | None = 3e-4,
@@ -148,10 +152,7 @@ class ActorCriticUpdater(abc.ABC):
         self.lr_final_fraction = float(lr_final_fraction)
         self.loss = loss
         policy = loss.policy
-        self.n_agents = {
-            "sensor": policy.uav_observation.config.num_sensors,
-            "uav": policy.uav_observation.config.num_uavs,
-        }
+        self.n_agents = {"sensor": env_config.num_sensors, "uav": env_config.num_uavs}
         self.units: list[Unit] = make_units(self.n_agents, kind=unit, order=order)
         self.shuffle = bool(shuffle)
         self.teammates = teammates

@@ -32,7 +32,7 @@ class SequentialUpdater(ActorCriticUpdater):
         >>> from itdt_rl.objectives import MultiGroupTD3Loss
         >>> cfg, model = ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([16], [16])
         >>> loss = MultiGroupTD3Loss(build_joint_policy(cfg, model), build_critics(cfg, model, 2))
-        >>> updater = SequentialUpdater(loss, policy_delay=1)
+        >>> updater = SequentialUpdater(loss, cfg, policy_delay=1)
         >>> batch = ITDTEnv(cfg, batch_size=[8], seed=0).rollout(2).reshape(-1)
         >>> sorted(updater.update(batch))
         ['loss_actor', 'loss_critic', 'q_max', 'q_mean', 'q_min', 'target_mean']

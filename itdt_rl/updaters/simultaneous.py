@@ -22,14 +22,14 @@ class SimultaneousUpdater(ActorCriticUpdater):
         >>> from itdt_rl.objectives import MultiGroupDDPGLoss
         >>> cfg, model = ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([16], [16])
         >>> loss = MultiGroupDDPGLoss(build_joint_policy(cfg, model), build_critics(cfg, model, 1))
-        >>> updater = SimultaneousUpdater(loss, policy_delay=1, teammates="buffer")
+        >>> updater = SimultaneousUpdater(loss, cfg, policy_delay=1, teammates="buffer")
         >>> batch = ITDTEnv(cfg, batch_size=[8], seed=0).rollout(2).reshape(-1)
         >>> "loss_actor" in updater.update(batch)
         True
     """
 
-    def __init__(self, loss, *, teammates: str = "buffer", **kwargs) -> None:
-        super().__init__(loss, teammates=teammates, **kwargs)
+    def __init__(self, loss, env_config, *, teammates: str = "buffer", **kwargs) -> None:
+        super().__init__(loss, env_config, teammates=teammates, **kwargs)
 
     def update_actors(self, batch: TensorDictBase) -> float:
         units = self.round_units()

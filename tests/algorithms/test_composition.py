@@ -42,7 +42,7 @@ def by_hand(env, model, algo):
         policy_noise=o.policy_noise, noise_clip=o.noise_clip, gamma=o.gamma,
         reward_scale=o.reward_scale)
     loss.set_keys(reward={"per_uav": ("uav", "reward_share"), "shared": "reward"}[o.reward])
-    updater = UPDATERS[short_name(u, "updater")](loss, actor_lr=u.actor_lr, critic_lr=u.critic_lr,
+    updater = UPDATERS[short_name(u, "updater")](loss, env, actor_lr=u.actor_lr, critic_lr=u.critic_lr,
                                policy_delay=u.policy_delay, tau=u.tau, unit=u.unit, order=u.order,
                                shuffle=u.shuffle, teammates=u.teammates,
                                max_grad_norm=u.max_grad_norm, sensor_actor_lr=u.sensor_actor_lr)

@@ -17,8 +17,8 @@ from omegaconf import OmegaConf
 from itdt_rl.assembly import AlgoConfig, build_algorithm, short_name
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.modules import ModelConfig, build_critics, build_joint_policy
-from itdt_rl.plotting.aggregate import flatten
 from itdt_rl.objectives import MultiGroupDDPGLoss, MultiGroupTD3Loss
+from itdt_rl.plotting.aggregate import flatten
 from itdt_rl.replay import ReplayConfig
 from itdt_rl.train import train
 from itdt_rl.training.config import RunConfig, TrainConfig

@@ -16,9 +16,7 @@ from omegaconf import OmegaConf
 
 from itdt_rl.assembly import SECTIONS, AlgoConfig, build_algorithm, part_config
 from itdt_rl.config import arguments, locate
-from itdt_rl.envs import REWARD_KEYS
-from itdt_rl.registry import defaults
-from itdt_rl.envs import ITDTConfig
+from itdt_rl.envs import REWARD_KEYS, ITDTConfig
 from itdt_rl.modules import (
     ModelConfig,
     actor_network,
@@ -28,6 +26,7 @@ from itdt_rl.modules import (
 )
 from itdt_rl.modules.builders import NETWORKS as LIBRARY_NETWORKS
 from itdt_rl.modules.builders import network_path
+from itdt_rl.registry import defaults
 from itdt_rl.replay import ReplayConfig, build_replay, compact_replay, replay_config
 from itdt_rl.training.config import TrainConfig
 
@@ -85,7 +84,9 @@ def _built(section: str, config, *, seed: int = 0):
     loss = _build("objective", loss_cfg, policy,
                   build_critics(ENV, ModelConfig(), loss_cfg.num_critics), drop=("reward",),
                   reward_key=REWARD_KEYS[loss_cfg.reward])
-    return _build(name, config, loss if name == "updater" else loss.policy)
+    if name == "updater":
+        return _build(name, config, loss, ENV)
+    return _build(name, config, loss.policy)
 
 
 def _python(section: str, path: str, *, seed: int = 0):
@@ -100,7 +101,7 @@ def _python(section: str, path: str, *, seed: int = 0):
         return cls(policy, build_critics(ENV, ModelConfig(), n), reward_key=per_uav)
     if section == "algo.updater":
         loss_cls = locate(SECTIONS["objective"].path("td3"), "")
-        return cls(loss_cls(policy, build_critics(ENV, ModelConfig(), 2), reward_key=per_uav))
+        return cls(loss_cls(policy, build_critics(ENV, ModelConfig(), 2), reward_key=per_uav), ENV)
     if cls.__name__ == "SamplingPolicy":
         return cls(make_stochastic_policy(policy))
     return cls(policy)

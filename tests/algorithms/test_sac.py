@@ -242,7 +242,7 @@ def test_sequential_uav_unit_samples_from_the_freshly_updated_sensor_policy(monk
     model = ModelConfig([8], [8], [16], **FLAT)
     loss = MultiGroupSACLoss(build_joint_policy(cfg, model), build_critics(cfg, model, 2),
                              reward_scale=0.01)
-    updater = SequentialUpdater(loss, policy_delay=1, actor_lr=0.05)
+    updater = SequentialUpdater(loss, cfg, policy_delay=1, actor_lr=0.05)
     batch = replay_batch(envs=8, steps=2)
     body = loss.policy.sensor_actor.module[0]
     calls, current = [], {}

@@ -75,7 +75,7 @@ def interrupted_run(monkeypatch, config, run_dir, iteration: int = 6) -> None:
     update = Trainer._update
 
     def crash(self):
-        if self.iteration == iteration:
+        if self.state.iteration == iteration:
             raise Interrupted(f"killed during the updates of iteration {iteration}")
         return update(self)
 

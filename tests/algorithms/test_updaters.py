@@ -16,7 +16,7 @@ import torch
 
 from itdt_rl.updaters import SequentialUpdater, SimultaneousUpdater
 
-from .conftest import N, R, make_loss, replay_batch
+from .conftest import N, R, make_loss, replay_batch, tiny_config
 
 UPDATERS = {"sequential": SequentialUpdater, "simultaneous": SimultaneousUpdater}
 
@@ -98,7 +98,7 @@ def build(kind="sequential", *, loss_kind="td3", share_params=True, **kwargs):
     kwargs.setdefault("actor_lr", 0.05)  # large steps: an update visibly changes the actions
     kwargs.setdefault("sensor_actor_lr", None)  # every group at actor_lr
     kwargs.setdefault("policy_delay", 1)
-    return loss, UPDATERS[kind](loss, **kwargs)
+    return loss, UPDATERS[kind](loss, tiny_config(), **kwargs)
 
 
 def sensor_output(loss, batch) -> torch.Tensor:

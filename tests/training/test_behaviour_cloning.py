@@ -181,7 +181,7 @@ def test_a_resumed_regularized_run_ends_where_an_uninterrupted_one_does(monkeypa
     update = Trainer._update
 
     def killed(self):
-        if self.iteration == 2:
+        if self.state.iteration == 2:
             raise KeyboardInterrupt
         return update(self)
 

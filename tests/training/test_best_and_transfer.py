@@ -91,7 +91,7 @@ def test_a_resumed_run_keeps_its_best_policy(monkeypatch, tmp_path) -> None:
     update = Trainer._update
 
     def killed(self):
-        if self.iteration == 4:
+        if self.state.iteration == 4:
             raise KeyboardInterrupt
         return update(self)
 
@@ -129,7 +129,7 @@ def test_init_from_a_policy_file_at_another_scale_loads_the_actors_alone(source_
                                                    "episode_length": 5},
                                   "train": {**TINY["train"], "init_from": str(policy_file)}})
     started = Trainer(run, tmp_path / "started")
-    assert started.warm_started == {"actors": len(weights), "critics": 0}
+    assert started.state.warm_start == {"actors": len(weights), "critics": 0}
     online = started.algo.policy.state_dict()
     target = started.algo.loss.target_actor_network_params.flatten_keys(".")
     assert all(torch.equal(online[k], weights[k]) for k in weights)
@@ -145,7 +145,7 @@ def test_init_from_a_run_directory_loads_its_critics_too(source_run, tmp_path) -
     started = Trainer(run, tmp_path)
     loss = started.algo.loss.state_dict()
     critic_keys = [k for k in state["loss"] if "qvalue_network_params" in k]
-    assert started.warm_started == {"actors": len(state["policy"]), "critics": len(critic_keys)}
+    assert started.state.warm_start == {"actors": len(state["policy"]), "critics": len(critic_keys)}
     assert critic_keys and all(torch.equal(loss[k], state["loss"][k]) for k in critic_keys)
     online = started.algo.policy.state_dict()
     assert all(torch.equal(online[k], state["policy"][k]) for k in state["policy"])

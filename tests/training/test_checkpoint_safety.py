@@ -229,7 +229,7 @@ HOLD_IN_ITERATION_6 = textwrap.dedent("""
     from itdt_rl.training.trainer import Trainer
     update = Trainer._update
     def held(self):
-        if self.iteration == 6:
+        if self.state.iteration == 6:
             Path(os.environ["ITDT_HELD"]).touch()
             time.sleep(300)
         return update(self)

@@ -121,7 +121,7 @@ def test_a_checkpoint_from_before_the_option_resumes(tmp_path, monkeypatch):
     update = Trainer._update
 
     def crash(self):
-        if self.iteration == 2:
+        if self.state.iteration == 2:
             raise Interrupted
         return update(self)
 
