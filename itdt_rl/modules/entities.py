@@ -160,8 +160,7 @@ def softmax_over_choices(scores: Tensor) -> Tensor:
     """``torch.softmax(scores, -1)`` for a short last dimension (the N UAVs a sensor
     chooses from), computed over the transposed view: on the CPU a softmax over a
     dimension of a few entries runs one short row at a time, over a strided dimension
-    it is vectorized across the rows (about 3x faster, forward and backward, at
-    ``[256, 40, 5]``).
+    it is vectorized across the rows (docs/learning.md, "Speed", measures the two).
 
     Examples:
         >>> scores = torch.tensor([[0.0, 1.0, 2.0], [5.0, 5.0, 5.0]])

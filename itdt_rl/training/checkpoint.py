@@ -11,8 +11,8 @@ pickled object of any other class (or a callable) is refused, and nothing in it 
   the replay buffer's filled part (``checkpoints/replay-<iteration>.pt``,
   ``format: "itdt_rl-replay"``, :func:`itdt_rl.replay.replay_state_dict`: gigabytes at
   the defaults), or is None once a finished run has removed it (see
-  :func:`save_checkpoint_files`). Checkpoints of itdt_rl before the split hold the replay
-  state itself there, and still load.
+  :func:`save_checkpoint_files`). A single-file checkpoint, whose ``replay`` entry is the
+  replay state itself, loads too.
 - A policy file (``format: "itdt_rl-policy"``, written by :mod:`itdt_rl.export`): the env
   and model configs and the policy's weights alone.
 
@@ -231,7 +231,7 @@ def save_checkpoint_files(state: dict, replay: dict | None, run_dir: Path | str)
 
 def load_replay(state: dict, path: Path | str) -> dict:
     """The replay state of a loaded training checkpoint ``state`` read from ``path``: from
-    the replay file it names (or, in a checkpoint from before the split, from itself).
+    the replay file it names (or, in a single-file checkpoint, from itself).
 
     Raises:
         CheckpointError: the checkpoint names no replay (a finished run removed it), its
@@ -245,7 +245,7 @@ def load_replay(state: dict, path: Path | str) -> dict:
     """
     path = Path(path)
     replay = state["replay"]
-    if isinstance(replay, Mapping):  # a single-file checkpoint of itdt_rl before the split
+    if isinstance(replay, Mapping):  # a single-file checkpoint: the replay state itself
         return dict(replay)
     if replay is None:
         raise CheckpointError(

@@ -45,9 +45,8 @@ class TrainConfig:
             target copies), and from a run directory or checkpoint its critics too. A
             set-based policy may come from another N and R. ``None``: a fresh start.
         checkpoint_every: a checkpoint every this many iterations (and at the end).
-        threads: torch intra-op threads. One by default: a second makes an iteration
-            only 1.3x faster at the defaults (``benchmarks/profile_training.py``), while
-            a second one-thread run on the other core doubles what the machine trains.
+        threads: torch intra-op threads (one by default: docs/learning.md, "Speed",
+            says what a second buys).
         progress: show a tqdm progress bar.
         max_minutes: a wall-clock budget (minutes of the training loop, collection,
             updates, evaluations and checkpoints included, summed over resumes): the
@@ -65,9 +64,9 @@ class TrainConfig:
             when the config is read: a CUDA device needs ``torch.cuda.is_available()``.
         compile: run the networks' forwards that need no gradient (the targets, the
             other group's actor in each actor loss, collection and evaluation) through
-            ``torch.compile`` (:mod:`itdt_rl.utils.compiled`): an update about 1.1x
-            faster on CPU (``benchmarks/update_cost.py``), the first iterations slower while it compiles, floats equal
-            to eager's only to rounding.
+            ``torch.compile`` (:mod:`itdt_rl.utils.compiled`; its gain is measured in
+            docs/learning.md, "Speed"); the first iterations are slower while it
+            compiles, and floats equal eager's only to rounding.
         clone_from: a reference whose decisions the actors are fitted to before the RL
             updates (:mod:`itdt_rl.training.behaviour_cloning`): ``"greedy"`` or
             ``"optimum"`` (the exact per-slot optimum: minutes of solver time per 1,000

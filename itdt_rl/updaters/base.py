@@ -41,8 +41,8 @@ def decay_factor(kind: str, update: int, horizon: int | None, final: float) -> f
 
 
 def _adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with its fused kernel (one pass over all parameters; about 4x faster a step
-    than the per-tensor loop on the CPU, at the same update up to float rounding)."""
+    """Adam with its fused kernel: one pass over all parameters instead of a loop over
+    the tensors, the same update up to float rounding (docs/learning.md, "Speed")."""
     return torch.optim.Adam(list(params), lr=lr, fused=True)
 
 

@@ -4,13 +4,13 @@ An update spends about a third of its time in forwards that need no gradient: th
 actors and target critics of the critic's target, and each actor loss's forward of the
 other group's actor. On CPU these are chains of elementwise operations over the R x N
 pair tensors (``[batch, R, N, cells]``), each a pass through memory; ``torch.compile``
-(inductor) fuses them into one loop: 1.6x to 2.6x faster per network at the defaults
-(``benchmarks/compile_speed.py``), about 1.1x for a whole update
-(``benchmarks/update_cost.py``), since the differentiated forwards and the backward
-passes are most of it. Inductor's kernels for the forwards that are differentiated are
-2x to 3x slower than eager PyTorch's on this CPU, so those stay eager: :func:`compile_inference` swaps a
-module's forward for one that runs the compiled copy only when nothing asks for a
-gradient.
+(inductor) fuses them into one loop. The differentiated forwards and the backward
+passes are most of an update, and inductor's kernels for the differentiated forwards
+are slower than eager PyTorch's on the CPU, so those stay eager:
+:func:`compile_inference` swaps a module's forward for one that runs the compiled copy
+only when nothing asks for a gradient. ``benchmarks/compile_speed.py`` and
+``benchmarks/update_cost.py`` measure the gain (docs/learning.md, "Levers on the cost of
+an update, measured").
 
 The compiled copy computes the same function; its floats may differ from eager's in the
 last bits (fused kernels sum in another order), so a run with ``train.compile=true`` is

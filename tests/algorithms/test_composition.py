@@ -34,7 +34,8 @@ def composed(*overrides: str, searchpath: str | None = None):
 
 # ----------------------------------------------------------------------------- the paper
 def by_hand(env, model, algo):
-    """The paper's parts built straight from their classes, in the order of the old code."""
+    """The paper's parts built straight from their classes, in the order that
+    build_algorithm builds them (policy, critics, loss, updater, exploration)."""
     o, u, e = algo.objective, algo.updater, algo.exploration
     policy = build_joint_policy(env, model)
     loss = LOSSES[short_name(o, "objective")](
