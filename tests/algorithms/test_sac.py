@@ -219,7 +219,7 @@ def test_alpha_loss_and_its_step_toward_the_target_entropy():
 @pytest.mark.parametrize("cls", [SequentialUpdater, SimultaneousUpdater])
 def test_updater_steps_the_temperatures_after_each_actor_round(cls):
     loss = make_sac(critic_cells=(8,), alpha_lr=0.01)
-    updater = cls(loss, policy_delay=2)
+    updater = cls(loss, tiny_config(), policy_delay=2)
     batch = replay_batch(envs=4, steps=2)
     before = {g: float(p) for g, p in loss.log_alpha.items()}
     metrics = updater.update(batch)  # a critic update only
@@ -231,7 +231,7 @@ def test_updater_steps_the_temperatures_after_each_actor_round(cls):
         assert float(p) == pytest.approx(before[g] - 0.01, abs=1e-6)
     state = updater.state_dict()
     assert "alpha_optimizer" in state
-    fresh = cls(make_sac(critic_cells=(8,)), policy_delay=2)
+    fresh = cls(make_sac(critic_cells=(8,)), tiny_config(), policy_delay=2)
     fresh.load_state_dict(state)
     assert fresh.alpha_optimizer.state_dict()["state"].keys() == state["alpha_optimizer"]["state"].keys()
 
