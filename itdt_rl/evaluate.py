@@ -42,9 +42,9 @@ from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from itdt_rl.baselines import BASELINES, UPPER_BOUND_KEY, make_baseline
-from itdt_rl.config.store import register
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.metrics import METRICS, ScoringConfig, evaluate_policy, rollout_metrics
+from itdt_rl.registry import register
 from itdt_rl.reporting.scale_references import references_for
 from itdt_rl.training.checkpoint import checkpoint_path
 from itdt_rl.training.policy_file import (
@@ -58,7 +58,7 @@ from itdt_rl.utils.config import to_container
 
 logger = logging.getLogger(__name__)
 
-register()  # the defaults of conf/evaluate.yaml's defaults list (env/itdt: itdt_rl.config.store)
+register()  # the defaults of conf/evaluate.yaml's defaults list (env/itdt: itdt_rl.registry)
 
 COLUMNS = ("episode", *METRICS)
 #: The metrics that the upper bound reports (a bound on the return and per-slot reward).
@@ -347,7 +347,7 @@ def _env_override_keys(overrides: list[str]) -> list[str]:
     return [k[len("env."):] for k in keys if k.startswith("env.")]
 
 
-@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+@hydra.main(config_path="conf", config_name="evaluate", version_base="1.3")
 @short_errors  # a bad value: its message, naming the key; HYDRA_FULL_ERROR=1: the traceback
 def main(cfg: DictConfig) -> float | None:
     """The Hydra app; returns the mean episode return (for sweepers)."""

@@ -22,8 +22,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-SENSOR_OWN = 5  #: S^max, F^max, x_r, y_r, s_r,t
-UAV_OWN = 3  #: x_n, y_n, f_n
+from itdt_rl.envs.config import SENSOR_OWN, UAV_OWN
 
 
 def split_sensor_observation(observation: Tensor, num_uavs: int) -> tuple[Tensor, Tensor]:
@@ -161,8 +160,7 @@ def softmax_over_choices(scores: Tensor) -> Tensor:
     """``torch.softmax(scores, -1)`` for a short last dimension (the N UAVs a sensor
     chooses from), computed over the transposed view: on the CPU a softmax over a
     dimension of a few entries runs one short row at a time, over a strided dimension
-    it is vectorized across the rows (about 3x faster, forward and backward, at
-    ``[256, 40, 5]``).
+    it is vectorized across the rows (docs/learning.md, "Speed", measures the two).
 
     Examples:
         >>> scores = torch.tensor([[0.0, 1.0, 2.0], [5.0, 5.0, 5.0]])

@@ -24,6 +24,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from itdt_rl.modules.actors import GUMBEL_TEMPERATURE
 from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.stochastic import StochasticJointPolicy, make_stochastic_policy
 from itdt_rl.objectives.actor_critic import MultiGroupActorCriticLoss
@@ -63,7 +64,7 @@ class MultiGroupSACLoss(CentralCriticsLoss):
         qvalue_network: a list of independently initialized critics (or one, expanded).
 
     Keyword Args:
-        num_qvalue_nets: critics (``None``: the list's length; 1 for one module).
+        num_critics: critics (twin by default).
         gamma, reward_scale: see :class:`~itdt_rl.objectives.central.CentralCriticsLoss`.
         alpha_init: every group's initial temperature.
         alpha_lr: the learning rate the updaters give the temperatures' optimizer.
@@ -118,12 +119,12 @@ class MultiGroupSACLoss(CentralCriticsLoss):
         actor_network: JointPolicy,
         qvalue_network: TensorDictModule | list[TensorDictModule],
         *,
-        num_qvalue_nets: int | None = None,
+        num_critics: int = 2,
         alpha_init: float = 0.02,
         alpha_lr: float = 3e-4,
         sensor_entropy_fraction: float = 0.5,
         uav_entropy_per_dim: float = -1.0,
-        gumbel_temperature: float = 1.0,
+        gumbel_temperature: float = GUMBEL_TEMPERATURE,
         log_std_init: float = -0.5,
         **kwargs,
     ) -> None:
@@ -136,7 +137,7 @@ class MultiGroupSACLoss(CentralCriticsLoss):
                 actor_network, gumbel_temperature=gumbel_temperature, log_std_init=log_std_init
             )
         self.convert_to_functional(actor_network, "actor_network")
-        self._functional_critics(qvalue_network, num_qvalue_nets)
+        self._functional_critics(qvalue_network, num_critics)
         self.alpha_lr = alpha_lr
         self.log_alpha = nn.ParameterDict(
             {g: nn.Parameter(torch.tensor(math.log(alpha_init))) for g in GROUPS}

@@ -11,8 +11,8 @@ pickled object of any other class (or a callable) is refused, and nothing in it 
   the replay buffer's filled part (``checkpoints/replay-<iteration>.pt``,
   ``format: "itdt_rl-replay"``, :func:`itdt_rl.replay.replay_state_dict`: gigabytes at
   the defaults), or is None once a finished run has removed it (see
-  :func:`save_checkpoint_files`). Checkpoints of itdt_rl before the split hold the replay
-  state itself there, and still load.
+  :func:`save_checkpoint_files`). A single-file checkpoint, whose ``replay`` entry is the
+  replay state itself, loads too.
 - A policy file (``format: "itdt_rl-policy"``, written by :mod:`itdt_rl.export`): the env
   and model configs and the policy's weights alone.
 
@@ -28,6 +28,7 @@ import random
 import re
 import warnings
 from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +52,53 @@ REQUIRED_KEYS = {
 }
 _KIND = {CHECKPOINT_FORMAT: "an itdt_rl training checkpoint", POLICY_FORMAT: "an itdt_rl policy file",
          REPLAY_FORMAT: "an itdt_rl replay file"}
+
+
+@dataclass
+class RunState:
+    """A run's progress: what the trainer counts and a checkpoint saves and restores
+    (beside the networks', optimizers', replay's and RNGs' states).
+
+    Args:
+        iteration: iterations done.
+        frames: frames collected.
+        elapsed: seconds of the training loop so far, summed over resumes.
+        best_eval: the best validation return so far (``train.deliver=best``).
+        best_iteration: the iteration it was reached at (0: the started policy).
+        warm_start: the tensors ``train.init_from`` loaded, by part.
+        clone: ``train.clone_from``'s fit: its frames, seconds and final losses.
+        last_eval: the last evaluation's metrics.
+
+    Examples:
+        >>> state = RunState(iteration=3, frames=30, best_eval=1.5, best_iteration=2)
+        >>> RunState.from_checkpoint(state.to_checkpoint()) == state
+        True
+    """
+
+    iteration: int = 0
+    frames: int = 0
+    elapsed: float = 0.0
+    best_eval: float | None = None
+    best_iteration: int | None = None
+    warm_start: dict[str, int] | None = None
+    clone: dict[str, float] | None = None
+    last_eval: dict[str, float] = field(default_factory=dict)
+
+    def to_checkpoint(self) -> dict[str, Any]:
+        """The entries of a checkpoint that hold it (plain data)."""
+        return asdict(self)
+
+    @classmethod
+    def from_checkpoint(cls, state: Mapping[str, Any]) -> RunState:
+        """Reads it back from a checkpoint's entries (``best_iteration``, ``warm_start``
+        and ``clone`` may be absent)."""
+        best, best_iteration = state["best_eval"], state.get("best_iteration")
+        return cls(
+            iteration=int(state["iteration"]), frames=int(state["frames"]),
+            elapsed=float(state["elapsed"]), best_eval=None if best is None else float(best),
+            best_iteration=None if best_iteration is None else int(best_iteration),
+            warm_start=state.get("warm_start"), clone=state.get("clone"),
+            last_eval={str(k): float(v) for k, v in dict(state["last_eval"]).items()})
 
 
 class CheckpointError(ValueError):
@@ -183,7 +231,7 @@ def save_checkpoint_files(state: dict, replay: dict | None, run_dir: Path | str)
 
 def load_replay(state: dict, path: Path | str) -> dict:
     """The replay state of a loaded training checkpoint ``state`` read from ``path``: from
-    the replay file it names (or, in a checkpoint from before the split, from itself).
+    the replay file it names (or, in a single-file checkpoint, from itself).
 
     Raises:
         CheckpointError: the checkpoint names no replay (a finished run removed it), its
@@ -197,7 +245,7 @@ def load_replay(state: dict, path: Path | str) -> dict:
     """
     path = Path(path)
     replay = state["replay"]
-    if isinstance(replay, Mapping):  # a single-file checkpoint of itdt_rl before the split
+    if isinstance(replay, Mapping):  # a single-file checkpoint: the replay state itself
         return dict(replay)
     if replay is None:
         raise CheckpointError(

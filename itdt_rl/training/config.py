@@ -8,11 +8,10 @@ from typing import Any
 import torch
 
 from itdt_rl.assembly import AlgoConfig
-from itdt_rl.config import TargetConfig
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED
 from itdt_rl.modules.builders import ModelConfig
-from itdt_rl.replay import ReplayConfig, replay_config
+from itdt_rl.replay import replay_config
 from itdt_rl.training.behaviour_cloning import CLONE_REFERENCES
 from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 
@@ -20,7 +19,7 @@ from itdt_rl.utils.config import from_mapping, positive_ints, to_container
 @dataclass
 class TrainConfig:
     """How long and how a run trains (``train``; its defaults are registered as
-    ``train/default`` by :mod:`itdt_rl.config.store`).
+    ``train/default`` by :mod:`itdt_rl.registry`).
 
     One iteration collects ``episodes_per_iteration`` whole episodes in each of the
     ``num_envs`` parallel environments, then (after warm-up) makes
@@ -46,16 +45,15 @@ class TrainConfig:
             target copies), and from a run directory or checkpoint its critics too. A
             set-based policy may come from another N and R. ``None``: a fresh start.
         checkpoint_every: a checkpoint every this many iterations (and at the end).
-        threads: torch intra-op threads. One by default: a second makes an iteration
-            only 1.3x faster at the defaults (``benchmarks/profile_training.py``), while
-            a second one-thread run on the other core doubles what the machine trains.
+        threads: torch intra-op threads (one by default: docs/learning.md, "Speed",
+            says what a second buys).
         progress: show a tqdm progress bar.
         max_minutes: a wall-clock budget (minutes of the training loop, collection,
             updates, evaluations and checkpoints included, summed over resumes): the
             iteration that crosses it is the last (evaluated and checkpointed). The
             default, 27, makes ``python -m itdt_rl.train`` end within half an hour;
             ``None``: only ``total_frames`` ends the run (the sweeps of
-            ``conf/experiment/`` set that).
+            ``itdt_rl/conf/experiment/`` set that).
         eval_policy: the policy that the run evaluates and saves (the one
             ``python -m itdt_rl.evaluate policy=<run dir>`` scores): ``"target"``, the
             Polyak average of the actors (the target actors, tau per actor update),
@@ -66,9 +64,9 @@ class TrainConfig:
             when the config is read: a CUDA device needs ``torch.cuda.is_available()``.
         compile: run the networks' forwards that need no gradient (the targets, the
             other group's actor in each actor loss, collection and evaluation) through
-            ``torch.compile`` (:mod:`itdt_rl.utils.compiled`): an update about 1.1x
-            faster on CPU (``benchmarks/update_cost.py``), the first iterations slower while it compiles, floats equal
-            to eager's only to rounding.
+            ``torch.compile`` (:mod:`itdt_rl.utils.compiled`; its gain is measured in
+            docs/learning.md, "Speed"); the first iterations are slower while it
+            compiles, and floats equal eager's only to rounding.
         clone_from: a reference whose decisions the actors are fitted to before the RL
             updates (:mod:`itdt_rl.training.behaviour_cloning`): ``"greedy"`` or
             ``"optimum"`` (the exact per-slot optimum: minutes of solver time per 1,000
@@ -209,7 +207,7 @@ class RunConfig:
     env: ITDTConfig
     algo: AlgoConfig
     model: ModelConfig
-    replay: ReplayConfig | TargetConfig
+    replay: Any  # ReplayConfig, or a replay part's config (itdt_rl.replay.replay_config)
     train: TrainConfig
     seed: int = 0
 

@@ -50,8 +50,8 @@ def check_round_options(shuffle: bool, max_grad_norm: float | None) -> None:
 
 
 def adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with its fused kernel (one pass over all parameters; about 4x faster a step
-    than the per-tensor loop on the CPU, at the same update up to float rounding).
+    """Adam with its fused kernel: one pass over all parameters instead of a loop over
+    the tensors, the same update up to float rounding (docs/learning.md, "Speed").
 
     Examples:
         >>> adam(nn.Linear(2, 1).parameters(), 1e-3).defaults["fused"]

@@ -1,5 +1,5 @@
 """The env group that Hydra composes: ``env/itdt`` is ITDTConfig's defaults (registered by
-itdt_rl.config.store, no yaml repeats them), and overrides or an env yaml of one's own
+itdt_rl.registry, no yaml repeats them), and overrides or an env yaml of one's own
 change what they name."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 from itdt_rl.envs import ITDTConfig
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
+CONF = Path(__file__).resolve().parents[2] / "itdt_rl" / "conf"
 
 
 def _env(*overrides: str) -> dict:
