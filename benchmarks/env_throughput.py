@@ -173,6 +173,31 @@ def loop_rate(cfg: ITDTConfig, batch: int, seconds: float) -> float:
     return done / (time.perf_counter() - start)
 
 
+def pettingzoo_rate(cfg: ITDTConfig, api: str, seconds: float, pool: int = 8) -> float:
+    """Slots/s of one PettingZoo env (``api``: "parallel" or "aec") through its dict API."""
+    from itdt_rl.envs.pettingzoo import ITDTAECEnv, ITDTParallelEnv
+
+    env = ITDTParallelEnv(cfg) if api == "parallel" else ITDTAECEnv(cfg)
+    for i, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(i)
+    actions = [{a: env.action_space(a).sample() for a in env.possible_agents}
+               for _ in range(pool)]
+    turns_per_slot = 2 if api == "parallel" else len(env.possible_agents)
+    env.reset(seed=0)
+    slots, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        chosen = actions[slots % pool]
+        for _ in range(turns_per_slot):
+            if api == "parallel":
+                env.step(chosen)
+            else:
+                env.step(chosen[env.agent_selection])
+        slots += 1
+        if slots % cfg.episode_length == 0:
+            env.reset()
+    return slots / (time.perf_counter() - start)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 8192])
@@ -198,6 +223,17 @@ def main(argv=None) -> None:
         rate = env_rate(cfg, batch, args.seconds)
         print(markdown_row([batch, f"{rate:,.0f}", f"{loop:,.0f}", f"{rate / loop:,.0f}x"]),
               flush=True)
+    try:
+        import pettingzoo  # noqa: F401
+    except ImportError:
+        print("\n(pettingzoo not installed: no PettingZoo rows; pip install -e '.[pettingzoo]')")
+        return
+    print("\n" + markdown_header(["one env, dict API", "slots/s", "agent actions/s"],
+                                 align="right"))
+    agents = cfg.num_sensors + cfg.num_uavs
+    for api in ("parallel", "aec"):
+        rate = pettingzoo_rate(cfg, api, args.seconds)
+        print(markdown_row([api, f"{rate:,.0f}", f"{rate * agents:,.0f}"]), flush=True)
 
 
 if __name__ == "__main__":
