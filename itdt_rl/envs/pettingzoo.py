@@ -51,6 +51,7 @@ from itdt_rl.envs.observation import (
     sensor_observation,
     uav_observation_before_offloading,
 )
+from itdt_rl.envs.physics import offloading_decision
 
 SENSOR, UAV = "sensor", "uav"
 _COMMON_INFO = ("utility", "reward", "fidelity", "delay", "penalty")
@@ -105,6 +106,7 @@ class _Slots:
         self.config = self.env.config
         self.td: TensorDictBase | None = None
         self.replay: TensorDictBase | None = None  # [T + 1] draws of a batched episode
+        self.uav_index: torch.Tensor | None = None  # n(r) of the slot, once offloaded
         self.outcome: dict[str, dict] | None = None
 
     # ------------------------------------------------------------------ episodes
@@ -165,7 +167,8 @@ class _Slots:
     def offload(self, sensor_action: np.ndarray) -> None:
         """Stage 1: the sensors' scores; the UAV observation is rebuilt from them."""
         self.td.set((SENSOR, "action"), torch.as_tensor(sensor_action).unsqueeze(0))
-        self.env.uav_observation(self.td)
+        self.uav_index = offloading_decision(self.td.get((SENSOR, "action")))
+        self.env.uav_observation(self.td, uav_index=self.uav_index)
         self.outcome = None  # the slot is not evaluated yet
 
     def finish(self, uav_action: np.ndarray) -> None:
@@ -180,6 +183,18 @@ class _Slots:
     def state_tensordict(self) -> TensorDictBase:
         """A copy of the current slot's ``ITDTEnv`` tensordict (batch of 1)."""
         return self.td.clone()
+
+    def global_state(self, stage: int) -> np.ndarray:
+        """The normalized sensor features ``[R, 5]``, UAV features ``[N, 3]``, the slot's
+        offloading one-hot ``[R, N]`` (zeros before the sensors chose) and the stage."""
+        r, n = self.config.num_sensors, self.config.num_uavs
+        sensor = self.td.get((SENSOR, "observation"))[0, :, :5]
+        uav = self.td.get((UAV, "observation"))[0, :, :3]
+        chosen = torch.zeros(r, n)
+        if stage == 1:
+            chosen[torch.arange(r), self.uav_index[0]] = 1.0
+        return torch.cat((sensor.flatten(), uav.flatten(), chosen.flatten(),
+                          torch.tensor([float(stage)]))).numpy()
 
     def infos(self, agents: list[str]) -> dict[str, dict]:
         outcome = self.outcome or _zero_outcome(self.config)
@@ -327,11 +342,19 @@ class ITDTParallelEnv(_Agents, ParallelEnv):
         self._setup(config, stage_feature=True)
         self.render_mode = None
         self._stage = 0
+        r, n = self.config.num_sensors, self.config.num_uavs
+        self.state_space = spaces.Box(0.0, 1.0, (5 * r + 3 * n + r * n + 1,), np.float32)
 
     @property
     def stage(self) -> int:
         """The stage of the next step: 0 (the sensors offload) or 1 (the UAVs act)."""
         return self._stage
+
+    def state(self) -> np.ndarray:
+        """The global state, for centralized critics (``state_space``): the normalized
+        features of every sensor ``[R, 5]`` and UAV ``[N, 3]``, the slot's offloading
+        one-hot ``[R, N]`` (zeros at the offloading step) and the stage."""
+        return self._slots.global_state(self._stage)
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         self._slots.reset(seed, options)

@@ -62,6 +62,22 @@ def test_the_parallel_wrapper_groups_sensors_and_uavs():
     assert env.action_spec["uav", "action"].shape == (2, 2 + 3)
 
 
+def test_the_global_state_holds_the_features_and_the_offloading():
+    env, gen = ITDTParallelEnv(SMALL), torch.Generator().manual_seed(0)
+    obs, _ = env.reset(seed=1)
+    r, n = SMALL.num_sensors, SMALL.num_uavs
+    state = env.state()
+    assert env.state_space.contains(state) and state.shape == (5 * r + 3 * n + r * n + 1,)
+    np.testing.assert_allclose(state[: 5 * r], np.stack([obs[f"sensor_{i}"][:5] for i in range(r)]).ravel())
+    assert not state[5 * r + 3 * n:].any()  # nothing offloaded yet, stage 0
+    sensor, _ = _random_actions(gen, SMALL)
+    env.step({f"sensor_{i}": sensor[i].numpy() for i in range(r)})
+    chosen = env.state()[5 * r + 3 * n: -1].reshape(r, n)
+    np.testing.assert_array_equal(chosen.argmax(1), sensor.argmax(1).numpy())  # n(r) = argmax
+    assert chosen.sum() == r and env.state()[-1] == 1.0
+    check_env_specs(PettingZooWrapper(ITDTParallelEnv(SMALL), return_state=True))
+
+
 # ----------------------------------------------------------------------------- exactness
 def _random_actions(gen, cfg):
     sensor = torch.rand(cfg.num_sensors, cfg.num_uavs, generator=gen) * 2 - 1
