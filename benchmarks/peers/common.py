@@ -7,7 +7,9 @@ run then has, in ``--out``:
 
 - ``curve.csv``: ``minutes,frames,updates,utility`` rows, one per validation (the
   validation episodes of our trainer: ``train.eval_episodes`` = 16 episodes seeded
-  ``train.eval_seed`` = 777), the validations' time counted in the budget, as ours;
+  ``train.eval_seed`` = 777), the validations' time counted in the budget, as ours; the
+  clock starts at the first validation, once the learner is built (a library's start-up,
+  such as Ray's processes, is not counted);
 - ``summary.json``: the peer, its version and settings, frames (slots sampled), updates,
   wall clock, and the final policy's and the best-validation policy's scores on the 16
   scoring episodes of ``python -m itdt_rl.evaluate`` (seed 12345), through
@@ -69,7 +71,7 @@ class PeerRun:
         self.config = ITDTConfig(num_uavs=args.num_uavs, num_sensors=args.num_sensors)
         self.out = Path(args.out)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.start = time.perf_counter()
+        self.start: float | None = None  # the first validation starts the clock
         self.next_validation = 0.0  # minutes: the first right away (our iteration 0)
         self.best: tuple[float, object] | None = None
         self._curve = (self.out / "curve.csv").open("w", newline="")
@@ -78,7 +80,8 @@ class PeerRun:
 
     @property
     def minutes(self) -> float:
-        return (time.perf_counter() - self.start) / 60.0
+        """Minutes since the first validation (the library's start-up is not counted)."""
+        return 0.0 if self.start is None else (time.perf_counter() - self.start) / 60.0
 
     def out_of_time(self) -> bool:
         return self.minutes >= self.args.minutes
@@ -86,6 +89,8 @@ class PeerRun:
     def validate_if_due(self, actor, frames: int, updates: int, snapshot=None) -> float | None:
         """Scores ``actor`` on the validation episodes when one is due; keeps the best
         ``snapshot()`` (the peer's policy state) by validation utility."""
+        if self.start is None:
+            self.start = time.perf_counter()
         if self.minutes < self.next_validation and not self.out_of_time():
             return None
         utility = score_parallel(actor, self.config, episodes=VALIDATION_EPISODES,

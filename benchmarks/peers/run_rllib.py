@@ -95,8 +95,8 @@ def _extra(parser) -> None:
                         help="sampling worker processes (0: sample in this process)")
     parser.add_argument("--address", default=None,
                         help="a Ray cluster's address ('auto' on its head node); default local")
-    parser.add_argument("--train-batch", type=int, default=4000, help="env steps per iteration")
-    parser.add_argument("--minibatch", type=int, default=1000)
+    parser.add_argument("--train-batch", type=int, default=2000, help="env steps per iteration")
+    parser.add_argument("--minibatch", type=int, default=500)
     parser.add_argument("--epochs", type=int, default=5)
     parser.add_argument("--lr", type=float, default=3e-4)
     parser.add_argument("--gamma", type=float, default=0.99)
