@@ -73,6 +73,7 @@ def agent_names(config: ITDTConfig) -> list[str]:
             + [f"{UAV}_{n}" for n in range(config.num_uavs)])
 
 
+@functools.lru_cache(maxsize=4096)
 def _group_index(agent: str) -> tuple[str, int]:
     group, _, index = agent.rpartition("_")
     return group, int(index)
@@ -198,12 +199,12 @@ class _Slots:
 
     def infos(self, agents: list[str]) -> dict[str, dict]:
         outcome = self.outcome or _zero_outcome(self.config)
+        values = {group: {k: outcome[group][v].tolist() for k, v in names.items()}
+                  for group, names in ((SENSOR, _SENSOR_INFO), (UAV, _UAV_INFO))}
         out = {}
         for agent in agents:
             group, i = _group_index(agent)
-            names = _SENSOR_INFO if group == SENSOR else _UAV_INFO
-            out[agent] = {**outcome["common"],
-                          **{k: outcome[group][v][i].item() for k, v in names.items()}}
+            out[agent] = {**outcome["common"], **{k: v[i] for k, v in values[group].items()}}
         return out
 
 
