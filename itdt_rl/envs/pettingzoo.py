@@ -118,11 +118,12 @@ class _Slots:
             warnings.warn(f"reset: ignoring unknown options {unknown} (known: {RESET_OPTIONS})",
                           stacklevel=3)
         episode, episodes = options.get("episode"), options.get("episodes")
-        self.replay = None
+        replay = None  # everything is checked before the env changes
         if episode is not None or episodes is not None:
-            self.replay = self._replay(seed, episode, episodes)
+            replay = self._replay(seed, episode, episodes)
         elif seed is not None:
             self.env.set_seed(_check_seed(seed))
+        self.replay = replay
         self.td = self.env.reset()
         if self.replay is not None:
             self._overwrite_draws(0)
