@@ -179,7 +179,7 @@ class _Slots:
         nxt = self.env.step(self.td).get("next")
         self.outcome = _outcome(nxt)
         self.td = step_mdp(self.td.set("next", nxt), exclude_action=True)
-        if self.replay is not None and not self.over:
+        if self.replay is not None:  # the last observation too (frame T)
             self._overwrite_draws(self.slot)
 
     def state_tensordict(self) -> TensorDictBase:

@@ -194,6 +194,32 @@ def test_greedy_scores_the_16_scoring_episodes_like_evaluate():
         assert row["return"] == pytest.approx(returns[row["episode"]].item(), rel=1e-5)
 
 
+def test_a_replayed_episode_is_its_lane_of_the_batched_env_to_the_last_observation():
+    cfg, lanes = SMALL, 3
+    batched = ITDTEnv(cfg, batch_size=[lanes], seed=5)
+    td = batched.reset()
+    sensor_obs, rewards = [td.get(("sensor", "observation")).clone()], []
+    for _ in range(cfg.episode_length):  # zero actions: every sensor to UAV 0, w = 0.5
+        td.set(("sensor", "action"), torch.zeros(lanes, cfg.num_sensors, cfg.num_uavs))
+        td.set(("uav", "action"), torch.zeros(lanes, cfg.num_uavs, cfg.uav_action_dim))
+        td = batched.step(td)
+        rewards.append(td.get(("next", "reward")).squeeze(-1).clone())
+        td = step_mdp(td)
+        sensor_obs.append(td.get(("sensor", "observation")).clone())
+    for lane in range(lanes):
+        env = ITDTParallelEnv(cfg)
+        obs, _ = env.reset(seed=5, options={"episode": lane, "episodes": lanes})
+        for slot in range(cfg.episode_length + 1):
+            for r in range(cfg.num_sensors):
+                np.testing.assert_allclose(obs[f"sensor_{r}"][:-1], sensor_obs[slot][lane, r],
+                                           atol=1e-6)
+            if slot == cfg.episode_length:
+                break
+            env.step(_valid(env, env.possible_agents))
+            obs, reward, _, _, _ = env.step(_valid(env, env.possible_agents))
+            assert reward["uav_0"] == pytest.approx(rewards[slot][lane].item(), rel=1e-5)
+
+
 def test_the_optimum_drives_the_env_like_itdt_env():
     cfg = ITDTConfig(num_uavs=2, num_sensors=4, episode_length=3)
     metrics, _ = evaluate_policy(SlotOptimumPolicy(cfg), cfg, episodes=2, seed=1)
@@ -206,9 +232,18 @@ def test_the_optimum_drives_the_env_like_itdt_env():
     ({"episode": 0, "episodes": 0}, "0 <= episode < episodes"),
     ({"episode": 1.5, "episodes": 4}, "'episode' must be an integer"),
 ])
-def test_bad_reset_options_are_refused(options, message):
+def test_bad_reset_options_are_refused_and_change_nothing(options, message):
+    env, clean = ITDTParallelEnv(SMALL), ITDTParallelEnv(SMALL)
+    env.reset(seed=0, options={"episode": 1, "episodes": 2})  # a replayed episode runs
+    clean.reset(seed=0, options={"episode": 1, "episodes": 2})
     with pytest.raises((ValueError, TypeError), match=message):
-        ITDTParallelEnv(SMALL).reset(seed=0, options=options)
+        env.reset(seed=0, options=options)
+    for _ in range(2 * SMALL.episode_length):  # it goes on as if nothing happened
+        after = env.step(_valid(env, env.possible_agents))
+        expected = clean.step(_valid(clean, clean.possible_agents))
+        assert after[1] == expected[1]
+        for agent in after[0]:
+            np.testing.assert_array_equal(after[0][agent], expected[0][agent])
 
 
 def test_replayed_episodes_need_their_seed():

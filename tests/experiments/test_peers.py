@@ -3,10 +3,10 @@ record of benchmarks/peers/common.py and the table of compare.py, checked by han
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
-import sys
+import runpy
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,15 +18,9 @@ from itdt_rl.envs import ITDTConfig
 PEERS = Path(__file__).resolve().parents[2] / "benchmarks" / "peers"
 
 
-def load(name: str):
-    sys.path.insert(0, str(PEERS))
-    try:
-        spec = importlib.util.spec_from_file_location(name, PEERS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(PEERS))
+def load(name: str) -> SimpleNamespace:
+    """A peer script's module (none of the parts tested here needs the peer's library)."""
+    return SimpleNamespace(**runpy.run_path(str(PEERS / f"{name}.py"), run_name=name))
 
 
 common, compare = load("common"), load("compare")
