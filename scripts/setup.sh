@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Create .venv with torch 2.13.0 (installed first, so that the torch range in
-# pyproject.toml is already satisfied), then the package with its dev extra.
+# pyproject.toml is already satisfied), then the package with its dev and pettingzoo extras (the tests check the PettingZoo env).
 # Idempotent: a second run is quick.
 #
 # TORCH picks the build: "cpu" (the default: a CPU wheel found by pip's own configuration,
@@ -22,4 +22,4 @@ case "$TORCH" in
   keep) ;;
   *) echo "TORCH must be cpu, cuda or keep, got '$TORCH'" >&2; exit 2 ;;
 esac
-"${PIP[@]}" -e ".[dev]"
+"${PIP[@]}" -e ".[dev,pettingzoo]"
