@@ -72,6 +72,7 @@ class PeerRun:
         self.out = Path(args.out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.start: float | None = None  # the first validation starts the clock
+        self.validating = 0.0  # seconds spent validating: not training, not counted
         self.next_validation = 0.0  # minutes: the first right away (our iteration 0)
         self.best: tuple[float, object] | None = None
         self._curve = (self.out / "curve.csv").open("w", newline="")
@@ -80,8 +81,12 @@ class PeerRun:
 
     @property
     def minutes(self) -> float:
-        """Minutes since the first validation (the library's start-up is not counted)."""
-        return 0.0 if self.start is None else (time.perf_counter() - self.start) / 60.0
+        """Training minutes since the first validation: the library's start-up and the
+        validations (our scoring loop over the dict API, not the peer's cost) are not
+        counted."""
+        if self.start is None:
+            return 0.0
+        return (time.perf_counter() - self.start - self.validating) / 60.0
 
     def out_of_time(self) -> bool:
         return self.minutes >= self.args.minutes
@@ -93,8 +98,10 @@ class PeerRun:
             self.start = time.perf_counter()
         if self.minutes < self.next_validation and not self.out_of_time():
             return None
+        began = time.perf_counter()
         utility = score_parallel(actor, self.config, episodes=VALIDATION_EPISODES,
                                  seed=VALIDATION_SEED)["utility_mean"]
+        self.validating += time.perf_counter() - began
         self._writer.writerow([f"{self.minutes:.3f}", frames, updates, f"{utility:.3f}"])
         self._curve.flush()
         print(f"[{self.peer}] {self.minutes:6.2f} min, {frames:>9,} frames, {updates:>7,} "
