@@ -99,15 +99,22 @@ class PerUAVScoreActor(nn.Module):
         return chunked(self._scores, observation, chunks=self.pair_chunks)
 
     def _scores(self, observation: Tensor) -> Tensor:
+        hidden, lean = self.pair_encoding(observation)
+        return self.out(hidden).squeeze(-1) + lean
+
+    def pair_encoding(self, observation: Tensor) -> tuple[Tensor, Tensor | float]:
+        """``(g's hidden features of every sensor-UAV pair [*, R, N, cells], the
+        distance lean w d_n,r [*, R, N], or 0 without distance features)``: the scores
+        are ``out(hidden) + lean``. Coordinating sensor actors
+        (:mod:`itdt_rl.modules.coordinated_sensors`) build on these pair features."""
         own, uavs = split_sensor_observation(observation, self.num_uavs)
         uav_own, pair = split_uav_blocks(uavs)  # the pair part (d_n,r) is one feature
         context = uavs.mean(-2, keepdim=True)
         pair_parts = [pair[..., k: k + 1] for k in range(pair.shape[-1])]
         hidden = self.encoder(own.unsqueeze(-2), context, uav_own, *pair_parts)
-        scores = self.out(hidden).squeeze(-1)
-        if pair.shape[-1]:  # + w d_n,r: a learnable lean toward the nearest UAV
-            scores = scores + self.distance_weight * pair[..., 0]
-        return scores
+        if not pair.shape[-1]:
+            return hidden, 0.0
+        return hidden, self.distance_weight * pair[..., 0]  # a learnable lean toward the nearest UAV
 
 
 class PerSensorStepActor(nn.Module):

@@ -1,0 +1,261 @@
+"""What can a sensor policy class hold? Distil the exact per-slot optimum into it, no RL.
+
+The optimum's decisions are collected exactly as ``train.clone_from=optimum`` collects
+them (:func:`~itdt_rl.training.behaviour_cloning.reference_rollouts`: ``D / T``
+environments of the scenario for ``D`` frames, seeded by ``--data-seed``), solved once
+per ``D`` and seed and cached on disk (``--cache``). The joint policy (the sensor actor
+of the class under test, the default UAV actor) is fitted to them by the library's
+behaviour-cloning losses (:func:`~itdt_rl.objectives.behaviour.behaviour_losses`:
+cross-entropy of the sensors' scores to the optimum's UAV, squared error of the UAVs'
+actions), with Adam on batches of 256 slots. Every ``--eval-every`` steps the policy is
+scored on the 16 validation episodes (seed 777, as the trainer's evaluations); the
+policy with the best validation utility is kept (early stopping: ``--patience``
+evaluations without improvement end the fit). That policy is then scored on the 16
+scoring episodes (seed 12345, exactly as ``python -m itdt_rl.evaluate`` seeds them),
+which no choice here looks at.
+
+Per class and ``D`` it reports: the score ``(J - J_random) / (J_optimum - J_random)``
+(``J`` the utility per slot; at N=5, R=40 the references are -879.7 and +950.3), the
+share of sensors choosing the optimum's UAV on the optimum's own scoring episodes (its
+rollout solved once and cached), the penalty, nearest share and fidelity of the
+distilled policy's scoring episodes, the sensor actor's parameter count and the fit time.
+
+Usage::
+
+    python benchmarks/distill.py                                   # every class, D = 800 8000
+    python benchmarks/distill.py --classes per_uav --frames 8000   # the current class
+    python benchmarks/distill.py --frames 32000 --out /tmp/distill
+
+The solver runs on one thread; a first run at D = 8,000 spends about 5 minutes on it
+(D = 32,000: about 20), later runs read the cache.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import nn
+
+from itdt_rl.baselines import make_baseline
+from itdt_rl.envs import ITDTConfig
+from itdt_rl.envs.observation import UAVObservation
+from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED, evaluate_policy
+from itdt_rl.modules import JointPolicy, actor_network, build_joint_policy, make_group_actor
+from itdt_rl.modules.actors import group_dims
+from itdt_rl.modules.coordinated_sensors import SENSOR_ACTORS, build_sensor_actor
+from itdt_rl.objectives.behaviour import behaviour_losses
+from itdt_rl.training.behaviour_cloning import reference_rollouts
+from itdt_rl.utils.markdown import markdown_header, markdown_row
+
+#: The utility per slot of the random policy and of the per-slot optimum on the 16
+#: scoring episodes at N=5, R=40 (``python -m itdt_rl.evaluate policy=random|optimum``).
+REFERENCE_UTILITY = {"random": -879.7, "optimum": 950.3}
+DEFAULT_CACHE = Path("~/.cache/itdt_rl/distill")
+EPISODES = 16  #: validation and scoring episodes (as the trainer and the evaluate app)
+#: What the fit reads of a frame: the observations and the optimum's actions.
+FRAME_KEYS = [("sensor", "observation"), ("sensor", "action"), ("uav", "observation"),
+              ("uav", "action")]
+
+
+def _cached(path: Path, make) -> TensorDictBase:
+    """The tensordict memory-mapped at ``path``, made by ``make()`` and written there first
+    if absent (into a temporary directory renamed at the end, so a killed run leaves no
+    half-written cache)."""
+    if (path / "meta.json").is_file():
+        return TensorDict.load_memmap(path)
+    data = make()
+    partial = path.with_name(path.name + ".partial")
+    data.memmap(partial)
+    partial.rename(path)
+    return TensorDict.load_memmap(path)
+
+
+def solved_frames(config: ITDTConfig, frames: int, seed: int, cache: Path) -> TensorDictBase:
+    """The optimum's decisions on ``frames`` frames in ``frames / T`` environments seeded
+    by ``seed`` (as ``train.clone_from=optimum train.clone_frames=D train.clone_envs=D/T``),
+    ``[frames']``, read from ``cache`` once solved."""
+    if frames % config.episode_length:
+        raise ValueError(f"--frames must be whole episodes of {config.episode_length} slots, "
+                         f"got {frames}")
+    name = f"optimum_N{config.num_uavs}_R{config.num_sensors}_D{frames}_seed{seed}"
+
+    def solve() -> TensorDictBase:
+        data = reference_rollouts("optimum", config, frames,
+                                  num_envs=frames // config.episode_length, seed=seed)
+        return data.select(*FRAME_KEYS)
+
+    return _cached(cache.expanduser() / name, solve)
+
+
+def optimum_scoring_rollout(config: ITDTConfig, cache: Path) -> TensorDictBase:
+    """The optimum's rollout of the 16 scoring episodes ``[16, T]`` (as ``python -m
+    itdt_rl.evaluate policy=optimum`` runs it), read from ``cache`` once solved."""
+    name = f"optimum_N{config.num_uavs}_R{config.num_sensors}_scoring{SCORING_SEED}"
+
+    def solve() -> TensorDictBase:
+        optimum = make_baseline("optimum", config, SCORING_SEED)
+        return evaluate_policy(optimum, config, episodes=EPISODES, seed=SCORING_SEED)[1]
+
+    return _cached(cache.expanduser() / name, solve)
+
+
+def distillable_policy(kind: str, config: ITDTConfig, seed: int, **arguments) -> JointPolicy:
+    """The joint policy with the sensor actor of class ``kind`` (its factory's
+    ``arguments``) and the default UAV actor, initialized from ``seed``."""
+    torch.manual_seed(seed)
+    body = build_sensor_actor(kind, config, **arguments)
+    uav_actor = build_joint_policy(config).uav_actor
+    n_agents, observation_dim, action_dim = group_dims(config, "sensor")
+    sensor_actor = make_group_actor("sensor", n_agents=n_agents, observation_dim=observation_dim,
+                                    action_dim=action_dim, head="gumbel", body=body)
+    return JointPolicy(sensor_actor, uav_actor, UAVObservation(config))
+
+
+def validation_utility(policy: JointPolicy, config: ITDTConfig) -> float:
+    """The policy's utility per slot on the 16 validation episodes (seed 777)."""
+    return evaluate_policy(policy, config, episodes=EPISODES, seed=VALIDATION_SEED)[0]["utility"]
+
+
+def distil(policy: JointPolicy, data: TensorDictBase, config: ITDTConfig, *, max_steps: int,
+           eval_every: int, patience: int, batch_size: int = 256, lr: float = 1e-3,
+           seed: int = 0, fit_uav: bool = True) -> dict[str, float]:
+    """Fits ``policy``'s actors to the decisions in ``data`` (the behaviour-cloning
+    losses, Adam on random batches), scoring it on the validation episodes every
+    ``eval_every`` steps; leaves it at its best validation utility (early stopping:
+    ``patience`` evaluations without a better one end the fit). Without ``fit_uav`` the
+    UAV actor is left as it is (only the sensors are fitted). The fit's record."""
+    sensor, uav = actor_network(policy.sensor_actor, "sensor"), actor_network(policy.uav_actor, "uav")
+    groups = ["sensor", "uav"] if fit_uav else ["sensor"]
+    fitted = [*sensor.body.parameters(), *(uav.parameters() if fit_uav else [])]
+    optimizer = torch.optim.Adam(fitted, lr=lr)
+    generator = torch.Generator().manual_seed(seed)
+    best = {"validation_utility": validation_utility(policy, config), "best_step": 0}
+    best_state, waited, start, step = copy.deepcopy(policy.state_dict()), 0, time.perf_counter(), 0
+    while step < max_steps and waited < patience:
+        for _ in range(eval_every):
+            idx = torch.randint(data.numel(), (min(batch_size, data.numel()),), generator=generator)
+            losses = behaviour_losses(policy, data[idx], groups)
+            optimizer.zero_grad()
+            sum(losses.values()).backward()
+            optimizer.step()
+        step += eval_every
+        utility = validation_utility(policy, config)
+        if utility > best["validation_utility"]:
+            best, best_state, waited = {"validation_utility": utility, "best_step": step}, \
+                copy.deepcopy(policy.state_dict()), 0
+        else:
+            waited += 1
+        print(f"  step {step}: validation {utility:+.1f} (best {best['validation_utility']:+.1f}"
+              f" at {best['best_step']}), losses {[round(v.item(), 4) for v in losses.values()]}",
+              flush=True)
+    policy.load_state_dict(best_state)
+    return {**best, "steps": step, "fit_s": time.perf_counter() - start}
+
+
+def optimum_agreement(policy: JointPolicy, optimum: TensorDictBase) -> dict[str, float]:
+    """On the optimum's own frames: the share of sensors whose highest score is the
+    optimum's UAV, and the cross-entropy of the scores to it."""
+    with torch.no_grad():
+        scores = actor_network(policy.sensor_actor, "sensor").body(optimum["sensor", "observation"])
+    chosen = optimum["sensor", "action"].argmax(-1)
+    return {"optimum_share": (scores.argmax(-1) == chosen).double().mean().item(),
+            "cross_entropy": nn.functional.cross_entropy(scores.flatten(0, -2), chosen.flatten()).item()}
+
+
+def score(utility: float) -> float:
+    """``(J - J_random) / (J_optimum - J_random)`` at N=5, R=40."""
+    low, high = REFERENCE_UTILITY["random"], REFERENCE_UTILITY["optimum"]
+    return (utility - low) / (high - low)
+
+
+def parameter_count(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())
+
+
+COLUMNS = ["class", "D", "score", "utility", "validation", "optimum's UAV", "cross-entropy",
+           "penalty", "nearest share", "fidelity", "sensor params", "steps (best)", "fit s"]
+
+
+def _row(r: dict) -> list:
+    return [r["class"], r["frames"], f"{r['score']:.3f}", f"{r['utility']:+.1f}",
+            f"{r['validation_utility']:+.1f}", f"{r['optimum_share']:.3f}",
+            f"{r['cross_entropy']:.3f}", f"{r['penalty']:.1f}", f"{r['nearest_share']:.3f}",
+            f"{r['fidelity']:.1f}", r["parameters"], f"{r['steps']} ({r['best_step']})",
+            f"{r['fit_s']:.0f}"]
+
+
+def _state_name(kind: str, frames: int) -> str:
+    return f"{kind}_D{frames}.pt"
+
+
+def run(kind: str, frames: int, args: argparse.Namespace, config: ITDTConfig,
+        arguments: dict) -> dict:
+    """Distils the optimum's ``frames`` frames into class ``kind``; its row's values."""
+    data = solved_frames(config, frames, args.data_seed, args.cache).to_tensordict()
+    policy = distillable_policy(kind, config, args.seed, **arguments)
+    uav_from = None if args.uav_from is None else args.uav_from / _state_name("per_uav", frames)
+    if uav_from is not None:  # the UAV actor of that run, fixed: only the sensors are fitted
+        state = torch.load(uav_from, weights_only=True)
+        policy.uav_actor.load_state_dict(
+            {k[len("uav_actor."):]: v for k, v in state.items() if k.startswith("uav_actor.")})
+    print(f"{kind} at D={frames}:", flush=True)
+    record = distil(policy, data, config, max_steps=args.max_steps, eval_every=args.eval_every,
+                    patience=args.patience, seed=args.seed, fit_uav=uav_from is None)
+    torch.save(policy.state_dict(), args.out / _state_name(kind, frames))
+    metrics = evaluate_policy(policy, config, episodes=EPISODES, seed=SCORING_SEED)[0]
+    sensor_body = actor_network(policy.sensor_actor, "sensor").body
+    return {"class": kind, "frames": frames, "arguments": arguments,
+            "uav_from": None if uav_from is None else str(uav_from), **record,
+            **optimum_agreement(policy, optimum_scoring_rollout(config, args.cache)),
+            "score": score(metrics["utility"]), **metrics,
+            "parameters": parameter_count(sensor_body)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--classes", nargs="+", default=list(SENSOR_ACTORS),
+                        choices=list(SENSOR_ACTORS))
+    parser.add_argument("--frames", type=int, nargs="+", default=[800, 8000])
+    parser.add_argument("--arguments", type=json.loads, default={},
+                        help="JSON: the sensor actor factory's arguments, per class name")
+    parser.add_argument("--max-steps", type=int, default=10_000)
+    parser.add_argument("--eval-every", type=int, default=500)
+    parser.add_argument("--patience", type=int, default=4,
+                        help="validation evaluations without improvement before stopping")
+    parser.add_argument("--seed", type=int, default=0, help="the network's and batches' seed")
+    parser.add_argument("--data-seed", type=int, default=3, help="the solved frames' seed")
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    parser.add_argument("--out", type=Path, default=Path("outputs/distill"))
+    parser.add_argument("--uav-from", type=Path, default=None,
+                        help="a directory of this script's output: load its per_uav run's "
+                             "UAV actor at each D, fixed, and fit the sensors alone")
+    args = parser.parse_args()
+    for name, value in (("--max-steps", args.max_steps), ("--eval-every", args.eval_every),
+                        ("--patience", args.patience)):
+        if value < 1:
+            raise SystemExit(f"{name} must be a positive integer, got {value}")
+    unknown = sorted(set(args.arguments) - set(SENSOR_ACTORS))
+    if unknown:
+        raise SystemExit(f"--arguments names unknown classes {unknown}")
+    torch.set_num_threads(1)
+    config = ITDTConfig()
+    for kind in args.classes:  # bad arguments fail here, before any solve
+        build_sensor_actor(kind, config, **args.arguments.get(kind, {}))
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for frames in args.frames:
+        for kind in args.classes:
+            rows.append(run(kind, frames, args, config, args.arguments.get(kind, {})))
+            (args.out / "distill.json").write_text(json.dumps(rows, indent=2) + "\n")
+            table = "\n".join([markdown_header(COLUMNS), *(markdown_row(_row(r)) for r in rows)])
+            (args.out / "distill.md").write_text(table + "\n")
+            print(table, flush=True)
+
+
+if __name__ == "__main__":
+    main()
