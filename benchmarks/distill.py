@@ -38,10 +38,14 @@ import time
 from pathlib import Path
 
 import torch
+import numpy as np
 from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from itdt_rl.baselines import make_baseline
+from itdt_rl.baselines.policies import greedy_weights, slot_instances, steps_to_weights
+from itdt_rl.baselines.slot_program import best_steps
 from itdt_rl.envs import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED, evaluate_policy
@@ -167,6 +171,45 @@ def optimum_agreement(policy: JointPolicy, optimum: TensorDictBase) -> dict[str,
             "cross_entropy": nn.functional.cross_entropy(scores.flatten(0, -2), chosen.flatten()).item()}
 
 
+class ExactUAVs(TensorDictModuleBase):
+    """A diagnostic policy: the sensors choose by ``sensor_actor``; the UAVs then take the
+    optimal steps for that assignment (:func:`~itdt_rl.baselines.slot_program.best_steps`,
+    greedy's where C3 cannot hold) and fly as the optimum does (toward their sensors'
+    centroid). Its score is what the sensor class alone holds of the optimum."""
+
+    def __init__(self, sensor_actor: nn.Module, config: ITDTConfig) -> None:
+        super().__init__()
+        self.sensor_actor, self.config = sensor_actor, config
+        self.reference = make_baseline("greedy", config)  # writes a decision like the optimum
+        self.in_keys, self.out_keys = self.reference.in_keys, self.reference.out_keys
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        uav_index = self.sensor_actor(td).get(("sensor", "action")).argmax(-1)
+        s_max = td.get(("sensor", "s_max"))
+        found = [best_steps(inst, idx) for inst, idx in
+                 zip(slot_instances(td, self.config), uav_index.numpy())]
+        steps = torch.stack([torch.as_tensor(np.nan_to_num(f if f is not None else np.zeros(
+            len(idx))), dtype=s_max.dtype) for f, idx in zip(found, uav_index)])
+        exact = steps_to_weights(steps, uav_index, s_max, self.config)
+        missing = torch.tensor([f is None for f in found]).unsqueeze(-1)
+        weight = torch.where(missing, greedy_weights(td, uav_index, self.config), exact)
+        return self.reference.write(td, uav_index, weight)
+
+
+class OptimumSensors(TensorDictModuleBase):
+    """A diagnostic policy: the sensors offload as the optimum does, the UAVs act by
+    ``uav_actor`` on the UAV observation that offloading builds. Its score is what the
+    UAV actor alone holds of the optimum."""
+
+    def __init__(self, uav_actor: nn.Module, config: ITDTConfig) -> None:
+        super().__init__()
+        self.uav_actor, self.optimum = uav_actor, make_baseline("optimum", config)
+        self.in_keys, self.out_keys = self.optimum.in_keys, self.optimum.out_keys
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        return self.uav_actor(self.optimum(td))
+
+
 def score(utility: float) -> float:
     """``(J - J_random) / (J_optimum - J_random)`` at N=5, R=40."""
     low, high = REFERENCE_UTILITY["random"], REFERENCE_UTILITY["optimum"]
@@ -177,12 +220,14 @@ def parameter_count(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters())
 
 
-COLUMNS = ["class", "D", "score", "utility", "validation", "optimum's UAV", "cross-entropy",
+COLUMNS = ["class", "D", "score", "utility", "score, exact UAVs", "score, optimum's sensors", "validation", "optimum's UAV", "cross-entropy",
            "penalty", "nearest share", "fidelity", "sensor params", "steps (best)", "fit s"]
 
 
 def _row(r: dict) -> list:
     return [r["class"], r["frames"], f"{r['score']:.3f}", f"{r['utility']:+.1f}",
+            f"{r['score_exact_uavs']:.3f}",
+            "-" if r["score_optimum_sensors"] is None else f"{r['score_optimum_sensors']:.3f}",
             f"{r['validation_utility']:+.1f}", f"{r['optimum_share']:.3f}",
             f"{r['cross_entropy']:.3f}", f"{r['penalty']:.1f}", f"{r['nearest_share']:.3f}",
             f"{r['fidelity']:.1f}", r["parameters"], f"{r['steps']} ({r['best_step']})",
@@ -193,30 +238,52 @@ def _state_name(kind: str, frames: int) -> str:
     return f"{kind}_D{frames}.pt"
 
 
-def run(kind: str, frames: int, args: argparse.Namespace, config: ITDTConfig,
-        arguments: dict) -> dict:
-    """Distils the optimum's ``frames`` frames into class ``kind``; its row's values."""
-    data = solved_frames(config, frames, args.data_seed, args.cache).to_tensordict()
+#: The fit's part of a row (kept when ``--reuse`` re-scores a saved policy).
+FIT_KEYS = ("arguments", "uav_from", "validation_utility", "best_step", "steps", "fit_s")
+
+
+def fitted_policy(kind: str, frames: int, args: argparse.Namespace, config: ITDTConfig,
+                  arguments: dict, previous: dict | None) -> tuple[JointPolicy, dict]:
+    """Class ``kind`` distilled from the optimum's ``frames`` frames (or, with a
+    ``previous`` row, its saved policy), and the fit's record."""
     policy = distillable_policy(kind, config, args.seed, **arguments)
+    saved = args.out / _state_name(kind, frames)
+    if previous is not None:
+        policy.load_state_dict(torch.load(saved, weights_only=True))
+        return policy, {key: previous[key] for key in FIT_KEYS}
     uav_from = None if args.uav_from is None else args.uav_from / _state_name("per_uav", frames)
-    if uav_from is not None:  # the UAV actor of that run, fixed: only the sensors are fitted
+    if uav_from is not None:  # that run's UAV actor, fixed: only the sensors are fitted
         state = torch.load(uav_from, weights_only=True)
         policy.uav_actor.load_state_dict(
             {k[len("uav_actor."):]: v for k, v in state.items() if k.startswith("uav_actor.")})
     print(f"{kind} at D={frames}:", flush=True)
+    data = solved_frames(config, frames, args.data_seed, args.cache).to_tensordict()
     record = distil(policy, data, config, max_steps=args.max_steps, eval_every=args.eval_every,
                     patience=args.patience, seed=args.seed, fit_uav=uav_from is None)
-    torch.save(policy.state_dict(), args.out / _state_name(kind, frames))
+    torch.save(policy.state_dict(), saved)
+    return policy, {"arguments": arguments,
+                    "uav_from": None if uav_from is None else str(uav_from), **record}
+
+
+def scored_row(kind: str, frames: int, policy: JointPolicy, record: dict, config: ITDTConfig,
+               cache: Path) -> dict:
+    """The row of a distilled policy: its scoring episodes, its agreement with the
+    optimum, and the two diagnostics (exact UAVs; the optimum's sensors, only where the
+    UAV actor was fitted here)."""
     metrics = evaluate_policy(policy, config, episodes=EPISODES, seed=SCORING_SEED)[0]
+    exact = evaluate_policy(ExactUAVs(policy.sensor_actor, config), config, episodes=EPISODES,
+                            seed=SCORING_SEED)[0]["utility"]
+    ceiling = None if record["uav_from"] is not None else score(evaluate_policy(  # solver: ~30 s
+        OptimumSensors(policy.uav_actor, config), config, episodes=EPISODES,
+        seed=SCORING_SEED)[0]["utility"])
     sensor_body = actor_network(policy.sensor_actor, "sensor").body
-    return {"class": kind, "frames": frames, "arguments": arguments,
-            "uav_from": None if uav_from is None else str(uav_from), **record,
-            **optimum_agreement(policy, optimum_scoring_rollout(config, args.cache)),
-            "score": score(metrics["utility"]), **metrics,
+    return {"class": kind, "frames": frames, **record, "score": score(metrics["utility"]),
+            "score_exact_uavs": score(exact), "score_optimum_sensors": ceiling, **metrics,
+            **optimum_agreement(policy, optimum_scoring_rollout(config, cache)),
             "parameters": parameter_count(sensor_body)}
 
 
-def main() -> None:
+def _arguments() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--classes", nargs="+", default=list(SENSOR_ACTORS),
                         choices=list(SENSOR_ACTORS))
@@ -230,31 +297,57 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="the network's and batches' seed")
     parser.add_argument("--data-seed", type=int, default=3, help="the solved frames' seed")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
-    parser.add_argument("--out", type=Path, default=Path("outputs/distill"))
+    parser.add_argument("--out", type=Path, default=Path("outputs/distill"),
+                        help="where distill.md, distill.json and the fitted policies go; "
+                             "rows of other classes or D already there are kept")
     parser.add_argument("--uav-from", type=Path, default=None,
                         help="a directory of this script's output: load its per_uav run's "
                              "UAV actor at each D, fixed, and fit the sensors alone")
+    parser.add_argument("--reuse", action="store_true",
+                        help="re-score the policies saved in --out instead of fitting them")
     args = parser.parse_args()
     for name, value in (("--max-steps", args.max_steps), ("--eval-every", args.eval_every),
                         ("--patience", args.patience)):
         if value < 1:
-            raise SystemExit(f"{name} must be a positive integer, got {value}")
+            parser.error(f"{name} must be a positive integer, got {value}")
     unknown = sorted(set(args.arguments) - set(SENSOR_ACTORS))
     if unknown:
-        raise SystemExit(f"--arguments names unknown classes {unknown}")
+        parser.error(f"--arguments names unknown classes {unknown}")
+    for frames in args.frames if args.uav_from is not None else []:
+        if not (args.uav_from / _state_name("per_uav", frames)).is_file():
+            parser.error(f"--uav-from {args.uav_from}: no {_state_name('per_uav', frames)}")
+    return args
+
+
+def main() -> None:
+    args = _arguments()
     torch.set_num_threads(1)
     config = ITDTConfig()
     for kind in args.classes:  # bad arguments fail here, before any solve
         build_sensor_actor(kind, config, **args.arguments.get(kind, {}))
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    results = args.out / "distill.json"
     for frames in args.frames:
         for kind in args.classes:
-            rows.append(run(kind, frames, args, config, args.arguments.get(kind, {})))
-            (args.out / "distill.json").write_text(json.dumps(rows, indent=2) + "\n")
-            table = "\n".join([markdown_header(COLUMNS), *(markdown_row(_row(r)) for r in rows)])
+            previous = _rows(results).get((kind, frames)) if args.reuse else None
+            if args.reuse and previous is None:
+                raise SystemExit(f"--reuse: no {kind} row at D={frames} in {results}")
+            policy, record = fitted_policy(kind, frames, args, config,
+                                           args.arguments.get(kind, {}), previous)
+            rows = _rows(results)  # as it is now: another run may have added rows
+            rows[kind, frames] = scored_row(kind, frames, policy, record, config, args.cache)
+            ordered = sorted(rows.values(), key=lambda r: (
+                r["frames"], list(SENSOR_ACTORS).index(r["class"])))
+            results.write_text(json.dumps(ordered, indent=2) + "\n")
+            table = "\n".join([markdown_header(COLUMNS), *(markdown_row(_row(r)) for r in ordered)])
             (args.out / "distill.md").write_text(table + "\n")
             print(table, flush=True)
+
+
+def _rows(results: Path) -> dict[tuple[str, int], dict]:
+    """The rows of ``results`` (``distill.json``) by class and D."""
+    rows = json.loads(results.read_text()) if results.is_file() else []
+    return {(r["class"], r["frames"]): r for r in rows}
 
 
 if __name__ == "__main__":
