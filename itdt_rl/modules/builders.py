@@ -20,6 +20,11 @@ from itdt_rl.modules.actors import (
     make_group_actor,
     mlp_actor,
 )
+from itdt_rl.modules.coordinated_sensors import (
+    attention_score_actor,
+    sequential_score_actor,
+    two_round_score_actor,
+)
 from itdt_rl.modules.critics import make_central_critic
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.modules.pooled_critic import make_pooled_critic
@@ -40,6 +45,14 @@ NETWORKS: dict[str, dict[str, tuple[Callable, dict[str, str]]]] = {
                                           "pair_chunks": "pair_chunks"}),
         "mlp": (mlp_actor, {"num_cells": "sensor_actor_cells", "activation": "activation",
                             "share_params": "share_params"}),
+        # the sensor actors that coordinate (docs/learning.md, "Policy classes that
+        # coordinate"): the per-UAV pair features, then attention across the sensors, a
+        # round of UAV prices, or choices made sensor by sensor
+        **{name: (factory, {"num_cells": "sensor_actor_cells", "activation": "activation",
+                            "distance_prior": "distance_prior"})
+           for name, factory in (("attention", attention_score_actor),
+                                 ("two_round", two_round_score_actor),
+                                 ("sequential", sequential_score_actor))},
     },
     "uav_actor": {
         "per_sensor": (per_sensor_step_actor, {"num_cells": "actor_cells",

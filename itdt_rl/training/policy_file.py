@@ -70,7 +70,8 @@ def check_finite_weights(weights: Mapping[str, torch.Tensor], name: str) -> None
 
 #: The actor architectures whose weights do not depend on N and R (one network shared by
 #: every agent of a group, over per-entity features): such a policy runs at any scale.
-SET_BASED_ACTORS = {"sensor_actor": "per_uav", "uav_actor": "per_sensor"}
+SET_BASED_ACTORS = {"sensor_actor": ("per_uav", "attention", "two_round", "sequential"),
+                    "uav_actor": ("per_sensor",)}
 
 
 def flat_parts(model_map: Mapping) -> list[str]:
@@ -84,8 +85,8 @@ def flat_parts(model_map: Mapping) -> list[str]:
     """
     defaults = ModelConfig()
     parts = [f"model.{key}={model_map.get(key, getattr(defaults, key))!r}"
-             for key, kind in SET_BASED_ACTORS.items()
-             if model_map.get(key, getattr(defaults, key)) != kind]
+             for key, kinds in SET_BASED_ACTORS.items()
+             if model_map.get(key, getattr(defaults, key)) not in kinds]
     if not model_map.get("share_params", defaults.share_params):
         parts.append(f"model.share_params={model_map.get('share_params')!r}")
     return parts

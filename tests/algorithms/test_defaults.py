@@ -5,6 +5,8 @@ arguments); the default run builds the networks and hyperparameters written here
 config reference (docs/configuration.md) lists every key with its default."""
 from __future__ import annotations
 
+import inspect
+
 import math
 import re
 from dataclasses import asdict
@@ -173,7 +175,14 @@ CHANGED = {"sensor_actor_cells": [7], "actor_cells": [9], "critic_cells": [11, 5
 def test_the_model_keys_set_the_arguments_they_name(network, alias):
     model = ModelConfig(**{network: alias}, **CHANGED)
     keys = {arg: getattr(model, key) for arg, key in MODEL_KEYS[network][alias].items()}
-    assert arguments(model.part(network)) == keys
+    part = arguments(model.part(network))
+    assert {arg: part[arg] for arg in keys} == keys
+    # a factory's own arguments that no model key sets (attention's heads, two_round's
+    # rounds) stay at its signature's defaults
+    own = {name: p.default for name, p in inspect.signature(
+        locate(_path(network, alias), network)).parameters.items()
+        if p.kind is p.KEYWORD_ONLY and name not in keys}
+    assert {arg: v for arg, v in part.items() if arg not in keys} == own
     by_alias = hyperparameters(_network(network, model))
     by_target = hyperparameters(_network(network, ModelConfig(**{network: {
         "_target_": _path(network, alias), **keys}})))
