@@ -26,6 +26,7 @@ from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.objectives import OBJECTIVES, Objective
+from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.updaters import UPDATERS, Updater
 from itdt_rl.utils.config import from_mapping, to_container
 
@@ -108,7 +109,8 @@ SECTIONS = {
         UPDATERS, updaters.__name__, ("loss", "env_config"),
         _has("update", "state_dict", "load_state_dict"),
         lambda o: isinstance(o, Updater),
-        "an updater (update, state_dict, load_state_dict, num_updates)"),
+        "an updater (update, state_dict, load_state_dict, num_updates)",
+        passed=("behaviour",)),
     "exploration": Section(
         EXPLORATIONS, modules.__name__, ("policy",),
         lambda c: issubclass(c, nn.Module) and _has("step")(c),
@@ -261,7 +263,8 @@ def _build(name: str, config: Any, *leading: Any, **passed: Any) -> Any:
                       **passed)
 
 
-def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Algorithm:
+def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig, *,
+                    behaviour: BehaviourRegularizer | None = None) -> Algorithm:
     """Builds policy, critics, loss, updater and exploration from their configs.
 
     In this order: the joint policy (``model``), ``num_critics`` critics (``model.critic``),
@@ -291,6 +294,9 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig) -> Al
             "algo.objective.reward=shared")
     loss = _build("objective", o, policy, critics, drop=("reward",),
                   reward_key=REWARD_KEYS[o.reward])
-    updater = _build("updater", algo.updater, loss, env)
+    # the behaviour term (train.clone_regularization) is passed only where a run has one,
+    # so that a user's updater without the argument builds as before
+    updater = _build("updater", algo.updater, loss, env,
+                     **({} if behaviour is None else {"behaviour": behaviour}))
     exploration = _build("exploration", algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater)

@@ -101,19 +101,30 @@ class BehaviourRegularizer:
         True
     """
 
-    def __init__(self, frames: TensorDictBase, *, alpha: float, batch_size: int,
+    def __init__(self, frames: TensorDictBase | None = None, *, alpha: float, batch_size: int,
                  seed: int = 0) -> None:
         if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not alpha > 0:
             raise ValueError(f"BehaviourRegularizer: alpha (train.clone_regularization) must "
                              f"be positive, got {alpha!r}")
+        self.frames: TensorDictBase | None = None
+        self.alpha, self.batch_size = float(alpha), batch_size
+        self.generator = torch.Generator().manual_seed(seed)
+        if frames is not None:
+            self.load(frames)
+
+    def load(self, frames: TensorDictBase) -> None:
+        """Takes the reference's frames (a regularizer is built with its updater, before
+        the reference is rolled out; its frames arrive as a replay buffer's do)."""
         if frames.numel() == 0:
             raise ValueError("BehaviourRegularizer needs at least one reference frame")
-        self.frames, self.alpha, self.batch_size = frames.reshape(-1), float(alpha), batch_size
-        self.generator = torch.Generator().manual_seed(seed)
+        self.frames = frames.reshape(-1)
 
     def __call__(self, policy: nn.Module, actor_loss: torch.Tensor, value: torch.Tensor,
                  group: str) -> torch.Tensor:
         """``lambda * actor_loss`` plus ``group``'s fit on a random reference batch."""
+        if self.frames is None:
+            raise RuntimeError("BehaviourRegularizer: no reference frames loaded (load them "
+                               "before the first actor update)")
         idx = torch.randint(self.frames.numel(), (min(self.batch_size, self.frames.numel()),),
                             generator=self.generator)
         fit = behaviour_losses(policy, self.frames[idx].to(actor_loss.device), [group])[group]

@@ -79,24 +79,24 @@ def run_reference_frames(run) -> TensorDictBase:
                               num_envs=t.clone_envs or t.num_envs, seed=run.seed)
 
 
-def behaviour_regularizer(run, frames: TensorDictBase,
-                          device: torch.device | str = "cpu") -> BehaviourRegularizer | None:
-    """TD3+BC's term toward ``frames`` for a run with ``train.clone_regularization``
-    (batches of ``replay.batch_size``, seeded by the run's seed); ``None`` without it.
+def behaviour_regularizer(run) -> BehaviourRegularizer | None:
+    """TD3+BC's term for a run with ``train.clone_regularization`` (batches of
+    ``replay.batch_size``, seeded by the run's seed), its frames loaded later
+    (:meth:`BehaviourRegularizer.load`); ``None`` without it.
 
     Examples:
         >>> from itdt_rl.training.config import RunConfig
         >>> run = RunConfig.from_mapping({"env": {"num_uavs": 2, "num_sensors": 3,
         ...     "episode_length": 4}, "train": {"clone_from": "greedy", "clone_frames": 8,
         ...     "clone_envs": 2, "clone_regularization": 2.5}})
-        >>> behaviour_regularizer(run, run_reference_frames(run)).alpha
-        2.5
+        >>> regularizer = behaviour_regularizer(run)
+        >>> regularizer.alpha, regularizer.frames is None
+        (2.5, True)
     """
     alpha = run.train.clone_regularization
     if alpha is None:
         return None
-    return BehaviourRegularizer(frames.to(device), alpha=alpha,
-                                batch_size=run.replay.batch_size, seed=run.seed)
+    return BehaviourRegularizer(alpha=alpha, batch_size=run.replay.batch_size, seed=run.seed)
 
 
 def clone_actors(policy: nn.Module, data: TensorDictBase, *, steps: int = 500,

@@ -115,16 +115,17 @@ class Trainer:
         self.device = torch.device(t.device)
         self.env = ITDTEnv(run.env, batch_size=[t.num_envs], seed=run.seed)
         with self.device:  # every parameter and buffer is created there
-            self.algo = build_algorithm(run.env, run.model, run.algo)
+            self.algo = build_algorithm(run.env, run.model, run.algo,
+                                        behaviour=behaviour_regularizer(run))
         if t.compile:
             compile_networks(self.algo.networks())
         self.replay = build_replay(run.replay, run.env, device=self.device)
         self.state = ckpt.RunState()  # what a checkpoint saves of the run's progress
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         if resume:
-            if t.clone_regularization is not None:  # its frames are not checkpointed: rolled
-                self.algo.updater.behaviour = behaviour_regularizer(  # out again, same seeds
-                    self.run, run_reference_frames(self.run), self.device)
+            if self.algo.updater.behaviour is not None:  # its frames are not checkpointed:
+                self.algo.updater.behaviour.load(  # rolled out again, with the same seeds
+                    run_reference_frames(self.run).to(self.device))
             self._resume()  # (and restores its draws' RNG with the updater, after them)
         else:
             if t.init_from is not None:
@@ -143,7 +144,8 @@ class Trainer:
                               batch_size=self.run.replay.batch_size, seed=self.run.seed)
         sync_target_actors(self.algo)
         self.replay.extend(data)
-        self.algo.updater.behaviour = behaviour_regularizer(self.run, data, self.device)
+        if self.algo.updater.behaviour is not None:
+            self.algo.updater.behaviour.load(data)
         seconds = time.perf_counter() - start
         self.state.elapsed += seconds
         logger.info("cloned %s: %d frames, %d steps, %.0f s, final losses %s", t.clone_from,

@@ -86,6 +86,10 @@ class ActorCriticUpdater(abc.ABC):
             actors that start from a fit (``train.clone_from``) or another run's weights
             are first judged by critics that have seen their data, not by untrained ones.
             0 (the paper's): actor rounds from the first update on. Beyond the paper.
+        behaviour: TD3+BC's term on a reference's frames, added to each actor unit's loss
+            (``train.clone_regularization``; :class:`BehaviourRegularizer`, whose frames
+            may be loaded after construction); ``None``: no term. Given by the trainer,
+            not a config key.
 
     Examples:
         Subclasses define :meth:`update_actors`; see
@@ -115,6 +119,7 @@ class ActorCriticUpdater(abc.ABC):
         lr_decay_updates: int | None = None,
         lr_final_fraction: float = 0.1,
         critic_warmup_updates: int = 0,
+        behaviour: BehaviourRegularizer | None = None,
     ) -> None:
         lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
         check_round_options(shuffle, max_grad_norm)
@@ -156,7 +161,7 @@ class ActorCriticUpdater(abc.ABC):
         self.num_updates = 0
         #: TD3+BC's term on a reference's frames, added to each actor unit's loss when
         #: set (``train.clone_regularization``; :class:`BehaviourRegularizer`).
-        self.behaviour: BehaviourRegularizer | None = None
+        self.behaviour = behaviour
         self._initial_lrs = {id(o): [g["lr"] for g in o.param_groups]
                              for o in (self.critic_optimizer, *self.actor_optimizers.values())}
 
