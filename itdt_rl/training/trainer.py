@@ -28,6 +28,7 @@ from itdt_rl.training.behaviour_cloning import (
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
+from itdt_rl.training.run_state import RunState
 from itdt_rl.training.warm_start import sync_target_actors, target_actors, warm_start
 from itdt_rl.utils.compiled import compile_networks
 
@@ -120,7 +121,7 @@ class Trainer:
         if t.compile:
             compile_networks(self.algo.networks())
         self.replay = build_replay(run.replay, run.env, device=self.device)
-        self.state = ckpt.RunState()  # what a checkpoint saves of the run's progress
+        self.state = RunState()  # what a checkpoint saves of the run's progress
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         if resume:
             if self.algo.updater.behaviour is not None:  # its frames are not checkpointed:
@@ -166,7 +167,7 @@ class Trainer:
         replay = ckpt.load_replay(state, path)  # a finished run's is gone: a clear error
 
         def counters() -> None:
-            self.state = ckpt.RunState.from_checkpoint(state)
+            self.state = RunState.from_checkpoint(state)
             if self.run.train.deliver == "best" and self.state.best_iteration is not None:
                 self.best_policy = dict(state["policy"])  # the delivered policy is the best
 
