@@ -64,7 +64,14 @@ def _batched_episodes(config: ITDTConfig, seed: int, episodes: int) -> TensorDic
 
 
 class Slot:
-    """The ITDT slot behind both APIs: one ``ITDTEnv`` (batch of 1) and its tensordict."""
+    """The ITDT slot behind both APIs: one ``ITDTEnv`` (batch of 1) and its tensordict.
+
+    Examples:
+        >>> slot = Slot(ITDTConfig(num_uavs=2, num_sensors=3))
+        >>> slot.reset(seed=0, options=None)
+        >>> slot.observations("sensor").shape, slot.slot, slot.over
+        ((3, 13), 0, False)
+    """
 
     def __init__(self, config: ITDTConfig | None) -> None:
         self.env = ITDTEnv(config, batch_size=[1])
