@@ -84,12 +84,14 @@ FIGURE_FILES = {
     **{f"{n}_figure": [f"{n}/{n}_makespan.png", f"{n}/{n}_per_task.png"]
        for n in ("fig6a", "fig6b", "fig6c")},
     "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
+    "coordination_figure": ["coordination/coordination.png"],
 }
 
 
 #: The page's table blocks.
 TABLE_BLOCKS = ("answer", "headline", "fig4a", "fig4a_percent", "fig4a_convergence",
-                "fig4a_stability", "fig5", "fig4b", "fig4c", "fig6a", "fig6b", "fig6c")
+                "fig4a_stability", "fig5", "fig4b", "fig4c", "fig6a", "fig6b", "fig6c",
+                "coordination")
 
 
 SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",

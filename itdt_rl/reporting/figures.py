@@ -11,6 +11,7 @@ CSV (``python scripts/results_figures.py``).
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import yaml
@@ -18,11 +19,15 @@ import yaml
 from itdt_rl.plotting.aggregate import Run, flatten
 from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
 from itdt_rl.reporting.constants import SHARED_POINT
+from itdt_rl.reporting.coordination import learner_of
 from itdt_rl.reporting.records import env_mapping, load_records, reading, with_shared_point
 
 #: Fig. 4a on the page's metric, utility per slot.
 CURVES = FigureSpec("curves", "Fig. 4a: utility per slot (16 scoring episodes)", ("utility",))
 #: Fig. 4b: one curve per rate; its learner evaluates on the validation episodes.
+#: The policy-class campaign: one curve per learner (sensor class, clone or not).
+CLASS_CURVES = FigureSpec("curves", "SU-HATD3 by sensor policy class: utility per slot "
+                          "(16 validation episodes)", ("utility",))
 RATE_CURVES = FigureSpec("curves", "Fig. 4b: utility per slot by learning rate "
                          "(16 validation episodes)", ("utility",))
 
@@ -102,6 +107,13 @@ def draw_all(results: Path) -> list[Path]:
         refs = load_records(results / "fig4a" / "references_validation")
         written.append(draw("fig4b", [to_run(r) for r in fig4b + refs], results / "fig4b",
                             RATE_CURVES)[0])
+    classes = load_records(results / "coordination" / "runs")
+    if classes:
+        refs = load_records(results / "fig4a" / "references_validation")
+        runs = [replace(to_run(r), config={"learner": learner_of(r), "seed": r["seed"]})
+                for r in classes]
+        written.append(draw("coordination", runs + [to_run(r) for r in refs],
+                            results / "coordination", CLASS_CURVES)[0])
     for name in ("fig6a", "fig6b", "fig6c"):
         runs = load_records(results / name / "runs")
         refs = load_records(results / name / "references")

@@ -33,6 +33,8 @@ from itdt_rl.reporting.constants import (
     SUMMARY_HEADER,
     TABLE_BLOCKS,
 )
+from itdt_rl.reporting.coordination import coordination_table
+from itdt_rl.reporting.coordination import summarize as coordination_summary
 from itdt_rl.reporting.formatting import point_label
 from itdt_rl.reporting.records import load_records, references_by_point, with_shared_point
 from itdt_rl.reporting.scale_references import reference_module
@@ -138,6 +140,16 @@ def build(results: Path) -> dict[str, str]:
                   r["episodes"], None] for e in g["points"] for r in e["references"]]
         write_summary(results / name, g, rows, ["point", "policy", "setting", "reading",
                                                 "utility_mean", "utility_ci95", "n", "score"])
+    coordination = load_records(results / "coordination" / "runs")
+    if coordination and all(p in refs0 for p in REFERENCES):
+        c = coordination_summary(coordination, refs0)
+        blocks["coordination"] = coordination_table(c)
+        rows = [[name, seed, u, score, f, up, m] for name, e in c.items()
+                for seed, u, score, f, up, m in zip(e["seeds"], e["utilities"], e["scores"],
+                                                    e["frames"], e["updates"], e["minutes"])]
+        write_summary(results / "coordination", c, rows, ["learner", "seed", "utility",
+                                                          "score", "frames", "updates",
+                                                          "wall_minutes"])
     details["fig10"] = [fig10_summary(results)]
     blocks["summary"] = claims_table(h, grids, results)
     for name, rows in details.items():
@@ -146,7 +158,7 @@ def build(results: Path) -> dict[str, str]:
         have = [p for p in paths if (results / p).is_file()]
         blocks[name] = "\n".join(f"![{Path(p).stem}](results/{p})" for p in have)
     for name in TABLE_BLOCKS:  # a table without records says so
-        folder = name if name.startswith(("fig4b", "fig4c", "fig6")) else "fig4a"
+        folder = name if name.startswith(("fig4b", "fig4c", "fig6", "coordination")) else "fig4a"
         blocks.setdefault(name, f"*No records yet* (`docs/results/{folder}/runs/`).")
     return blocks
 
