@@ -13,6 +13,14 @@ One job per module, each layer reading only those before it:
 - :mod:`~itdt_rl.reporting.page`: the page's blocks, their filling and the command line
   (``python scripts/results_page.py [--check]``).
 
+The records themselves are written by a campaign's jobs (``scripts/results_runs.py``):
+
+- :mod:`~itdt_rl.reporting.learner`: the library that trains and scores (a tree, or a
+  worktree of one commit), run in subprocesses;
+- :mod:`~itdt_rl.reporting.record_fields`: what a run's and a reference's record hold;
+- :mod:`~itdt_rl.reporting.campaign`: the jobs (train, score and export a run; score a
+  reference; score a policy zero-shot) and the checks of the command line.
+
 The statistics (every mean over training seeds unless said otherwise):
 
 - utility per slot: mean and 95% CI (Student t over seeds); the optimality score

@@ -94,8 +94,8 @@ def test_results_runs_takes_overrides_after_options(monkeypatch, tmp_path):
     runs = load("results_runs")
     seen = []
     monkeypatch.setattr(runs, "ROOT", tmp_path)
-    monkeypatch.setattr(runs, "reference_one",
-                        lambda fig, policy, overrides, name, work, out: seen.append(
+    monkeypatch.setattr(runs.Campaign, "reference_one",
+                        lambda self, fig, policy, overrides, name, work, out: seen.append(
                             (fig, policy, overrides, name)) or {"score": {"utility_mean": 1.0},
                                                                 "wall_seconds": 0.0})
     runs.main(["fig6a", "--references", "random", "greedy", "--tag", "_N3", "--work",
@@ -187,8 +187,8 @@ def test_warm_from_starts_each_run_from_its_own_fig4a_policy_and_checks_them_all
         (fig4a / f"{name}.json").write_text(json.dumps(record("su_hatd3", 0, 1.0)))
     seen = []
     monkeypatch.setattr(runs_mod, "ROOT", tmp_path)
-    monkeypatch.setattr(runs_mod, "run_one", lambda *a, warm: seen.append((a, warm)) or {
-        "score": {"utility_mean": 1.0}})
+    monkeypatch.setattr(runs_mod.Campaign, "run_one", lambda self, *a, warm: seen.append(
+        (a, warm)) or {"score": {"utility_mean": 1.0}})
     runs_mod.main(["fig6a", "--warm-from", "fig4a", "--frames", "96000", "--seeds", "0",
                    "--tag", "_N3", "--work", str(tmp_path / "work"), "--", "env.num_uavs=3"])
     (figure, algo, seed, frames, overrides, name, *_), warm = seen[0]
