@@ -21,15 +21,12 @@ from __future__ import annotations
 
 import copy
 import math
-import sys
 from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
 import ray
 import torch
-from common import PeerRun, parse_args
+from common import PeerRun, parse_args  # benchmarks/peers/ is the script's folder
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec

@@ -21,14 +21,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import skrl
 import torch
-from common import PeerRun, parse_args
+from common import PeerRun, parse_args  # benchmarks/peers/ is the script's folder
 from skrl.envs.wrappers.torch import wrap_env
 from skrl.memories.torch import RandomMemory
 from skrl.multi_agents.torch.ippo import IPPO, IPPO_CFG

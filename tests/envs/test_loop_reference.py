@@ -1,20 +1,15 @@
 """The benchmark's per-env, per-agent Python loop computes the same slot as the env."""
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
 
 from itdt_rl.envs import ITDTConfig, ITDTEnv
 from itdt_rl.envs.observation import STATE_KEYS
+from tests.loading import ROOT, load_script
 
-PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "env_throughput.py"
-spec = importlib.util.spec_from_file_location("env_throughput", PATH)
-bench = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(bench)
+bench = load_script(ROOT / "benchmarks" / "env_throughput.py")
 
 
 @pytest.mark.parametrize("options", [

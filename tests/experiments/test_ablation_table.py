@@ -1,28 +1,13 @@
 """The ablation benchmark's table: means, 95% bands and scores worked out by hand."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+from tests.loading import ROOT, load_script
 
-
-def load(name: str):
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-
-
-ablation = load("ablation")
+ablation = load_script(ROOT / "benchmarks" / "ablation.py", "learning")
 
 
 def test_table_gives_mean_band_and_score_of_the_finished_runs(tmp_path):
@@ -93,7 +78,7 @@ def test_every_variant_composes_into_a_valid_run_config(variant_set):
     from itdt_rl.training.config import RunConfig
 
     variants = ablation.SETS[variant_set][0]
-    with initialize_config_dir(str(BENCHMARKS.parent / "itdt_rl" / "conf"), version_base="1.3"):
+    with initialize_config_dir(str(ROOT / "itdt_rl" / "conf"), version_base="1.3"):
         for name, (_, overrides) in variants.items():
             overrides = [o.replace(ablation.HORIZON, "2000") for o in overrides]
             cfg = compose("config", overrides=["algo=su_hatd3", *overrides])

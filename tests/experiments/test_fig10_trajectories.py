@@ -2,23 +2,16 @@
 from __future__ import annotations
 
 import doctest
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from itdt_rl.reporting import coverage
+from tests.loading import ROOT, load_script
 
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
-spec = importlib.util.spec_from_file_location("fig10_trajectories",
-                                              SCRIPTS / "fig10_trajectories.py")
-fig10 = importlib.util.module_from_spec(spec)
-sys.modules["fig10_trajectories"] = fig10
-spec.loader.exec_module(fig10)
+fig10 = load_script(ROOT / "scripts" / "fig10_trajectories.py")
 
 
 def test_coverage_distance_is_the_mean_distance_to_the_nearest_uav():

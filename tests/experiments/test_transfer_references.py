@@ -2,26 +2,16 @@
 record is of that scale, the default scenario otherwise, and the 16 scoring episodes."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from dataclasses import asdict
 from pathlib import Path
 
 from itdt_rl.envs import ITDTConfig
-
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+from tests.loading import ROOT, load_script
 
 
 def _transfer():
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        spec = importlib.util.spec_from_file_location("transfer", BENCHMARKS / "transfer.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+    return load_script(ROOT / "benchmarks" / "transfer.py", "learning")
 
 
 def _record(folder: Path, name: str, utility: float, *, episodes=16, seed=12345, **env):

@@ -2,23 +2,20 @@
 reporting tests, with hand-chosen numbers; and a loader of the scripts."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 from scipy import stats
 
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
+from tests.loading import ROOT, load_script
+
+SCRIPTS = ROOT / "scripts"
 
 
 def load(name: str):
     """The script ``scripts/<name>.py`` as a module."""
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script(SCRIPTS / f"{name}.py")
+
 
 RANDOM, GREEDY, OPTIMUM = -800.0, 400.0, 1200.0
 
