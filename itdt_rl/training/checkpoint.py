@@ -7,10 +7,11 @@ pickled object of any other class (or a callable) is refused, and nothing in it 
 
 - A training checkpoint (``checkpoints/last.pt``, ``format: "itdt_rl-checkpoint"``): the
   run config, counters, the policy, loss and optimizer states and the RNG states
-  (:func:`rng_state`): megabytes. Its ``replay`` entry names the file beside it that holds
+  (:func:`rng_state`). Its ``replay`` entry names the file beside it that holds
   the replay buffer's filled part (``checkpoints/replay-<iteration>.pt``,
-  ``format: "itdt_rl-replay"``, :func:`itdt_rl.replay.replay_state_dict`: gigabytes at
-  the defaults), or is None once a finished run has removed it (see
+  ``format: "itdt_rl-replay"``, :func:`itdt_rl.replay.replay_state_dict`; the larger
+  file by far: docs/experiments.md gives both sizes), or is None once a finished run
+  has removed it (see
   :func:`save_checkpoint_files`). A single-file checkpoint, whose ``replay`` entry is the
   replay state itself, loads too.
 - A policy file (``format: "itdt_rl-policy"``, written by :mod:`itdt_rl.export`): the env

@@ -69,9 +69,9 @@ class TrainConfig:
             compiles, and floats equal eager's only to rounding.
         clone_from: a reference whose decisions the actors are fitted to before the RL
             updates (:mod:`itdt_rl.training.behaviour_cloning`): ``"greedy"`` or
-            ``"optimum"`` (the exact per-slot optimum: minutes of solver time per 1,000
-            frames at N=5, R=40). An option beyond the paper, off (``None``) by default;
-            its time counts in ``max_minutes``.
+            ``"optimum"`` (the exact per-slot optimum, a program solved per environment
+            and slot; docs/learning.md gives its time). An option beyond the paper, off
+            (``None``) by default; its time counts in ``max_minutes``.
         clone_frames: the reference's frames (whole episodes in ``clone_envs``
             environments) that the actors are fitted to; they also go into the replay.
         clone_envs: the environments the reference is rolled out in; ``None``: as many
@@ -84,10 +84,11 @@ class TrainConfig:
             near the reference's decisions (2.5 in TD3+BC; larger leaves them sooner).
             ``None`` (the default): off. Needs ``clone_from``. Beyond the paper.
         clone_steps: the Adam steps of that fit (batches of ``replay.batch_size`` slots).
-        keep_replay: keep the replay buffer's file when the run finishes (gigabytes at
-            the defaults), so that a finished run can be resumed past its end; by default
-            it is kept only while the run can be interrupted and resumed, and a finished
-            run keeps its policy, networks, optimizers, RNG states and logs (megabytes).
+        keep_replay: keep the replay buffer's file when the run finishes, so that a
+            finished run can be resumed past its end; by default it is kept only while the
+            run can be interrupted and resumed, and a finished run keeps its policy,
+            networks, optimizers, RNG states and logs (docs/experiments.md gives their
+            sizes).
 
     Examples:
         >>> TrainConfig(deliver="best", eval_seed=12345)
