@@ -37,21 +37,20 @@ import json
 import time
 from pathlib import Path
 
-import torch
 import numpy as np
+import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from itdt_rl.baselines import make_baseline
-from itdt_rl.baselines.policies import greedy_weights, slot_instances, steps_to_weights
+from itdt_rl.baselines.heuristics import greedy_weights
+from itdt_rl.baselines.optimum import slot_instances, steps_to_weights
 from itdt_rl.baselines.slot_program import best_steps
 from itdt_rl.envs import ITDTConfig
-from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.metrics import SCORING_SEED, VALIDATION_SEED, evaluate_policy
-from itdt_rl.modules import JointPolicy, actor_network, build_joint_policy, make_group_actor
-from itdt_rl.modules.actors import group_dims
-from itdt_rl.modules.coordinated_sensors import SENSOR_ACTORS, build_sensor_actor
+from itdt_rl.modules import JointPolicy, ModelConfig, actor_network, build_joint_policy
+from itdt_rl.modules.builders import NETWORKS
 from itdt_rl.objectives.behaviour import behaviour_losses
 from itdt_rl.training.behaviour_cloning import reference_rollouts
 from itdt_rl.utils.markdown import markdown_header, markdown_row
@@ -108,16 +107,17 @@ def optimum_scoring_rollout(config: ITDTConfig, cache: Path) -> TensorDictBase:
     return _cached(cache.expanduser() / name, solve)
 
 
+def sensor_classes() -> list[str]:
+    """The sensor actor classes: the options of ``model.sensor_actor``, the default first."""
+    return list(NETWORKS["sensor_actor"])
+
+
 def distillable_policy(kind: str, config: ITDTConfig, seed: int, **arguments) -> JointPolicy:
-    """The joint policy with the sensor actor of class ``kind`` (its factory's
-    ``arguments``) and the default UAV actor, initialized from ``seed``."""
+    """The joint policy of a run with ``model.sensor_actor=kind`` (its factory's
+    ``arguments`` set too) and the default UAV actor, initialized from ``seed``."""
     torch.manual_seed(seed)
-    body = build_sensor_actor(kind, config, **arguments)
-    uav_actor = build_joint_policy(config).uav_actor
-    n_agents, observation_dim, action_dim = group_dims(config, "sensor")
-    sensor_actor = make_group_actor("sensor", n_agents=n_agents, observation_dim=observation_dim,
-                                    action_dim=action_dim, head="gumbel", body=body)
-    return JointPolicy(sensor_actor, uav_actor, UAVObservation(config))
+    model = ModelConfig(sensor_actor=kind).with_arguments("sensor_actor", **arguments)
+    return build_joint_policy(config, model)
 
 
 def validation_utility(policy: JointPolicy, config: ITDTConfig) -> float:
@@ -283,10 +283,10 @@ def scored_row(kind: str, frames: int, policy: JointPolicy, record: dict, config
             "parameters": parameter_count(sensor_body)}
 
 
-def _arguments() -> argparse.Namespace:
+def _arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--classes", nargs="+", default=list(SENSOR_ACTORS),
-                        choices=list(SENSOR_ACTORS))
+    parser.add_argument("--classes", nargs="+", default=sensor_classes(),
+                        choices=sensor_classes())
     parser.add_argument("--frames", type=int, nargs="+", default=[800, 8000])
     parser.add_argument("--arguments", type=json.loads, default={},
                         help="JSON: the sensor actor factory's arguments, per class name")
@@ -305,12 +305,12 @@ def _arguments() -> argparse.Namespace:
                              "UAV actor at each D, fixed, and fit the sensors alone")
     parser.add_argument("--reuse", action="store_true",
                         help="re-score the policies saved in --out instead of fitting them")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     for name, value in (("--max-steps", args.max_steps), ("--eval-every", args.eval_every),
                         ("--patience", args.patience)):
         if value < 1:
             parser.error(f"{name} must be a positive integer, got {value}")
-    unknown = sorted(set(args.arguments) - set(SENSOR_ACTORS))
+    unknown = sorted(set(args.arguments) - set(sensor_classes()))
     if unknown:
         parser.error(f"--arguments names unknown classes {unknown}")
     for frames in args.frames if args.uav_from is not None else []:
@@ -324,7 +324,7 @@ def main() -> None:
     torch.set_num_threads(1)
     config = ITDTConfig()
     for kind in args.classes:  # bad arguments fail here, before any solve
-        build_sensor_actor(kind, config, **args.arguments.get(kind, {}))
+        distillable_policy(kind, config, args.seed, **args.arguments.get(kind, {}))
     args.out.mkdir(parents=True, exist_ok=True)
     results = args.out / "distill.json"
     for frames in args.frames:
@@ -337,7 +337,7 @@ def main() -> None:
             rows = _rows(results)  # as it is now: another run may have added rows
             rows[kind, frames] = scored_row(kind, frames, policy, record, config, args.cache)
             ordered = sorted(rows.values(), key=lambda r: (
-                r["frames"], list(SENSOR_ACTORS).index(r["class"])))
+                r["frames"], sensor_classes().index(r["class"])))
             results.write_text(json.dumps(ordered, indent=2) + "\n")
             table = "\n".join([markdown_header(COLUMNS), *(markdown_row(_row(r)) for r in ordered)])
             (args.out / "distill.md").write_text(table + "\n")

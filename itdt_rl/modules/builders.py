@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import torch
@@ -11,6 +11,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from itdt_rl.config import TARGET, build_part, is_target, part_node, read_part
+from itdt_rl.config import arguments as part_arguments
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import UAVObservation
 from itdt_rl.modules.actors import (
@@ -267,6 +268,27 @@ class ModelConfig:
         arguments = {arg: getattr(self, key) for arg, key in keys.items()}
         return read_part({TARGET: network_path(factory), **arguments}, f"model.{network}",
                          LEADING[network])
+
+    def with_arguments(self, network: str, **arguments: Any) -> ModelConfig:
+        """This config with ``arguments`` of ``network``'s factory set beside those that
+        its keys set: the same part, named by ``_target_`` (as
+        ``model.sensor_actor._target_=...`` with its arguments would on the command
+        line), so that a short-named network's own arguments (such as ``rounds``) can be
+        set too.
+
+        Examples:
+            >>> model = ModelConfig(sensor_actor="two_round").with_arguments("sensor_actor",
+            ...                                                               rounds=3)
+            >>> model.sensor_actor.rounds, model.sensor_actor.num_cells
+            (3, [32])
+            >>> ModelConfig().with_arguments("sensor_actor", rounds=3)
+            Traceback (most recent call last):
+            ...
+            ValueError: model.sensor_actor.rounds is not an argument of itdt_rl.modules.set_actors.per_uav_score_actor, got 3 (its arguments: ['num_cells', 'activation', 'distance_prior', 'pair_chunks'])
+        """
+        part = self.part(network)
+        return ModelConfig(**{**asdict(self), network: {TARGET: part._target_,
+                                                       **part_arguments(part), **arguments}})
 
 
 def _built_body(config: Any, env_config: ITDTConfig, group: str) -> nn.Module:

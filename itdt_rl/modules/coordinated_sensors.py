@@ -23,10 +23,12 @@ at zero, so a new actor of any class scores exactly as the per-sensor actor it i
 on. ``docs/learning.md`` ("Policy classes that coordinate") says what every agent
 observes in each, and what each holds of the optimum.
 
-:func:`build_sensor_actor` builds any of them (and the per-sensor actor) by its short
-name; each factory has the actor-part signature ``factory(env_config, group, **args)``,
-so a run selects one today with ``model.sensor_actor._target_=...`` (the factories'
-dotted paths, :data:`SENSOR_ACTORS`).
+Each is a config option of the sensor actor, ``model.sensor_actor=attention``,
+``two_round`` or ``sequential`` (:data:`~itdt_rl.modules.builders.NETWORKS`), built by
+:func:`~itdt_rl.modules.builders.build_joint_policy` as every network is; each factory
+has the actor-part signature ``factory(env_config, group, **args)``, and its own
+arguments (such as ``rounds``) are set by naming it by ``_target_``
+(:meth:`~itdt_rl.modules.builders.ModelConfig.with_arguments`).
 """
 from __future__ import annotations
 
@@ -38,7 +40,7 @@ import torch
 from torch import Tensor, nn
 from torchrl.modules import MLP
 
-from itdt_rl.modules.actors import ACTIVATION, ACTOR_CELLS, activation_class
+from itdt_rl.modules.actors import ACTIVATION, ACTOR_CELLS
 from itdt_rl.modules.entities import (
     UAV_OWN,
     PairEncoder,
@@ -367,33 +369,3 @@ def sequential_score_actor(env_config: ITDTConfig, group: str, *,
     pairs = _pairs(env_config, group, "sequential_score_actor", num_cells, activation,
                    distance_prior)
     return SequentialScoreActor(pairs)
-
-
-_FACTORIES = {"per_uav": per_uav_score_actor, "attention": attention_score_actor,
-              "two_round": two_round_score_actor, "sequential": sequential_score_actor}
-#: The sensor actor classes by short name (the intended ``model.sensor_actor`` values),
-#: each its factory's dotted path (for ``model.sensor_actor._target_``).
-SENSOR_ACTORS = {kind: f"{f.__module__}.{f.__name__}" for kind, f in _FACTORIES.items()}
-
-def build_sensor_actor(kind: str, env_config: ITDTConfig, **arguments) -> nn.Module:
-    """The sensor actor body of class ``kind`` (:data:`SENSOR_ACTORS`) for ``env_config``,
-    its factory's keyword ``arguments`` given (the others at their defaults).
-
-    Examples:
-        >>> from itdt_rl.envs import ITDTConfig
-        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=3)
-        >>> type(build_sensor_actor("two_round", cfg, rounds=3)).__name__
-        'TwoRoundScoreActor'
-        >>> build_sensor_actor("auction", cfg)
-        Traceback (most recent call last):
-        ...
-        ValueError: unknown sensor actor 'auction'; known: ['per_uav', 'attention', 'two_round', 'sequential']
-    """
-    if kind not in _FACTORIES:
-        raise ValueError(f"unknown sensor actor {kind!r}; known: {list(_FACTORIES)}")
-    parameters = inspect.signature(_FACTORIES[kind]).parameters.values()
-    known = {p.name for p in parameters if p.kind is p.KEYWORD_ONLY}
-    unknown = sorted(set(arguments) - known)
-    if unknown:
-        raise ValueError(f"sensor actor {kind!r} takes no argument(s) {unknown}")
-    return _FACTORIES[kind](env_config, "sensor", **arguments)

@@ -3,27 +3,22 @@
 The hand-worked cases set the networks to known functions: the per-sensor pair scores to
 ``s1_rn = -d_rn`` (score layer zero, distance weight -1), the coordination path to one
 hidden unit that carries a count, so the expected scores follow from the class's
-definition by hand.
+definition by hand. Every actor is built as a run builds it: ``model.sensor_actor`` names
+the class, ``build_joint_policy`` builds it.
 """
 from __future__ import annotations
 
-import importlib
 import math
 
 import pytest
 import torch
 from torch import nn
 
+from itdt_rl.config import locate
 from itdt_rl.envs import ITDTConfig, ITDTEnv
-from itdt_rl.modules import JointPolicy, build_joint_policy, make_group_actor
-from itdt_rl.modules.actors import group_dims
-from itdt_rl.modules.coordinated_sensors import (
-    SENSOR_ACTORS,
-    AttentionScoreActor,
-    SequentialScoreActor,
-    TwoRoundScoreActor,
-    build_sensor_actor,
-)
+from itdt_rl.modules import JointPolicy, ModelConfig, actor_network, build_joint_policy
+from itdt_rl.modules.builders import NETWORKS
+from itdt_rl.modules.coordinated_sensors import SequentialScoreActor
 from itdt_rl.modules.entities import SENSOR_OWN
 from itdt_rl.modules.stochastic import make_stochastic_policy
 from itdt_rl.objectives.behaviour import behaviour_losses
@@ -33,13 +28,27 @@ N, R = 2, 3
 CONFIG = ITDTConfig(num_uavs=N, num_sensors=R, episode_length=4)
 OBS = CONFIG.sensor_obs_dim  # 5 own + 4 per UAV (x_n, y_n, f_n, d_n,r) = 13
 COORDINATING = ("attention", "two_round", "sequential")
+#: Every sensor actor class a run can name (``model.sensor_actor``'s options).
+CLASSES = list(NETWORKS["sensor_actor"])
+
+
+def _model(kind: str, **arguments) -> ModelConfig:
+    """``model.sensor_actor=kind``, its factory's ``arguments`` set too."""
+    model = ModelConfig(sensor_actor=kind)
+    return model.with_arguments("sensor_actor", **arguments) if arguments else model
+
+
+def _body(kind: str, config: ITDTConfig = CONFIG, **arguments) -> nn.Module:
+    """The sensor actor body of class ``kind`` that the run's policy holds."""
+    policy = build_joint_policy(config, _model(kind, **arguments))
+    return actor_network(policy.sensor_actor, "sensor").body
 
 
 def _randomized(kind: str, seed: int = 0, **arguments) -> nn.Module:
     """An actor of ``kind`` with every parameter random (the zero-initialized coordination
     layers too, so that they act)."""
     torch.manual_seed(seed)
-    actor = build_sensor_actor(kind, CONFIG, num_cells=[8], **arguments)
+    actor = _body(kind, num_cells=[8], **arguments)
     with torch.no_grad():
         for p in actor.parameters():
             p.copy_(0.5 * torch.randn_like(p))
@@ -78,9 +87,13 @@ def _with_uav_blocks_alike(obs: torch.Tensor) -> torch.Tensor:
     return out
 
 
-@pytest.mark.parametrize("kind", list(SENSOR_ACTORS))
+def test_the_coordinating_classes_are_options_of_the_sensor_actor():
+    assert set(COORDINATING) < set(CLASSES) and CLASSES[0] == "per_uav"  # the default
+
+
+@pytest.mark.parametrize("kind", CLASSES)
 def test_scores_have_the_per_sensor_actors_shape(kind):
-    actor = build_sensor_actor(kind, CONFIG)
+    actor = _body(kind)
     assert actor(torch.rand(6, R, OBS)).shape == (6, R, N)
     assert actor(torch.rand(2, 4, R, OBS)).shape == (2, 4, R, N)  # any leading dims
 
@@ -89,7 +102,7 @@ def test_scores_have_the_per_sensor_actors_shape(kind):
 def test_a_new_actor_scores_as_its_per_sensor_pairs(kind):
     """Every coordination path's last layer starts at zero."""
     torch.manual_seed(1)
-    actor = build_sensor_actor(kind, CONFIG)
+    actor = _body(kind)
     obs = torch.rand(5, R, OBS)
     assert torch.allclose(actor(obs), actor.pairs(obs), atol=1e-6)
 
@@ -116,7 +129,7 @@ def test_a_sensors_scores_depend_on_the_other_sensors_observations(kind):
     moved = obs.clone()
     moved[0, 2, :SENSOR_OWN] += 1.0  # sensor 2's own features only
     assert not torch.allclose(actor(moved)[0, 0], actor(obs)[0, 0], atol=1e-4)
-    per_sensor = build_sensor_actor("per_uav", CONFIG)
+    per_sensor = _body("per_uav")
     assert torch.allclose(per_sensor(moved)[0, 0], per_sensor(obs)[0, 0], atol=1e-7)  # it cannot
 
 
@@ -124,7 +137,7 @@ def test_attention_over_one_sensor_is_its_own_value():
     """With R = 1 the softmax over one key is 1: the block adds out_proj(v(LN x)), then
     the feed-forward, computed here by hand from the layers' weights."""
     torch.manual_seed(0)
-    actor = build_sensor_actor("attention", ITDTConfig(num_uavs=2, num_sensors=1), num_cells=[8])
+    actor = _body("attention", ITDTConfig(num_uavs=2, num_sensors=1), num_cells=[8])
     with torch.no_grad():
         for p in actor.parameters():
             p.copy_(0.3 * torch.randn_like(p))
@@ -148,8 +161,8 @@ def test_two_rounds_by_hand():
     Two sensors, both with d = (0, ln 3): p_r = (3/4, 1/4), R/N = 1, counts (3/2, 1/2).
     With c = 2: s2 = (0 - 3, -ln 3 - 1) = (-3, -2.0986): both now prefer UAV 1.
     """
-    actor = build_sensor_actor("two_round", ITDTConfig(num_uavs=2, num_sensors=2),
-                               num_cells=[4], distance_prior=1.0, price_features=2)
+    actor = _body("two_round", ITDTConfig(num_uavs=2, num_sensors=2), num_cells=[4],
+                  distance_prior=1.0, price_features=2)
     _minus_distance_pairs(actor)
     with torch.no_grad():
         price = actor.price[0]  # MLP: Linear(3 + 1 + H, H), ReLU, Linear(H, P)
@@ -176,7 +189,7 @@ def test_two_rounds_by_hand():
 
 def _count_penalty_sequential(c: float) -> SequentialScoreActor:
     """s_rn = -d_rn - c k_n / (R/N), k_n the earlier sensors on UAV n."""
-    actor = build_sensor_actor("sequential", CONFIG, num_cells=[4], distance_prior=1.0)
+    actor = _body("sequential", num_cells=[4], distance_prior=1.0)
     _minus_distance_pairs(actor)
     with torch.no_grad():
         first = actor.update.first  # FactorizedLinear([H, 1 + H], H)
@@ -221,12 +234,7 @@ def test_sequential_choice_depends_on_earlier_choices_not_later_ones():
 
 def _policy(kind: str, seed: int = 0, **arguments) -> JointPolicy:
     torch.manual_seed(seed)
-    body = build_sensor_actor(kind, CONFIG, num_cells=[16], **arguments)
-    n_agents, obs_dim, act_dim = group_dims(CONFIG, "sensor")
-    sensor = make_group_actor("sensor", n_agents=n_agents, observation_dim=obs_dim,
-                              action_dim=act_dim, head="gumbel", body=body)
-    default = build_joint_policy(CONFIG)
-    return JointPolicy(sensor, default.uav_actor, default.uav_observation)
+    return build_joint_policy(CONFIG, _model(kind, num_cells=[16], **arguments))
 
 
 @pytest.mark.parametrize("kind", COORDINATING)
@@ -257,8 +265,9 @@ def test_a_tiny_seeded_distillation_lowers_the_cloning_loss(kind):
 
 
 @pytest.mark.parametrize("kind, arguments, message", [
-    ("auction", {}, "unknown sensor actor 'auction'"),
-    ("attention", {"rounds": 2}, r"takes no argument\(s\) \['rounds'\]"),
+    ("auction", {}, "model.sensor_actor must be one of .*, got 'auction'"),
+    ("attention", {"rounds": 2}, ("model.sensor_actor.rounds is not an argument of "
+                                  "itdt_rl.modules.coordinated_sensors.attention_score_actor")),
     ("attention", {"heads": 3}, "heads must divide the attention width 16, got 3"),
     ("attention", {"layers": 0}, "layers must be an integer >= 1, got 0"),
     ("two_round", {"rounds": 1}, "rounds must be an integer >= 2, got 1"),
@@ -266,7 +275,7 @@ def test_a_tiny_seeded_distillation_lowers_the_cloning_loss(kind):
 ])
 def test_bad_arguments_are_refused(kind, arguments, message):
     with pytest.raises(ValueError, match=message):
-        build_sensor_actor(kind, CONFIG, **arguments)
+        _body(kind, **arguments)
 
 
 def test_bad_group_and_observations_are_refused():
@@ -274,16 +283,18 @@ def test_bad_group_and_observations_are_refused():
     with pytest.raises(ValueError, match="attention_score_actor is a sensor actor, got group 'uav'"):
         attention_score_actor(CONFIG, "uav")
     for kind in COORDINATING:
-        actor = build_sensor_actor(kind, CONFIG)
+        actor = _body(kind)
         with pytest.raises(ValueError, match=r"\[\*B, R, obs\]; got shape \[13\]"):
             actor(torch.rand(OBS))
         with pytest.raises(ValueError, match="observation of length 12 does not hold"):
             actor(torch.rand(4, R, OBS - 1))
 
 
-@pytest.mark.parametrize("kind", list(SENSOR_ACTORS))
+@pytest.mark.parametrize("kind", CLASSES)
 def test_each_short_name_is_its_factorys_dotted_path(kind):
     """What ``model.sensor_actor._target_`` names builds the class of the short name."""
-    module, name = SENSOR_ACTORS[kind].rsplit(".", 1)
-    factory = getattr(importlib.import_module(module), name)
-    assert type(factory(CONFIG, "sensor")) is type(build_sensor_actor(kind, CONFIG))
+    path = ModelConfig(sensor_actor=kind).part("sensor_actor")._target_
+    factory = locate(path, "model.sensor_actor._target_")
+    by_target = actor_network(build_joint_policy(CONFIG, ModelConfig(
+        sensor_actor={"_target_": path})).sensor_actor, "sensor").body
+    assert type(factory(CONFIG, "sensor")) is type(by_target) is type(_body(kind))
