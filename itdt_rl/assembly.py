@@ -3,7 +3,9 @@ networks.
 
 SU-HATD3, HADDPG, MATD3 and MADDPG differ only in the two parts that the paper compares
 (critic count with smoothing, and sequential or simultaneous actor updates); HASAC and
-MASAC swap the objective for the soft actor-critic one. Each algorithm is a yaml in
+MASAC swap the objective for the soft actor-critic one; MAPPO, IPPO and HAPPO are the
+on-policy ones: the PPO objective over a value (``algo.objective.value``), an on-policy
+updater and the policy's own samples (:func:`is_on_policy`). Each algorithm is a yaml in
 ``itdt_rl/conf/algo/`` choosing an ``objective``, an ``updater`` and an ``exploration``; this
 module reads such a config and builds the parts. Every part, the library's (by its short
 name, e.g. ``kind: td3``) as a user's, is named by ``_target_`` and read by
@@ -16,21 +18,21 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from torch import nn
-from torchrl.objectives import LossModule
 
 from itdt_rl import modules, objectives, updaters
-from itdt_rl.config import TARGET, build_part, read_part
+from itdt_rl.config import TARGET, build_part, locate, read_part
 from itdt_rl.envs import REWARD_KEYS, ITDTConfig
 from itdt_rl.modules import EXPLORATIONS, Exploration
 from itdt_rl.modules.actors import actor_network
-from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
+from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy, build_value
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.objectives import OBJECTIVES, Objective
 from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.updaters import UPDATERS, Updater
 from itdt_rl.utils.config import from_mapping, to_container
 
-__all__ = ["AlgoConfig", "Algorithm", "ObjectiveKeys", "build_algorithm", "part_config"]
+__all__ = ["AlgoConfig", "Algorithm", "ObjectiveKeys", "build_algorithm", "is_on_policy",
+           "part_config"]
 
 
 @dataclass
@@ -67,7 +69,9 @@ class Section:
         accepts: whether a class can build such a part (checked on reading).
         builds: whether a built object is such a part (checked on building).
         what: what the part must be, for errors.
-        base: keys of the section that the assembly reads beside the factory's arguments.
+        base: keys of the section that the assembly reads beside the factory's arguments
+            (a part's class may name its own instead, as ``assembly_keys``: the PPO
+            objective's :class:`~itdt_rl.objectives.ppo.ValueKeys`).
 
     Examples:
         >>> SECTIONS["updater"].path("simultaneous")
@@ -87,9 +91,15 @@ class Section:
         """The ``_target_`` of the library part ``name``."""
         return f"{self.package}.{self.options[name].__name__}"
 
+    def base_of(self, factory: Callable) -> type | None:
+        """The keys that the assembly reads beside ``factory``'s arguments: the ones its
+        class names (``assembly_keys``), else the section's ``base``."""
+        return getattr(factory, "assembly_keys", None) or self.base
+
     def read(self, values: Mapping[str, Any], section: str) -> Any:
         """The part's config (:func:`itdt_rl.config.read_part`)."""
-        return read_part(values, section, self.leading, passed=self.passed, base=self.base,
+        base = self.base_of(locate(values.get(TARGET), f"{section}.{TARGET}"))
+        return read_part(values, section, self.leading, passed=self.passed, base=base,
                          accepts=self.accepts, what=self.what)
 
 
@@ -101,9 +111,9 @@ def _has(*names: str) -> Callable[[Any], bool]:
 SECTIONS = {
     "objective": Section(
         OBJECTIVES, objectives.__name__, ("policy", "critics"),
-        lambda c: issubclass(c, LossModule) and _has("value_loss", "actor_loss")(c),
-        lambda o: isinstance(o, LossModule) and isinstance(o, Objective),
-        "a LossModule with value_loss and actor_loss", passed=("reward_key",),
+        lambda c: issubclass(c, nn.Module) and _has("value_loss", "actor_loss")(c),
+        lambda o: isinstance(o, nn.Module) and isinstance(o, Objective),
+        "an nn.Module objective with value_loss and actor_loss", passed=("reward_key",),
         base=ObjectiveKeys),
     "updater": Section(
         UPDATERS, updaters.__name__, ("loss", "env_config"),
@@ -119,6 +129,20 @@ SECTIONS = {
 }
 
 
+def is_on_policy(config: Any) -> bool:
+    """Whether a part's config (``algo.<section>``, read) names an on-policy part: its
+    class says so (``on_policy = True``: the PPO objective, the on-policy updaters, the
+    policy's own samples).
+
+    Examples:
+        >>> is_on_policy(part_config({"kind": "ppo"}, "objective"))
+        True
+        >>> is_on_policy(part_config({"kind": "td3"}, "objective"))
+        False
+    """
+    return bool(getattr(locate(getattr(config, TARGET), TARGET), "on_policy", False))
+
+
 def resolve_short_name(values: Mapping[str, Any], name: str) -> dict[str, Any]:
     """The mapping of ``algo.<name>`` with its short name (``kind``) replaced by its
     ``_target_``; a mapping with neither names the section's default part.
@@ -126,10 +150,10 @@ def resolve_short_name(values: Mapping[str, Any], name: str) -> dict[str, Any]:
     Examples:
         >>> resolve_short_name({"kind": "td3", "gamma": 0.9}, "objective")
         {'_target_': 'itdt_rl.objectives.MultiGroupTD3Loss', 'gamma': 0.9}
-        >>> resolve_short_name({"kind": "ppo"}, "objective")
+        >>> resolve_short_name({"kind": "a2c"}, "objective")
         Traceback (most recent call last):
         ...
-        ValueError: algo.objective.kind must be one of ['ddpg', 'sac', 'td3'], got 'ppo'
+        ValueError: algo.objective.kind must be one of ['ddpg', 'ppo', 'sac', 'td3'], got 'a2c'
     """
     values, section = dict(values), SECTIONS[name]
     if TARGET in values:
@@ -177,7 +201,7 @@ def part_config(mapping: Mapping[str, Any] | None, name: str) -> Any:
         return mapping  # already read
     values = resolve_short_name(to_container(mapping) or {}, name)
     config = SECTIONS[name].read(values, f"algo.{name}")
-    if name == "objective":
+    if name == "objective" and hasattr(config, "num_critics"):
         n = config.num_critics
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"algo.objective.num_critics must be a positive integer, got {n!r}")
@@ -201,13 +225,38 @@ class AlgoConfig:
         >>> AlgoConfig.from_mapping({"name": "x", "objective": {"kind": "ppo"}})
         Traceback (most recent call last):
         ...
-        ValueError: algo.objective.kind must be one of ['ddpg', 'sac', 'td3'], got 'ppo'
+        ValueError: algo.objective.kind=ppo is on-policy and algo.updater (itdt_rl.updaters.SequentialUpdater) is off-policy: an on-policy algorithm needs all three of its objective, updater and exploration on-policy (kind ppo, simultaneous_ppo or sequential_ppo, on_policy; see conf/algo/mappo.yaml)
     """
 
     name: str = "su_hatd3"
     objective: Any = field(default_factory=lambda: part_config(None, "objective"))
     updater: Any = field(default_factory=lambda: part_config(None, "updater"))
     exploration: Any = field(default_factory=lambda: part_config(None, "exploration"))
+
+    def __post_init__(self) -> None:
+        kinds = {name: is_on_policy(getattr(self, name)) for name in SECTIONS}
+        if len(set(kinds.values())) > 1:
+            on = next(n for n, k in kinds.items() if k)
+            off = next(n for n, k in kinds.items() if not k)
+            named = short_name(getattr(self, on), on)
+            shown = (f"algo.{on}.kind={named}" if named is not None
+                     else f"algo.{on} ({getattr(self, on)._target_})")
+            raise ValueError(
+                f"{shown} is on-policy and algo.{off} ({getattr(self, off)._target_}) is "
+                "off-policy: an on-policy algorithm needs all three of its objective, updater "
+                "and exploration on-policy (kind ppo, simultaneous_ppo or sequential_ppo, "
+                "on_policy; see conf/algo/mappo.yaml)")
+
+    @property
+    def on_policy(self) -> bool:
+        """Whether the algorithm trains on the batches its policy has just collected
+        (:func:`is_on_policy`) rather than from a replay buffer.
+
+        Examples:
+            >>> AlgoConfig().on_policy
+            False
+        """
+        return is_on_policy(self.objective)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> AlgoConfig:
@@ -228,6 +277,8 @@ class Algorithm:
         exploration: the policy that collects.
         loss: the objective.
         updater: the update schedule.
+        on_policy: whether it trains on the batches its policy has just collected
+            (:func:`is_on_policy`; the trainer's on-policy path).
 
     Examples:
         >>> algo = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2),
@@ -240,6 +291,7 @@ class Algorithm:
     exploration: Exploration
     loss: Objective
     updater: Updater
+    on_policy: bool = False
 
     def networks(self) -> list[nn.Module]:
         """The networks an update runs forward: each group's actor body, then the critic
@@ -270,7 +322,10 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig, *,
     In this order: the joint policy (``model``), ``num_critics`` critics (``model.critic``),
     the objective ``(policy, critics)``, the updater ``(loss)``, the exploration
     ``(loss.policy)``: the policy that the objective trains (for SAC, the stochastic
-    policy around the joint policy's means).
+    policy around the joint policy's means). An on-policy objective gets the value
+    network of ``algo.objective.value`` (:func:`~itdt_rl.modules.builders.build_value`)
+    in place of the critics, and trains the probabilistic policy around the joint
+    policy, which is its mode.
 
     Examples:
         >>> algo = build_algorithm(ITDTConfig(num_uavs=2, num_sensors=3),
@@ -282,9 +337,16 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig, *,
         >>> algo = build_algorithm(ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([16], [16]), sac)
         >>> type(algo.loss).__name__, type(algo.exploration).__name__
         ('MultiGroupSACLoss', 'SamplingPolicy')
+        >>> mappo = AlgoConfig.from_mapping({"objective": {"kind": "ppo"},
+        ...     "updater": {"kind": "simultaneous_ppo"}, "exploration": {"kind": "on_policy"}})
+        >>> algo = build_algorithm(ITDTConfig(num_uavs=2, num_sensors=3), ModelConfig([16], [16]), mappo)
+        >>> algo.on_policy, algo.loss.policy.mode is algo.policy
+        (True, True)
     """
     o = algo.objective
     policy = build_joint_policy(env, model)
+    if algo.on_policy:
+        return _build_on_policy(env, model, algo, policy)
     critics = build_critics(env, model, o.num_critics)
     heads = getattr(critics[0].module, "value_heads", None) if critics else None
     if o.reward == "per_uav" and heads is not None and heads != env.num_uavs:
@@ -300,3 +362,14 @@ def build_algorithm(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig, *,
                      **({} if behaviour is None else {"behaviour": behaviour}))
     exploration = _build("exploration", algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater)
+
+
+def _build_on_policy(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig,
+                     policy: JointPolicy) -> Algorithm:
+    """The on-policy parts: the objective ``(policy, value)``, the updater ``(loss,
+    env)``, the exploration ``(loss.policy)``."""
+    value = build_value(env, model, algo.objective.value)
+    loss = _build("objective", algo.objective, policy, value, drop=("value",))
+    updater = _build("updater", algo.updater, loss, env)
+    exploration = _build("exploration", algo.exploration, loss.policy)
+    return Algorithm(policy, exploration, loss, updater, on_policy=True)

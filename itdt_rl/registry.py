@@ -45,9 +45,9 @@ def algorithm_nodes() -> dict[str, type]:
     for name, section in SECTIONS.items():
         for option in section.options:
             path = section.path(option)
+            factory = locate(path, f"algo.{name}._target_")
             nodes[f"algo/{name}/{option}"] = part_node(
-                locate(path, f"algo.{name}._target_"), path, len(section.leading),
-                section.passed, section.base)
+                factory, path, len(section.leading), section.passed, section.base_of(factory))
     return nodes
 
 

@@ -197,7 +197,9 @@ class ITDTEnv(EnvBase):
         self._episodes += 1
 
     def get_rng_state(self) -> dict:
-        """The seed and the number of full resets so far (for checkpoints).
+        """The seed, the number of full resets so far and the generator's state (for
+        checkpoints): restored, the episodes go on as they would have, mid-episode too
+        (each slot draws the next data sizes from the generator).
 
         Examples:
             >>> env = ITDTEnv(ITDTConfig(num_uavs=1, num_sensors=2), batch_size=[2], seed=3)
@@ -205,12 +207,20 @@ class ITDTEnv(EnvBase):
             >>> env.set_rng_state(state)
             >>> torch.equal(env.reset()["sensor", "position"], first["sensor", "position"])
             True
+            >>> sorted(state)
+            ['episodes', 'generator', 'seed']
         """
-        return {"seed": self._seed, "episodes": self._episodes}
+        return {"seed": self._seed, "episodes": self._episodes,
+                "generator": self._generator.get_state()}
 
     def set_rng_state(self, state: dict) -> None:
-        """Restores :meth:`get_rng_state`; the next full reset starts that episode."""
+        """Restores :meth:`get_rng_state`; the next full reset starts that episode, and
+        the next draw within an episode is the one it would have been (a state saved
+        without ``"generator"``, as checkpoints before it were, restores the episodes
+        only)."""
         self._seed, self._episodes = int(state["seed"]), int(state["episodes"])
+        if state.get("generator") is not None:
+            self._generator.set_state(state["generator"])
 
     def _uniform(self, bounds: tuple[float, float], *shape: int) -> torch.Tensor:
         low, high = bounds

@@ -9,6 +9,7 @@ from itdt_rl.modules.actors import (
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy
 from itdt_rl.modules.critics import CentralCritic, make_central_critic
 from itdt_rl.modules.policy import ExplorationPolicy, JointPolicy
+from itdt_rl.modules.probabilistic import OwnSamples, ProbabilisticJointPolicy
 from itdt_rl.modules.protocol import Exploration
 from itdt_rl.modules.stochastic import (
     CategoricalOffloading,
@@ -19,7 +20,7 @@ from itdt_rl.modules.stochastic import (
 )
 
 #: The library's collecting policies by short name: the options of ``algo/exploration``.
-EXPLORATIONS = {"gaussian": ExplorationPolicy, "sample": SamplingPolicy}
+EXPLORATIONS = {"gaussian": ExplorationPolicy, "sample": SamplingPolicy, "on_policy": OwnSamples}
 
 __all__ = [
     "EXPLORATIONS",
@@ -30,6 +31,8 @@ __all__ = [
     "ExplorationPolicy",
     "JointPolicy",
     "ModelConfig",
+    "OwnSamples",
+    "ProbabilisticJointPolicy",
     "SamplingPolicy",
     "StochasticJointPolicy",
     "StraightThroughGumbelHead",

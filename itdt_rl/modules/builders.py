@@ -29,6 +29,7 @@ from itdt_rl.modules.critics import make_central_critic
 from itdt_rl.modules.policy import JointPolicy
 from itdt_rl.modules.pooled_critic import make_pooled_critic
 from itdt_rl.modules.set_actors import per_sensor_step_actor, per_uav_score_actor
+from itdt_rl.modules.values import make_local_values, make_pooled_value
 from itdt_rl.utils.config import from_mapping
 
 #: The library's networks by short name (the values of ``model.sensor_actor``,
@@ -67,6 +68,15 @@ NETWORKS: dict[str, dict[str, tuple[Callable, dict[str, str]]]] = {
                                         "temperature": "offloading_temperature"}),
         "mlp": (make_central_critic, {"num_cells": "critic_cells", "activation": "activation"}),
     },
+}
+#: The on-policy learners' value networks by short name (the values of
+#: ``algo.objective.value``, :class:`~itdt_rl.objectives.ppo.ValueKeys`), with the keys of
+#: :class:`ModelConfig` that set their arguments, as :data:`NETWORKS`.
+VALUE_NETWORKS: dict[str, tuple[Callable, dict[str, str]]] = {
+    "pooled": (make_pooled_value, {"pair_cells": "pair_cells", "head_cells": "critic_cells",
+                                   "activation": "activation"}),
+    "local": (make_local_values, {"num_cells": "critic_cells", "activation": "activation",
+                                  "share_params": "share_params"}),
 }
 #: The arguments that the library passes to a network's factory positionally.
 LEADING = {"sensor_actor": ("env_config", "group"), "uav_actor": ("env_config", "group"),
@@ -319,3 +329,43 @@ def build_critics(env_config: ITDTConfig, model: ModelConfig | None, num_critics
     part = model.part("critic")
     return [build_part(part, "model.critic", env_config, check=_builds("critic"),
                        what=WHAT["critic"]) for _ in range(num_critics)]
+
+
+def _is_value(obj: Any) -> bool:
+    """A centralized value (writing ``"state_value"``) or one per group."""
+    if isinstance(obj, Mapping):
+        return sorted(obj) == ["sensor", "uav"] and all(
+            isinstance(v, TensorDictModuleBase) for v in obj.values())
+    return isinstance(obj, TensorDictModuleBase) and "state_value" in obj.out_keys
+
+
+def build_value(env_config: ITDTConfig, model: ModelConfig | None, value: Any = "pooled") -> Any:
+    """The value network(s) of an on-policy learner: ``value`` is a short name of
+    :data:`VALUE_NETWORKS` (its sizes from ``model``'s keys) or a part named by
+    ``_target_`` (``factory(env_config, **args)``), read as ``algo.objective.value``.
+
+    Examples:
+        >>> config = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> type(build_value(config, ModelConfig(critic_cells=[8]))).__name__
+        'TensorDictModule'
+        >>> sorted(build_value(config, ModelConfig(critic_cells=[8]), "local"))
+        ['sensor', 'uav']
+        >>> build_value(config, None, "mlp")
+        Traceback (most recent call last):
+        ...
+        ValueError: algo.objective.value must be one of ['pooled', 'local'] or a _target_ part, got 'mlp'
+    """
+    model = model or ModelConfig()
+    section = "algo.objective.value"
+    if is_target(value):
+        part = value if not isinstance(value, Mapping) else read_part(value, section, ("env_config",))
+    elif isinstance(value, str) and value in VALUE_NETWORKS:
+        factory, keys = VALUE_NETWORKS[value]
+        part = read_part({TARGET: network_path(factory),
+                          **{arg: getattr(model, key) for arg, key in keys.items()}},
+                         section, ("env_config",))
+    else:
+        raise ValueError(f"{section} must be one of {list(VALUE_NETWORKS)} or a _target_ part, "
+                         f"got {value!r}")
+    return build_part(part, section, env_config, check=_is_value,
+                      what="a TensorDictModule writing 'state_value', or one per group")

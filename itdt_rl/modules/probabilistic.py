@@ -193,3 +193,53 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0
         _probabilistic(gaussian, "uav", ["loc", "scale"], diagonal_normal),
         policy.uav_observation, policy,
     )
+
+
+class OwnSamples(TensorDictModuleBase):
+    """Collects with the trained probabilistic policy's own samples: the on-policy
+    learners' exploration (``algo.exploration.kind=on_policy``). No added noise and no
+    warm-up: the PPO ratio compares the policy to the one that collected, so the
+    collecting policy is the policy itself. ``sigma`` (what the trainer logs) is the UAVs'
+    mean standard deviation.
+
+    Args:
+        policy: a :class:`ProbabilisticJointPolicy` (the ppo objective's).
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.modules.builders import build_joint_policy
+        >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
+        >>> explore = OwnSamples(make_probabilistic_policy(build_joint_policy(env.config),
+        ...                                                log_std_init=-1.0))
+        >>> round(explore.sigma, 4), explore.warmup_frames   # exp(-1)
+        (0.3679, 0)
+        >>> explore(env.reset())["sensor", "action"].sum(-1).unique().tolist()  # one-hots
+        [1.0]
+    """
+
+    #: No update waits for frames: the first batch is the first update's.
+    warmup_frames = 0
+    #: The collecting policy of the on-policy learners (the trainer's on-policy path).
+    on_policy = True
+
+    def __init__(self, policy: ProbabilisticJointPolicy) -> None:
+        super().__init__()
+        if not isinstance(policy, ProbabilisticJointPolicy):
+            raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
+                "OwnSamples needs a probabilistic policy (the ppo objective's), got "
+                f"{type(policy).__name__}")
+        self.policy = policy
+        self.register_buffer("frames", torch.zeros((), dtype=torch.int64))
+        self.in_keys, self.out_keys = policy.in_keys, policy.out_keys
+
+    @property
+    def sigma(self) -> float:
+        """The UAVs' mean standard deviation."""
+        return float(self.policy.log_std.detach().clamp(LOG_STD_MIN, LOG_STD_MAX).exp().mean())
+
+    def step(self, frames: int) -> None:
+        """Counts ``frames`` more collected frames."""
+        self.frames += int(frames)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self.policy(tensordict)

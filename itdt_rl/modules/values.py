@@ -115,3 +115,16 @@ def make_local_value(config: ITDTConfig, group: str, *, num_cells: Sequence[int]
                         num_cells=list(num_cells), activation_class=activation_class(activation))
     return TensorDictModule(mlp, in_keys=[(group, "observation")],
                             out_keys=[(group, "state_value")])
+
+
+def make_local_values(config: ITDTConfig, *, num_cells: Sequence[int] = CRITIC_CELLS,
+                      activation: str = ACTIVATION, share_params: bool = True
+                      ) -> dict[str, TensorDictModule]:
+    """IPPO's values: :func:`make_local_value` for each group, by group.
+
+    Examples:
+        >>> sorted(make_local_values(ITDTConfig(num_uavs=2, num_sensors=3), num_cells=[8]))
+        ['sensor', 'uav']
+    """
+    return {group: make_local_value(config, group, num_cells=num_cells, activation=activation,
+                                    share_params=share_params) for group in ("sensor", "uav")}

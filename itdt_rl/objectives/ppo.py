@@ -18,6 +18,7 @@ which multiplies the unit's advantages by it (the weight is positive, so
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
@@ -26,8 +27,12 @@ from torch import Tensor, nn
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.utils import ValueEstimators
 
-from itdt_rl.modules.policy import GROUPS
-from itdt_rl.modules.probabilistic import SAMPLE_KEYS, ProbabilisticJointPolicy
+from itdt_rl.modules.policy import GROUPS, JointPolicy
+from itdt_rl.modules.probabilistic import (
+    SAMPLE_KEYS,
+    ProbabilisticJointPolicy,
+    make_probabilistic_policy,
+)
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
@@ -35,6 +40,29 @@ CENTRAL = "central"
 SCALED_REWARD = "scaled_reward"
 #: ClipPPOLoss's value-loss distances.
 CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
+
+
+@dataclass
+class ValueKeys:
+    """The key of ``algo.objective`` that the assembly reads beside the PPO loss's
+    arguments (in place of the actor-critic losses' ``num_critics`` and ``reward``).
+
+    Args:
+        value: the value network the assembly builds and passes: ``"pooled"`` (MAPPO's
+            centralized value over the joint state,
+            :func:`~itdt_rl.modules.values.make_pooled_value`), ``"local"`` (IPPO's
+            per-agent values on each agent's own observation,
+            :func:`~itdt_rl.modules.values.make_local_value`), or any factory named by
+            ``_target_`` (``factory(env_config, **args)``, see
+            :data:`~itdt_rl.modules.builders.VALUE_NETWORKS`); its sizes come from
+            ``model.critic_cells``, ``model.pair_cells`` and ``model.activation``.
+
+    Examples:
+        >>> ValueKeys().value
+        'pooled'
+    """
+
+    value: str = "pooled"  # or a _target_ mapping, as model.critic
 
 
 def _standardized(advantage: Tensor) -> Tensor:
@@ -51,7 +79,10 @@ class MultiGroupPPOLoss(nn.Module):
     """The clipped PPO objective of each group, and the value loss with its GAE.
 
     Args:
-        policy: the probabilistic joint policy.
+        policy: the probabilistic joint policy, or a deterministic
+            :class:`~itdt_rl.modules.policy.JointPolicy` that it is built around
+            (:func:`~itdt_rl.modules.probabilistic.make_probabilistic_policy` with
+            ``log_std_init``), as the assembly passes it.
         value_network: one module writing ``"state_value"`` ``[*, 1]`` from the joint state
             (MAPPO; :func:`~itdt_rl.modules.values.make_pooled_value` by default), or a
             mapping group -> module writing ``(group, "state_value")`` ``[*, n, 1]`` from
@@ -72,6 +103,8 @@ class MultiGroupPPOLoss(nn.Module):
         clip_value: PPO's value clipping (``None``: none).
         normalize_advantage: standardize each group's advantages over the whole batch
             before any weighting (MAPPO's and HAPPO's practice).
+        log_std_init: the UAVs' initial log-std, when ``policy`` is a deterministic joint
+            policy (a probabilistic one keeps its own).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -92,9 +125,14 @@ class MultiGroupPPOLoss(nn.Module):
         ['explained_variance']
     """
 
+    #: Trained on the batches its own policy collects (the trainer's on-policy path).
+    on_policy = True
+    #: The keys the assembly reads beside the arguments (:class:`ValueKeys`).
+    assembly_keys = ValueKeys
+
     def __init__(
         self,
-        policy: ProbabilisticJointPolicy,
+        policy: ProbabilisticJointPolicy | JointPolicy,
         value_network: TensorDictModuleBase | Mapping[str, TensorDictModuleBase],
         *,
         gamma: float = 0.99,
@@ -106,11 +144,16 @@ class MultiGroupPPOLoss(nn.Module):
         loss_critic_type: str = "l2",
         clip_value: float | None = None,
         normalize_advantage: bool = True,
+        log_std_init: float = -1.0,
     ) -> None:
         super().__init__()
+        if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
+            raise ValueError(f"log_std_init must be a number, got {log_std_init!r}")
+        if isinstance(policy, JointPolicy):
+            policy = make_probabilistic_policy(policy, log_std_init=log_std_init)
         if not isinstance(policy, ProbabilisticJointPolicy):
             raise ValueError(  # noqa: TRY004 (a config error)
-                f"policy must be a ProbabilisticJointPolicy, got {type(policy).__name__}")
+                f"policy must be a ProbabilisticJointPolicy or a JointPolicy, got {type(policy).__name__}")
         for name, value, low, high in (("gamma", gamma, 0.0, 1.0), ("lmbda", lmbda, 0.0, 1.0)):
             if not low <= value <= high:
                 raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")

@@ -194,6 +194,13 @@ class TrainConfig:
 class RunConfig:
     """Everything a run needs, validated before any work starts.
 
+    An on-policy algorithm (``algo=mappo``, ``ippo``, ``happo``: :attr:`AlgoConfig.on_policy`)
+    collects ``train.num_envs`` x ``algo.updater.steps`` slots per iteration and keeps no
+    replay (``replay.*``, ``train.episodes_per_iteration`` and
+    ``train.updates_per_iteration`` are unused); the train keys that need a replay, target
+    actors or networks compiled for the off-policy update are refused
+    (:data:`OFF_POLICY_ONLY`).
+
     Examples:
         >>> run = RunConfig.from_mapping({"env": {"num_uavs": 2}, "algo": {"name": "x"}})
         >>> run.env.num_uavs, run.replay.batch_size
@@ -202,6 +209,12 @@ class RunConfig:
         Traceback (most recent call last):
         ...
         ValueError: num_uavs must be a positive integer, got -1
+        >>> RunConfig.from_mapping({"algo": {"objective": {"kind": "ppo"},
+        ...     "updater": {"kind": "simultaneous_ppo"}, "exploration": {"kind": "on_policy"}},
+        ...     "train": {"clone_from": "greedy"}})
+        Traceback (most recent call last):
+        ...
+        ValueError: train.clone_from='greedy' is off-policy only: it fits the actors to a reference and puts its frames into the replay buffer, and an on-policy algorithm keeps none (its updates must see its own policy's samples); leave train.clone_from at its default (null), or start the actors with train.init_from
     """
 
     env: ITDTConfig
@@ -225,3 +238,41 @@ class RunConfig:
             train=from_mapping(TrainConfig, cfg.get("train"), "train"),
             seed=seed,
         )
+
+    def __post_init__(self) -> None:
+        if not self.algo.on_policy:
+            return
+        t = self.train
+        for key, (default, why) in OFF_POLICY_ONLY.items():
+            if getattr(t, key) != default:
+                raise ValueError(f"train.{key}={getattr(t, key)!r} is off-policy only: {why}; "
+                                 f"leave train.{key} at its default ({_yaml(default)})"
+                                 + (", or start the actors with train.init_from"
+                                    if key == "clone_from" else ""))
+        steps = getattr(self.algo.updater, "steps", None)
+        minibatches = getattr(self.algo.updater, "minibatches", None)
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in (steps, minibatches)):
+            return  # the updater refuses them, naming the key, when it is built
+        batch = t.num_envs * steps
+        if batch < minibatches:
+            raise ValueError(f"algo.updater.minibatches={minibatches} is more than the batch of "
+                             f"train.num_envs x algo.updater.steps = {batch} samples")
+
+
+def _yaml(value: Any) -> str:
+    return "null" if value is None else str(value).lower()
+
+
+#: The train keys that an on-policy algorithm refuses at other values than these (its
+#: default), and why.
+OFF_POLICY_ONLY = {
+    "clone_from": (None, "it fits the actors to a reference and puts its frames into the "
+                         "replay buffer, and an on-policy algorithm keeps none (its updates "
+                         "must see its own policy's samples)"),
+    "clone_regularization": (None, "it keeps the actors near a cloned reference's frames "
+                                   "from the replay buffer, and an on-policy algorithm keeps none"),
+    "compile": (False, "it compiles the target and critic forwards of the off-policy update, "
+                       "which an on-policy algorithm has not"),
+    "device": ("cpu", "the on-policy path collects with the networks it trains, and the "
+                      "environments step on the CPU"),
+}

@@ -17,16 +17,10 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from itdt_rl.envs.itdt_env import ITDTEnv
+from itdt_rl.metrics import rollout_metrics
 from itdt_rl.modules.probabilistic import ProbabilisticJointPolicy
 from itdt_rl.objectives.ppo import MultiGroupPPOLoss
 from itdt_rl.updaters.on_policy import OnPolicyUpdater
-
-
-def _env_generator(env: ITDTEnv) -> torch.Generator:
-    """The environment's own generator: its state mid-episode is part of a bit-exact
-    resume (``get_rng_state`` holds the seed and episode count only, enough for resumes
-    at episode boundaries)."""
-    return env._generator  # private: see the docstring
 
 
 class OnPolicyIteration:
@@ -42,12 +36,14 @@ class OnPolicyIteration:
         steps: T, the slots each environment steps per iteration.
 
     Calling it returns the diagnostics: the updater's (losses, each group's entropy, KL
-    and clip fraction, the value's explained variance), the collected slots' mean
-    ``utility`` and ``reward``, the UAVs' mean standard deviation ``sigma``, the
-    ``frames`` so far and the iteration's ``frames_per_second``.
+    and clip fraction, the value's explained variance), the collected slots'
+    :func:`~itdt_rl.metrics.rollout_metrics` (``return`` per finished episode, mean
+    ``utility``, ...), the collected slots' mean ``reward``, the UAVs' mean standard
+    deviation ``sigma``, the ``frames`` so far and the iteration's ``frames_per_second``.
     :meth:`state_dict` holds everything a resumed run needs to continue bit-exactly on
-    the same device and thread count: the networks, the optimizers, the environments'
-    current state and generator, and torch's RNG.
+    the same device and thread count: the networks, the optimizers, the collection's
+    state (:meth:`collection_state`: the environments' current state and generator) and
+    torch's RNG.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig
@@ -98,27 +94,42 @@ class OnPolicyIteration:
         self.loss.estimate_advantages(batch)
         metrics = self.updater.update(batch)
         elapsed = time.perf_counter() - start
-        nxt = batch.get("next")
         metrics.update({
-            "utility": nxt.get("utility").mean().item(),
-            "reward": nxt.get("reward").mean().item(),
+            **rollout_metrics(batch, self.env.config),
+            "reward": batch.get(("next", "reward")).mean().item(),
             "sigma": self.policy.log_std.detach().exp().mean().item(),
             "frames": self.frames,
             "frames_per_second": batch.numel() / max(elapsed, 1e-9),
         })
         return metrics
 
+    def collection_state(self) -> dict:
+        """Where the collection stands: the frames so far, the environments' current state
+        (the episodes the next call continues) and their RNG state
+        (:meth:`~itdt_rl.envs.ITDTEnv.get_rng_state`, the generator's included): a copy."""
+        return copy.deepcopy({
+            "frames": self.frames,
+            "carry": None if self._carry is None else self._carry.state_dict(),
+            "env_rng": self.env.get_rng_state(),
+        })
+
+    def load_collection_state(self, state: dict) -> None:
+        """Restores :meth:`collection_state`."""
+        self.frames = int(state["frames"])
+        self._carry = None
+        if state["carry"] is not None:
+            self._carry = TensorDict(batch_size=[])
+            self._carry.load_state_dict(state["carry"], strict=False)
+        self.env.set_rng_state(state["env_rng"])
+
     def state_dict(self) -> dict:
-        """Networks, optimizers, frames, the environments' state and generator, torch's RNG:
-        a copy, which later iterations leave as it is."""
+        """Networks, optimizers, the collection's state, torch's RNG: a copy, which later
+        iterations leave as it is."""
         return copy.deepcopy({
             "policy": self.policy.state_dict(),
             "loss": self.loss.state_dict(),
             "updater": self.updater.state_dict(),
-            "frames": self.frames,
-            "carry": None if self._carry is None else self._carry.state_dict(),
-            "env_rng": self.env.get_rng_state(),
-            "env_generator": _env_generator(self.env).get_state(),
+            **self.collection_state(),
             "torch_rng": torch.get_rng_state(),
         })
 
@@ -126,11 +137,5 @@ class OnPolicyIteration:
         self.policy.load_state_dict(state["policy"])
         self.loss.load_state_dict(state["loss"])
         self.updater.load_state_dict(state["updater"])
-        self.frames = int(state["frames"])
-        self._carry = None
-        if state["carry"] is not None:
-            self._carry = TensorDict(batch_size=[])
-            self._carry.load_state_dict(state["carry"], strict=False)
-        self.env.set_rng_state(state["env_rng"])
-        _env_generator(self.env).set_state(state["env_generator"])
+        self.load_collection_state(state)
         torch.set_rng_state(state["torch_rng"])

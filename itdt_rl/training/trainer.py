@@ -1,4 +1,6 @@
-"""The training loop: collect whole episodes, update, evaluate, log, checkpoint."""
+"""The training loop: collect, update, evaluate, log, checkpoint (off-policy: whole
+episodes into a replay buffer and updates from it; on-policy: a batch of the current
+policy's slots, updated on and discarded)."""
 from __future__ import annotations
 
 import contextlib
@@ -28,6 +30,7 @@ from itdt_rl.training.behaviour_cloning import (
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
+from itdt_rl.training.on_policy import OnPolicyIteration
 from itdt_rl.training.run_state import RunState
 from itdt_rl.training.warm_start import sync_target_actors, target_actors, warm_start
 from itdt_rl.utils.compiled import compile_networks
@@ -83,6 +86,16 @@ class Trainer:
     environments step on the CPU, and the collector moves each step's data between the
     two (its ``policy_device``, ``env_device`` and ``storing_device``).
 
+    An on-policy algorithm (:attr:`~itdt_rl.assembly.Algorithm.on_policy`: MAPPO, IPPO,
+    HAPPO) runs an :class:`~itdt_rl.training.on_policy.OnPolicyIteration` in place of the
+    collector, the replay and its updates: each iteration collects ``train.num_envs`` x
+    ``algo.updater.steps`` slots with the current stochastic policy (continuing the
+    episodes of the last), makes the updater's epochs x minibatches on them and discards
+    them. Evaluation (of the policy's mode), ``train.deliver``, the logs, the budget, the
+    non-finite stop and the checkpoints are the same; a checkpoint holds the collection's
+    state (the environments' current slot and generator) in place of a replay, so a
+    resume mid-episode is bit-exact.
+
     Args:
         run: the validated run config.
         run_dir: the run directory (Hydra's output directory).
@@ -111,16 +124,24 @@ class Trainer:
         torch.manual_seed(run.seed)
         np.random.seed(run.seed)
         random.seed(run.seed)
-        self.frames_per_iteration = t.num_envs * run.env.episode_length * t.episodes_per_iteration
-        self.total_iterations = math.ceil(t.total_frames / self.frames_per_iteration)
         self.device = torch.device(t.device)
         self.env = ITDTEnv(run.env, batch_size=[t.num_envs], seed=run.seed)
         with self.device:  # every parameter and buffer is created there
             self.algo = build_algorithm(run.env, run.model, run.algo,
                                         behaviour=behaviour_regularizer(run))
-        if t.compile:
-            compile_networks(self.algo.networks())
-        self.replay = build_replay(run.replay, run.env, device=self.device)
+        if self.algo.on_policy:
+            self.on_policy = OnPolicyIteration(self.env, self.algo.loss.policy, self.algo.loss,
+                                               self.algo.updater, steps=self.algo.updater.steps)
+            self.frames_per_iteration = t.num_envs * self.on_policy.steps
+            self.replay = None
+        else:
+            self.on_policy = None
+            self.frames_per_iteration = (t.num_envs * run.env.episode_length
+                                         * t.episodes_per_iteration)
+            if t.compile:
+                compile_networks(self.algo.networks())
+            self.replay = build_replay(run.replay, run.env, device=self.device)
+        self.total_iterations = math.ceil(t.total_frames / self.frames_per_iteration)
         self.state = RunState()  # what a checkpoint saves of the run's progress
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         if resume:
@@ -164,7 +185,8 @@ class Trainer:
                 f"the config of {str(self.run_dir)!r} differs from the checkpoint's; resume "
                 "a run with the config it was started with"
             )
-        replay = ckpt.load_replay(state, path)  # a finished run's is gone: a clear error
+        # a finished off-policy run's replay is gone: a clear error; on-policy: none
+        replay = None if self.on_policy is not None else ckpt.load_replay(state, path)
 
         def counters() -> None:
             self.state = RunState.from_checkpoint(state)
@@ -173,12 +195,17 @@ class Trainer:
 
         # Everything is restored in memory before the run directory is touched (the CSV
         # truncation): a checkpoint that does not restore leaves the directory as it was.
+        if self.on_policy is None:
+            collection = [("replay", lambda: load_replay_state_dict(self.replay, replay)),
+                          ("env_rng", lambda: self.env.set_rng_state(state["env_rng"]))]
+        else:  # the environments' current slot and generator: where the collection stands
+            collection = [("collection",
+                           lambda: self.on_policy.load_collection_state(state["collection"]))]
         steps = [
             ("loss", lambda: self.algo.loss.load_state_dict(state["loss"])),
             ("updater", lambda: self.algo.updater.load_state_dict(state["updater"])),
             ("exploration", lambda: self.algo.exploration.frames.fill_(int(state["exploration_frames"]))),
-            ("replay", lambda: load_replay_state_dict(self.replay, replay)),
-            ("env_rng", lambda: self.env.set_rng_state(state["env_rng"])),
+            *collection,
             ("counter", counters),
             ("rng", lambda: ckpt.set_rng_state(state["rng"])),
         ]
@@ -212,9 +239,13 @@ class Trainer:
         one) unless ``train.keep_replay``.
         """
         env_rng = self.env.get_rng_state()
-        # The collector has already reset for the next iteration's episodes; a resumed
-        # collector resets once on start, so it must redo that same episode.
-        env_rng["episodes"] -= 1
+        collection = {}
+        if self.on_policy is not None:  # the environments' slot: resumed where it stands
+            collection = {"collection": self.on_policy.collection_state()}
+        else:
+            # The collector has already reset for the next iteration's episodes; a resumed
+            # collector resets once on start, so it must redo that same episode.
+            env_rng["episodes"] -= 1
         state = {
             "format": ckpt.CHECKPOINT_FORMAT,
             "version": ckpt.VERSION,
@@ -225,9 +256,10 @@ class Trainer:
             "updater": self.algo.updater.state_dict(),
             "exploration_frames": int(self.algo.exploration.frames),
             "env_rng": env_rng,
+            **collection,
             "rng": ckpt.rng_state(),
         }
-        keep = not final or self.run.train.keep_replay
+        keep = (not final or self.run.train.keep_replay) and self.replay is not None
         replay = replay_state_dict(self.replay) if keep else None
         return ckpt.save_checkpoint_files(state, replay, self.run_dir)
 
@@ -283,9 +315,8 @@ class Trainer:
                 self.best_policy = self._evaluated_state_dict()
         return {f"eval_{k}": v for k, v in metrics.items()}
 
-    def train(self) -> dict:
-        """Runs the remaining iterations and returns the summary (also ``summary.json``)."""
-        t = self.run.train
+    def _collector(self) -> Collector:
+        """The off-policy path's collector of whole episodes with the exploration policy."""
         # The collector calls the policy once on construction to find its output keys; with
         # exploration noise that draws from torch's RNG. Fork the RNG around it, so that a
         # resumed run (which builds its collector after restoring the RNG) draws exactly
@@ -307,11 +338,42 @@ class Trainer:
                 "the exploration policy has parameters or buffers off train.device="
                 f"{self.run.train.device!r}; create them on the default device"
             )
+        return collector
+
+    def _off_policy_iteration(self, batches) -> tuple[dict[str, float], int]:
+        """Collects whole episodes into the replay, then the updates: the metrics and the
+        frames collected."""
+        data = next(batches)
+        self.replay.extend(data.reshape(-1))
+        self.algo.exploration.step(data.numel())
+        self.state.frames += data.numel()
+        self.state.iteration += 1
+        metrics = {"frames": float(self.state.frames), **rollout_metrics(data, self.run.env)}
+        metrics["sigma"] = self.algo.exploration.sigma
+        metrics.update(self._update())
+        return metrics, data.numel()
+
+    def _on_policy_iteration(self) -> tuple[dict[str, float], int]:
+        """One :class:`~itdt_rl.training.on_policy.OnPolicyIteration`: its metrics (the
+        collected slots', the updater's PPO diagnostics, ``sigma``) and the frames."""
+        out = self.on_policy()
+        frames = self.frames_per_iteration
+        self.algo.exploration.step(frames)
+        self.state.frames += frames
+        self.state.iteration += 1
+        metrics = {"frames": float(self.state.frames),
+                   **{k: v for k, v in out.items() if k not in ("frames", "frames_per_second")}}
+        return metrics, frames
+
+    def train(self) -> dict:
+        """Runs the remaining iterations and returns the summary (also ``summary.json``)."""
+        t = self.run.train
+        collector = self._collector() if self.on_policy is None else None
         bar = tqdm(
             total=self.total_iterations, initial=self.state.iteration, disable=not t.progress,
             desc=self.run.algo.name,
         )
-        batches = iter(collector)
+        batches = iter(collector) if collector is not None else None
         started = self.state.warm_start or self.state.clone
         if self.state.iteration == 0 and t.deliver == "best" and started:
             # A started policy (train.init_from, train.clone_from) is a candidate itself:
@@ -326,14 +388,8 @@ class Trainer:
         try:
             while self.state.iteration < self.total_iterations:
                 start = time.perf_counter()
-                data = next(batches)
-                self.replay.extend(data.reshape(-1))
-                self.algo.exploration.step(data.numel())
-                self.state.frames += data.numel()
-                self.state.iteration += 1
-                metrics = {"frames": float(self.state.frames), **rollout_metrics(data, self.run.env)}
-                metrics["sigma"] = self.algo.exploration.sigma
-                metrics.update(self._update())
+                metrics, frames = (self._off_policy_iteration(batches) if collector is not None
+                                   else self._on_policy_iteration())
                 out_of_time = t.max_minutes is not None and (
                     self.state.elapsed + time.perf_counter() - start >= 60.0 * t.max_minutes
                 )
@@ -341,7 +397,7 @@ class Trainer:
                 if self.state.iteration % t.eval_every == 0 or last:
                     self.state.last_eval = self._evaluate()
                     metrics.update(self.state.last_eval)
-                metrics["frames_per_s"] = data.numel() / (time.perf_counter() - start)
+                metrics["frames_per_s"] = frames / (time.perf_counter() - start)
                 for name, value in metrics.items():
                     self.logger.log_scalar(name, value, step=self.state.iteration)
                 check_finite(self.state.iteration, metrics, self.run.algo)  # before any checkpoint
@@ -363,7 +419,8 @@ class Trainer:
             raise
         finally:
             bar.close()
-            collector.shutdown()
+            if collector is not None:
+                collector.shutdown()
         return self._write_summary(status="finished")
 
     def _write_summary(self, **status) -> dict:

@@ -4,8 +4,8 @@ A run starts from the weights of a run directory, checkpoint or policy file:
 
 - the actors, from the source's delivered policy (what ``python -m itdt_rl.evaluate``
   scores of it), online and target copies alike;
-- the critics (and their target copies), from a run directory or checkpoint only (a
-  policy file holds no critic);
+- the critics (and their target copies; an on-policy run's value networks), from a run
+  directory or checkpoint only (a policy file holds no critic);
 - nothing else: optimizers, replay, counters and RNG states start fresh.
 
 The default structured networks are set-based (one network per group over per-entity
@@ -17,14 +17,32 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import re
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training import policy_file
 
-#: The loss entries that hold the critics' weights.
-CRITIC_PREFIXES = ("qvalue_network_params.", "target_qvalue_network_params.")
+#: The loss entries that hold the critics' weights: the off-policy losses' critics and
+#: their targets, the PPO objective's value networks (not the policy that its
+#: ``ClipPPOLoss`` terms hold as well).
+CRITIC_KEYS = re.compile(r"(target_)?qvalue_network_params\.|value_losses\.[^.]+\.critic_network\.")
+
+
+def is_critic_key(key: str) -> bool:
+    """Whether a loss's state entry holds critic (or value) weights.
+
+    Examples:
+        >>> is_critic_key("target_qvalue_network_params.0.weight")
+        True
+        >>> is_critic_key("value_losses.central.critic_network.module.head.0.weight")
+        True
+        >>> is_critic_key("value_losses.central.actor_network.module.0.module.out.weight")
+        False
+    """
+    return CRITIC_KEYS.match(key) is not None
 
 
 def target_actors(algo) -> TensorDictBase | None:
@@ -124,9 +142,9 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
     sync_target_actors(algo)
     critics = 0
     if state.get("format") == ckpt.CHECKPOINT_FORMAT:
-        saved = {k: v for k, v in state["loss"].items() if k.startswith(CRITIC_PREFIXES)}
+        saved = {k: v for k, v in state["loss"].items() if is_critic_key(k)}
         current = algo.loss.state_dict()
-        wanted = {k for k in current if k.startswith(CRITIC_PREFIXES)}
+        wanted = {k for k in current if is_critic_key(k)}
         if set(saved) != wanted:
             missing, extra = sorted(wanted - set(saved))[:3], sorted(set(saved) - wanted)[:3]
             raise ValueError(f"train.init_from={name!r}: its critics are not this run's "

@@ -23,6 +23,7 @@ from typing import Literal
 import torch
 from tensordict import TensorDictBase
 
+from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.policy import GROUPS
 from itdt_rl.objectives.ppo import MultiGroupPPOLoss
@@ -49,8 +50,12 @@ class OnPolicyUpdater(abc.ABC):
 
     Args:
         loss: the multi-group PPO objective.
+        env_config: the environment's config (``None``: that of the loss's policy).
 
     Keyword Args:
+        steps: T, the slots each of the B environments collects per iteration: the batch
+            of one update is B x T (what :class:`~itdt_rl.training.on_policy.OnPolicyIteration`
+            collects; B is ``train.num_envs``).
         epochs: passes over the batch per update (per unit, for the sequential round).
         minibatches: minibatches per pass (the batch's B x T samples split evenly).
         actor_lr: each actor's Adam rate.
@@ -66,10 +71,15 @@ class OnPolicyUpdater(abc.ABC):
         ['update_actors']
     """
 
+    #: Updates on the batch its policy has just collected (the trainer's on-policy path).
+    on_policy = True
+
     def __init__(
         self,
         loss: MultiGroupPPOLoss,
+        env_config: ITDTConfig | None = None,
         *,
+        steps: int = 50,
         epochs: int = 5,
         minibatches: int = 2,
         actor_lr: float = 5e-4,
@@ -82,10 +92,11 @@ class OnPolicyUpdater(abc.ABC):
     ) -> None:
         lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
         check_round_options(shuffle, max_grad_norm)
+        self.steps = _positive_int("steps", steps)
         self.epochs = _positive_int("epochs", epochs)
         self.minibatches = _positive_int("minibatches", minibatches)
         self.loss = loss
-        config = loss.policy.uav_observation.config
+        config = env_config if env_config is not None else loss.policy.uav_observation.config
         self.n_agents = {"sensor": config.num_sensors, "uav": config.num_uavs}
         self.units: list[Unit] = make_units(self.n_agents, kind=unit, order=order)
         self.shuffle = shuffle
@@ -143,11 +154,12 @@ class OnPolicyUpdater(abc.ABC):
 
     @staticmethod
     def _average(records: list[tuple[str, float, dict[str, float]]]) -> dict[str, float]:
-        """``loss_actor`` and each group's diagnostics, averaged over the records
-        ``(group, loss, info)``."""
+        """``loss_actor``, each group's ``loss_actor_<group>`` and diagnostics, averaged
+        over the records ``(group, loss, info)``."""
         out: dict[str, list[float]] = {"loss_actor": []}
         for group, loss, info in records:
             out["loss_actor"].append(loss)
+            out.setdefault(f"loss_actor_{group}", []).append(loss)
             for key, value in info.items():
                 out.setdefault(f"{key}_{group}", []).append(value)
         return {k: sum(v) / len(v) for k, v in out.items()}

@@ -241,7 +241,7 @@ READ_ERRORS = [  # (where, its new value, the key named, what the error shows)
     (("algo", "objective"), {"_target_": "my_test_parts.ScaledTD3", "factr": 2.0},
      "algo.objective.factr", "not an argument of my_test_parts.ScaledTD3, got 2.0"),
     (("algo", "objective"), {"_target_": "torch.nn.Linear"}, "algo.objective._target_",
-     "must name a LossModule with value_loss and actor_loss, got 'torch.nn.Linear'"),
+     "must name an nn.Module objective with value_loss and actor_loss, got 'torch.nn.Linear'"),
     (("algo", "objective"), {"_target_": "my_test_parts.ScaledTD3", "num_critics": 0},
      "algo.objective.num_critics", "got 0"),
     (("algo", "objective"), {"_target_": "my_test_parts.ScaledTD3", "reward": "mine"},
@@ -289,7 +289,7 @@ BUILD_ERRORS = [  # a factory function's result is checked when it is built
     ({"sensor_actor": {"_target_": "my_test_parts.WrongShape"}}, {},
      "model.sensor_actor._target_ must map [*B, 3, 13] to [*B, 3, 2], got [1, 3, 7]"),
     ({}, {"objective": {"_target_": "my_test_parts.not_a_loss"}},
-     ("algo.objective._target_ must build a LossModule with value_loss and actor_loss, got "
+     ("algo.objective._target_ must build an nn.Module objective with value_loss and actor_loss, got "
      "JointPolicy from 'my_test_parts.not_a_loss'")),
     ({}, {"exploration": {"_target_": "itdt_rl.modules.SamplingPolicy", "warmup_frames": 0}},
      ("algo.exploration (itdt_rl.modules.SamplingPolicy): SamplingPolicy needs a stochastic "

@@ -16,7 +16,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from itdt_rl.assembly import SECTIONS, AlgoConfig, build_algorithm, part_config
+from itdt_rl.assembly import SECTIONS, AlgoConfig, build_algorithm, is_on_policy, part_config
 from itdt_rl.config import arguments, locate
 from itdt_rl.envs import REWARD_KEYS, ITDTConfig
 from itdt_rl.modules import (
@@ -27,7 +27,9 @@ from itdt_rl.modules import (
     make_stochastic_policy,
 )
 from itdt_rl.modules.builders import NETWORKS as LIBRARY_NETWORKS
-from itdt_rl.modules.builders import network_path
+from itdt_rl.modules.builders import VALUE_NETWORKS, build_value, network_path
+from itdt_rl.modules.values import make_pooled_value
+from itdt_rl.objectives import MultiGroupPPOLoss
 from itdt_rl.registry import defaults
 from itdt_rl.replay import ReplayConfig, build_replay, compact_replay, replay_config
 from itdt_rl.training.config import TrainConfig
@@ -78,14 +80,21 @@ def _built(section: str, config, *, seed: int = 0):
     torch.manual_seed(seed)
     name = section.removeprefix("algo.")
     policy = build_joint_policy(ENV, ModelConfig())
+    if name == "objective" and is_on_policy(config):
+        return _build(name, config, policy, build_value(ENV, ModelConfig(), config.value),
+                      drop=("value",))
     if name == "objective":
         return _build(name, config, policy, build_critics(ENV, ModelConfig(), config.num_critics),
                       drop=("reward",), reward_key=REWARD_KEYS[config.reward])
-    sac = config._target_.endswith("SamplingPolicy")
-    loss_cfg = part_config({"kind": "sac" if sac else "td3"}, "objective")
-    loss = _build("objective", loss_cfg, policy,
-                  build_critics(ENV, ModelConfig(), loss_cfg.num_critics), drop=("reward",),
-                  reward_key=REWARD_KEYS[loss_cfg.reward])
+    if is_on_policy(config):
+        loss = _build("objective", part_config({"kind": "ppo"}, "objective"), policy,
+                      build_value(ENV, ModelConfig()), drop=("value",))
+    else:
+        sac = config._target_.endswith("SamplingPolicy")
+        loss_cfg = part_config({"kind": "sac" if sac else "td3"}, "objective")
+        loss = _build("objective", loss_cfg, policy,
+                      build_critics(ENV, ModelConfig(), loss_cfg.num_critics), drop=("reward",),
+                      reward_key=REWARD_KEYS[loss_cfg.reward])
     if name == "updater":
         return _build(name, config, loss, ENV)
     return _build(name, config, loss.policy)
@@ -98,6 +107,11 @@ def _python(section: str, path: str, *, seed: int = 0):
     cls = locate(path, section)
     policy = build_joint_policy(ENV, ModelConfig())
     per_uav = REWARD_KEYS["per_uav"]
+    if getattr(cls, "on_policy", False):  # the PPO objective's parts: over the pooled value
+        if section == "algo.objective":
+            return cls(policy, make_pooled_value(ENV, pair_cells=ModelConfig().pair_cells))
+        loss = MultiGroupPPOLoss(policy, make_pooled_value(ENV, pair_cells=ModelConfig().pair_cells))
+        return cls(loss, ENV) if section == "algo.updater" else cls(loss.policy)
     if section == "algo.objective":
         n = {"MultiGroupDDPGLoss": 1}.get(cls.__name__, 2)
         return cls(policy, build_critics(ENV, ModelConfig(), n), reward_key=per_uav)
@@ -293,22 +307,31 @@ def test_the_config_reference_lists_every_key_with_its_default():
     assert set(rows) == set(sources())
 
 
+#: The networks of the reference's table: the model's and the on-policy values, each
+#: short name's (``_target_``, {argument: ModelConfig key}).
+TABLE_NETWORKS = {
+    **{network: {alias: (_path(network, alias), keys) for alias, keys in parts.items()}
+       for network, parts in MODEL_KEYS.items()},
+    "value": {alias: (network_path(factory), keys)
+              for alias, (factory, keys) in VALUE_NETWORKS.items()},
+}
+
+
 def network_rows() -> dict[tuple[str, str], tuple[str, dict[str, str]]]:
     """The networks' table of docs/configuration.md: (network, short name) -> its
     ``_target_`` and {argument: key}."""
     rows = {}
     for line in DOC.read_text().splitlines():
         row = re.match(r"^\| (\w+) \| (\w+) \| `([\w.]+)` \| (.+) \|$", line)
-        if row and row.group(1) in MODEL_KEYS:
+        if row and row.group(1) in TABLE_NETWORKS:
             arguments = dict(re.findall(r"(\w+): `(\w+)`", row.group(4)))
             rows[row.group(1), row.group(2)] = (row.group(3), arguments)
     return rows
 
 
 def test_the_config_reference_names_every_network_its_target_and_keys():
-    assert network_rows() == {
-        (network, alias): (_path(network, alias), keys)
-        for network, parts in MODEL_KEYS.items() for alias, keys in parts.items()}
+    assert network_rows() == {(network, alias): row for network, parts in TABLE_NETWORKS.items()
+                              for alias, row in parts.items()}
 
 
 def test_the_composed_default_run_is_the_reference():
