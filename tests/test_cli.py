@@ -41,7 +41,8 @@ def test_evaluate_says_when_no_references_are_known(tmp_path):
 def test_help_says_what_the_app_does_its_groups_and_the_keys_most_changed(tmp_path):
     train = run("itdt_rl.train", "--help", cwd=tmp_path).stdout
     assert "trains a multi-agent learner" in train
-    assert "algo: haddpg, hasac, maddpg, masac, matd3, su_hatd3" in train
+    assert ("algo: haddpg, happo, hasac, ippo, maddpg, mappo, masac, matd3, su_hatd3"
+            in train)
     for key in ("algo=", "seed=", "env.num_uavs=", "train.max_minutes=", "train.init_from="):
         assert f"\n  {key}" in train, key
     evaluate = run("itdt_rl.evaluate", "--help", cwd=tmp_path).stdout

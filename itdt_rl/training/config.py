@@ -251,7 +251,8 @@ class RunConfig:
                                     if key == "clone_from" else ""))
         steps = getattr(self.algo.updater, "steps", None)
         minibatches = getattr(self.algo.updater, "minibatches", None)
-        if not all(isinstance(v, int) and not isinstance(v, bool) for v in (steps, minibatches)):
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0
+                   for v in (steps, minibatches)):
             return  # the updater refuses them, naming the key, when it is built
         batch = t.num_envs * steps
         if batch < minibatches:

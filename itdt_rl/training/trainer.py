@@ -145,7 +145,7 @@ class Trainer:
         self.state = RunState()  # what a checkpoint saves of the run's progress
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         if resume:
-            if self.algo.updater.behaviour is not None:  # its frames are not checkpointed:
+            if getattr(self.algo.updater, "behaviour", None) is not None:  # not checkpointed:
                 self.algo.updater.behaviour.load(  # rolled out again, with the same seeds
                     run_reference_frames(self.run).to(self.device))
             self._resume()  # (and restores its draws' RNG with the updater, after them)

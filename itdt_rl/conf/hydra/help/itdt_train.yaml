@@ -17,6 +17,7 @@ template: |
   == The keys most often changed ==
 
     algo=matd3                 the algorithm: su_hatd3, haddpg, matd3, maddpg, hasac, masac
+                               (on-policy: mappo, ippo, happo)
     seed=1                     the run's seed
     env.num_uavs=10            the scale (and env.num_sensors=80)
     train.max_minutes=27       the wall-clock budget (or train.total_frames=800000
