@@ -39,7 +39,7 @@ def algorithm_nodes() -> dict[str, type]:
 
     Examples:
         >>> sorted(algorithm_nodes())[:3]
-        ['algo/exploration/gaussian', 'algo/exploration/sample', 'algo/objective/ddpg']
+        ['algo/exploration/gaussian', 'algo/exploration/on_policy', 'algo/exploration/sample']
     """
     nodes = {}
     for name, section in SECTIONS.items():
