@@ -34,6 +34,12 @@ TINY = [
     "train.eval_episodes=2", "train.threads=1", "train.progress=false",
     "algo.exploration.warmup_frames=10", "seed=3",
 ]
+#: An on-policy algorithm at tiny sizes: no replay, no warm-up; B=2 x T=3 slots an
+#: iteration (episodes span iterations), 2 epochs x 2 minibatches.
+ON_POLICY_TINY = [
+    *[o for o in TINY if not o.startswith(("replay.", "algo.exploration.", "train.updates_"))],
+    "algo.updater.steps=3", "algo.updater.epochs=2", "algo.updater.minibatches=2",
+]
 #: The presets at tiny sizes: the clone fits 2 envs' episode, its warm-up 2 updates.
 PRESET_TINY = {
     "paper_literal": [],
@@ -58,11 +64,26 @@ def compositions() -> dict[str, tuple[str, list[str]]]:
     return out
 
 
+def _on_policy(algo: str) -> bool:
+    """Whether ``conf/algo/<algo>.yaml`` composes an on-policy algorithm."""
+    from hydra import compose, initialize_config_dir
+
+    import itdt_rl.train  # noqa: F401 (registers the defaults that conf/ composes)
+    from itdt_rl.assembly import AlgoConfig
+
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return AlgoConfig.from_mapping(compose("config", overrides=[f"algo={algo}"]).algo).on_policy
+
+
 def runs() -> dict[str, list[str]]:
-    """name -> overrides of the seeded tiny runs: every algorithm and preset."""
-    out = {f"run_{p.stem}": [f"algo={p.stem}"] for p in sorted((CONF / "algo").glob("*.yaml"))}
+    """name -> overrides of the seeded tiny runs: every algorithm (an on-policy one with
+    :data:`ON_POLICY_TINY` in place of :data:`TINY`) and preset."""
+    out = {}
+    for path in sorted((CONF / "algo").glob("*.yaml")):
+        tiny = ON_POLICY_TINY if _on_policy(path.stem) else TINY
+        out[f"run_{path.stem}"] = [*tiny, f"algo={path.stem}"]
     for preset, extra in PRESET_TINY.items():
-        out[f"run_preset_{preset}"] = [f"+preset={preset}", *extra]
+        out[f"run_preset_{preset}"] = [*TINY, f"+preset={preset}", *extra]
     return out
 
 
@@ -94,7 +115,7 @@ def record(out: Path) -> None:
     _python([__file__, "configs", str(out)], ROOT)
     for name, overrides in runs().items():
         run_dir = out / "runs" / name
-        _python(["-m", "itdt_rl.train", *TINY, *overrides, f"hydra.run.dir={run_dir}"], ROOT)
+        _python(["-m", "itdt_rl.train", *overrides, f"hydra.run.dir={run_dir}"], ROOT)
         print(name, "done", flush=True)
 
 

@@ -21,6 +21,7 @@ from itdt_rl.metrics import VALIDATION_SEED, evaluate_policy
 from itdt_rl.train import train
 from itdt_rl.training.checkpoint import load_checkpoint
 from itdt_rl.training.config import RunConfig
+from itdt_rl.training.divergence import DivergenceError
 from itdt_rl.training.logs import read_scalars, scalar_dir
 from itdt_rl.training.policy_file import load_policy
 from itdt_rl.training.trainer import Trainer
@@ -219,3 +220,24 @@ def test_the_train_command_runs_mappo_and_shows_every_value(tmp_path):
     for line in ("value: local", "steps: 50", "epochs: 5", "minibatches: 2", "log_std_init: -1.0",
                  "_target_: itdt_rl.updaters.SimultaneousPPOUpdater"):
         assert line in shown, line
+
+
+def test_a_non_finite_value_loss_stops_the_run_naming_the_rate(tmp_path):
+    # Adam's first step moves every weight by about its rate: after the first minibatch
+    # of iteration 1 the value's weights are near 1e30, and the next minibatch's squared
+    # error (at least (1e30)^2 > float32's 3.4e38) is infinite; the iteration's mean
+    # value loss is then not finite, and no checkpoint is written
+    with pytest.raises(DivergenceError, match=r"iteration 1: loss_critic is .*"
+                                              r"algo\.updater\.critic_lr=1e\+30 may be too high"):
+        train(on_policy_config("mappo", "algo.updater.critic_lr=1e30"), run_dir=tmp_path)
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
+    assert not (tmp_path / "checkpoints" / "last.pt").exists()
+
+
+def test_the_budget_ends_the_run_after_the_iteration_that_crosses_it(tmp_path):
+    summary = train(on_policy_config("mappo", "train.max_minutes=1e-6"), run_dir=tmp_path)
+    # the first iteration takes more than 60 microseconds: it is the last, evaluated
+    # and checkpointed
+    assert (summary["iterations"], summary["frames"]) == (1, 6)
+    assert read_scalars(tmp_path)["eval_return"][0] == [1]
+    assert load_checkpoint(tmp_path)["iteration"] == 1
