@@ -23,7 +23,9 @@ class TrainConfig:
 
     One iteration collects ``episodes_per_iteration`` whole episodes in each of the
     ``num_envs`` parallel environments, then (after warm-up) makes
-    ``updates_per_iteration`` gradient updates.
+    ``updates_per_iteration`` gradient updates. An on-policy algorithm's iteration is its
+    updater's instead: ``num_envs`` x ``algo.updater.steps`` slots, ``algo.updater.epochs``
+    x ``algo.updater.minibatches`` updates (:class:`RunConfig`).
 
     Args:
         num_envs: B, parallel environments of the collector.
