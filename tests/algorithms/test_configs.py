@@ -193,15 +193,20 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("override,key,shown", BAD, ids=[b[0] for b in BAD])
-def test_bad_value_fails_before_any_work_naming_key_and_value(override, key, shown, tmp_path):
-    cfg = composed(*TINY_OVERRIDES, override)
-    run_dir = tmp_path / "run"
+def assert_refused_before_any_work(cfg, run_dir, key: str, shown: str) -> None:
+    """Training ``cfg`` fails with an error naming ``key`` and showing ``shown`` (the bad
+    value as the error writes it, not a prefix of a longer one), and writes nothing."""
     with pytest.raises(ValueError) as error:
         train(cfg, run_dir=run_dir)
     message = str(error.value)
     assert key in message and re.search(re.escape(shown) + r"(?![\w.])", message), message
     assert not run_dir.exists()  # nothing written: no config, no checkpoint, no CSV
+
+
+@pytest.mark.parametrize("override,key,shown", BAD, ids=[b[0] for b in BAD])
+def test_bad_value_fails_before_any_work_naming_key_and_value(override, key, shown, tmp_path):
+    assert_refused_before_any_work(composed(*TINY_OVERRIDES, override), tmp_path / "run", key,
+                                   shown)
 
 
 @pytest.mark.parametrize("algo", ["su_hatd3", "maddpg"])

@@ -26,7 +26,7 @@ from itdt_rl.training.logs import read_scalars, scalar_dir
 from itdt_rl.training.policy_file import load_policy
 from itdt_rl.training.trainer import Trainer
 
-from .test_configs import composed
+from .test_configs import assert_refused_before_any_work, composed
 from .test_training import Interrupted, assert_same
 
 #: Tiny on-policy runs: N=2, R=3, episodes of 5 slots, B=2 environments x T=3 slots (6
@@ -186,12 +186,8 @@ BAD_ON_POLICY = [  # (override, the key named, the value as shown)
 
 @pytest.mark.parametrize("override,key,shown", BAD_ON_POLICY, ids=[b[0] for b in BAD_ON_POLICY])
 def test_a_bad_on_policy_key_is_refused_before_any_work(override, key, shown, tmp_path):
-    run_dir = tmp_path / "run"
-    with pytest.raises(ValueError) as error:
-        train(on_policy_config("mappo", override), run_dir=run_dir)
-    message = str(error.value)
-    assert key in message and shown in message, message
-    assert not run_dir.exists()
+    assert_refused_before_any_work(on_policy_config("mappo", override), tmp_path / "run", key,
+                                   shown)
 
 
 @pytest.mark.parametrize("group", ["algo/updater=sequential", "algo/exploration=gaussian"])
