@@ -148,7 +148,8 @@ class MultiGroupPPOLoss(nn.Module):
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
-            raise ValueError(f"log_std_init must be a number, got {log_std_init!r}")
+            raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
+                f"log_std_init must be a number, got {log_std_init!r}")
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init)
         if not isinstance(policy, ProbabilisticJointPolicy):

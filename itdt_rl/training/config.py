@@ -269,13 +269,14 @@ def _yaml(value: Any) -> str:
 #: The train keys that an on-policy algorithm refuses at other values than these (its
 #: default), and why.
 OFF_POLICY_ONLY = {
-    "clone_from": (None, "it fits the actors to a reference and puts its frames into the "
-                         "replay buffer, and an on-policy algorithm keeps none (its updates "
-                         "must see its own policy's samples)"),
-    "clone_regularization": (None, "it keeps the actors near a cloned reference's frames "
-                                   "from the replay buffer, and an on-policy algorithm keeps none"),
-    "compile": (False, "it compiles the target and critic forwards of the off-policy update, "
-                       "which an on-policy algorithm has not"),
-    "device": ("cpu", "the on-policy path collects with the networks it trains, and the "
-                      "environments step on the CPU"),
+    "clone_from": (None, ("it fits the actors to a reference and puts its frames into the "
+                          "replay buffer, and an on-policy algorithm keeps none (its updates "
+                          "must see its own policy's samples)")),
+    "clone_regularization": (None, ("it keeps the actors near a cloned reference's frames "
+                                    "from the replay buffer, and an on-policy algorithm keeps "
+                                    "none")),
+    "compile": (False, ("it compiles the target and critic forwards of the off-policy "
+                        "update, which an on-policy algorithm has not")),
+    "device": ("cpu", ("the on-policy path collects with the networks it trains, and the "
+                       "environments step on the CPU")),
 }

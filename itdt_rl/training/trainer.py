@@ -130,12 +130,13 @@ class Trainer:
             self.algo = build_algorithm(run.env, run.model, run.algo,
                                         behaviour=behaviour_regularizer(run))
         if self.algo.on_policy:
-            self.on_policy = OnPolicyIteration(self.env, self.algo.loss.policy, self.algo.loss,
-                                               self.algo.updater, steps=self.algo.updater.steps)
-            self.frames_per_iteration = t.num_envs * self.on_policy.steps
+            self.on_policy_iteration = OnPolicyIteration(
+                self.env, self.algo.loss.policy, self.algo.loss, self.algo.updater,
+                steps=self.algo.updater.steps)
+            self.frames_per_iteration = t.num_envs * self.on_policy_iteration.steps
             self.replay = None
         else:
-            self.on_policy = None
+            self.on_policy_iteration = None
             self.frames_per_iteration = (t.num_envs * run.env.episode_length
                                          * t.episodes_per_iteration)
             if t.compile:
@@ -186,7 +187,8 @@ class Trainer:
                 "a run with the config it was started with"
             )
         # a finished off-policy run's replay is gone: a clear error; on-policy: none
-        replay = None if self.on_policy is not None else ckpt.load_replay(state, path)
+        on_policy = self.on_policy_iteration
+        replay = None if on_policy is not None else ckpt.load_replay(state, path)
 
         def counters() -> None:
             self.state = RunState.from_checkpoint(state)
@@ -195,12 +197,12 @@ class Trainer:
 
         # Everything is restored in memory before the run directory is touched (the CSV
         # truncation): a checkpoint that does not restore leaves the directory as it was.
-        if self.on_policy is None:
+        if on_policy is None:
             collection = [("replay", lambda: load_replay_state_dict(self.replay, replay)),
                           ("env_rng", lambda: self.env.set_rng_state(state["env_rng"]))]
         else:  # the environments' current slot and generator: where the collection stands
             collection = [("collection",
-                           lambda: self.on_policy.load_collection_state(state["collection"]))]
+                           lambda: on_policy.load_collection_state(state["collection"]))]
         steps = [
             ("loss", lambda: self.algo.loss.load_state_dict(state["loss"])),
             ("updater", lambda: self.algo.updater.load_state_dict(state["updater"])),
@@ -240,8 +242,8 @@ class Trainer:
         """
         env_rng = self.env.get_rng_state()
         collection = {}
-        if self.on_policy is not None:  # the environments' slot: resumed where it stands
-            collection = {"collection": self.on_policy.collection_state()}
+        if self.on_policy_iteration is not None:  # the environments' slot: resumed there
+            collection = {"collection": self.on_policy_iteration.collection_state()}
         else:
             # The collector has already reset for the next iteration's episodes; a resumed
             # collector resets once on start, so it must redo that same episode.
@@ -340,7 +342,7 @@ class Trainer:
             )
         return collector
 
-    def _off_policy_iteration(self, batches) -> tuple[dict[str, float], int]:
+    def _run_off_policy_iteration(self, batches) -> tuple[dict[str, float], int]:
         """Collects whole episodes into the replay, then the updates: the metrics and the
         frames collected."""
         data = next(batches)
@@ -353,10 +355,10 @@ class Trainer:
         metrics.update(self._update())
         return metrics, data.numel()
 
-    def _on_policy_iteration(self) -> tuple[dict[str, float], int]:
+    def _run_on_policy_iteration(self) -> tuple[dict[str, float], int]:
         """One :class:`~itdt_rl.training.on_policy.OnPolicyIteration`: its metrics (the
         collected slots', the updater's PPO diagnostics, ``sigma``) and the frames."""
-        out = self.on_policy()
+        out = self.on_policy_iteration()
         frames = self.frames_per_iteration
         self.algo.exploration.step(frames)
         self.state.frames += frames
@@ -368,7 +370,7 @@ class Trainer:
     def train(self) -> dict:
         """Runs the remaining iterations and returns the summary (also ``summary.json``)."""
         t = self.run.train
-        collector = self._collector() if self.on_policy is None else None
+        collector = self._collector() if self.on_policy_iteration is None else None
         bar = tqdm(
             total=self.total_iterations, initial=self.state.iteration, disable=not t.progress,
             desc=self.run.algo.name,
@@ -388,8 +390,8 @@ class Trainer:
         try:
             while self.state.iteration < self.total_iterations:
                 start = time.perf_counter()
-                metrics, frames = (self._off_policy_iteration(batches) if collector is not None
-                                   else self._on_policy_iteration())
+                metrics, frames = (self._run_off_policy_iteration(batches) if collector is not None
+                                   else self._run_on_policy_iteration())
                 out_of_time = t.max_minutes is not None and (
                     self.state.elapsed + time.perf_counter() - start >= 60.0 * t.max_minutes
                 )

@@ -15,9 +15,8 @@ mismatch of architecture is refused with the shapes that differ.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import re
+from pathlib import Path
 
 import torch
 from tensordict import TensorDict, TensorDictBase

@@ -6,7 +6,6 @@ config reference (docs/configuration.md) lists every key with its default."""
 from __future__ import annotations
 
 import inspect
-
 import math
 import re
 from dataclasses import asdict
