@@ -62,6 +62,9 @@ def test_a_seeded_run_writes_logs_checkpoint_and_the_best_policy(algo, tmp_path)
     for metric in ["return", "utility", "eval_return", "frames", *PPO_DIAGNOSTICS]:
         assert scalars[metric][0] == [1, 2, 3], metric
     assert scalars["frames"][1] == [6.0, 12.0, 18.0]
+    # group units, as many minibatch records each: the mean loss is the groups' mean
+    for total, sensor, uav in zip(*(scalars[f"loss_actor{g}"][1] for g in ("", "_sensor", "_uav"))):
+        assert total == pytest.approx((sensor + uav) / 2, rel=1e-6, abs=1e-9)
     if algo == "happo":  # the weight of the last unit: a product of positive ratios
         assert all(w > 0 for w in scalars["happo_weight_mean"][1])
     # two groups' categorical / Gaussian entropies: at most log N = log 2 for a sensor

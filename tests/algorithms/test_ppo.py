@@ -213,3 +213,11 @@ def test_bad_iteration_arguments_are_refused():
                           steps=0)
     with pytest.raises(ValueError, match="minibatches"):
         SimultaneousPPOUpdater(iteration.loss, minibatches=0)
+
+
+def test_a_deterministic_policy_is_wrapped_with_the_initial_log_std():
+    mode = build_joint_policy(tiny_config(), ModelConfig([8], [8]))
+    loss = MultiGroupPPOLoss(mode, make_pooled_value(tiny_config(), pair_cells=[4]),
+                             log_std_init=-2.0)
+    assert loss.policy.mode is mode  # the probabilistic policy around it: its mode
+    assert torch.equal(loss.policy.log_std.detach(), torch.full_like(loss.policy.log_std, -2.0))
