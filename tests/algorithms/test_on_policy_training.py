@@ -50,7 +50,7 @@ def on_policy_config(algo: str, *overrides: str) -> dict:
                                   resolve=True)
 
 
-@pytest.mark.parametrize("algo", ["mappo", "happo"])
+@pytest.mark.parametrize("algo", ["mappo", "ippo", "happo"])
 def test_a_seeded_run_writes_logs_checkpoint_and_the_best_policy(algo, tmp_path):
     summary = train(on_policy_config(algo), run_dir=tmp_path)
     # 18 frames / (B=2 x T=3 = 6 a batch) = 3 iterations, one update (epochs x
