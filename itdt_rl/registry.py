@@ -39,15 +39,15 @@ def algorithm_nodes() -> dict[str, type]:
 
     Examples:
         >>> sorted(algorithm_nodes())[:3]
-        ['algo/exploration/gaussian', 'algo/exploration/sample', 'algo/objective/ddpg']
+        ['algo/exploration/gaussian', 'algo/exploration/on_policy', 'algo/exploration/sample']
     """
     nodes = {}
     for name, section in SECTIONS.items():
         for option in section.options:
             path = section.path(option)
+            factory = locate(path, f"algo.{name}._target_")
             nodes[f"algo/{name}/{option}"] = part_node(
-                locate(path, f"algo.{name}._target_"), path, len(section.leading),
-                section.passed, section.base)
+                factory, path, len(section.leading), section.passed, section.base_of(factory))
     return nodes
 
 
