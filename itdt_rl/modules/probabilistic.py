@@ -8,8 +8,9 @@ per group around the bodies of a deterministic
 :func:`~itdt_rl.modules.stochastic.make_stochastic_policy` does for the soft actor-critic):
 
 - ``"sensor"``: a one-hot categorical over the N UAVs whose logits are the sensor body's
-  scores; the sample ``("sensor", "action")`` is the 0/1 one-hot of the chosen UAV, which
-  the environment's argmax reads as that UAV;
+  scores divided by a learned temperature (:class:`TemperedScores`); the sample
+  ``("sensor", "action")`` is the 0/1 one-hot of the chosen UAV, which the environment's
+  argmax reads as that UAV;
 - ``"uav"``: a diagonal Gaussian over ``u``, ``("uav", "pre_tanh")``, with the UAV body's
   output as its mean (a ``bounded_output`` body's: its atanh) and a learned,
   state-independent log-std per action dimension; the environment gets ``tanh(u)`` as
@@ -18,9 +19,13 @@ per group around the bodies of a deterministic
   ratio is exact on ``u``, and the Gaussian's entropy is analytic.
 
 The deterministic joint policy is the mode of this one (argmax of the scores, tanh of the
-mean): it is what is evaluated, saved and exported, as for the other learners.
+mean): it is what is evaluated, saved and exported, as for the other learners. Neither the
+temperature nor the log-std changes the mode: they set how far the collected actions
+stray from it.
 """
 from __future__ import annotations
+
+import math
 
 import torch
 from tensordict import TensorDictBase
@@ -89,6 +94,40 @@ class GaussianParameters(nn.Module):
         return loc, scale
 
 
+class TemperedScores(nn.Module):
+    """A sensor body's scores divided by a learned temperature: the categorical's logits.
+
+    The default sensor body adds a distance prior ``-beta d_n,r`` (``beta = 20``) to its
+    scores, so that a new policy offloads to the nearest UAV; as logits, those scores make
+    a categorical that picks the nearest UAV with probability near 1 for most sensors.
+    Its log-probability's gradient, ``onehot(a) - pi``, then vanishes on almost every
+    sample, and the collected actions hardly ever try another UAV: the PPO objective has
+    nothing to learn from. Dividing by a temperature ``T > 1`` keeps the argmax (the
+    mode) and flattens the distribution, so that the sensors explore; ``log T`` is a
+    parameter, learned with the sensors' actor, as the UAVs' log-std is.
+
+    Args:
+        body: the sensor actor's body, ``[*, R, obs] -> [*, R, N]`` scores.
+        temperature: the initial temperature (positive).
+
+    Examples:
+        >>> tempered = TemperedScores(nn.Identity(), temperature=4.0)
+        >>> tempered(torch.tensor([8.0, 0.0])).tolist()   # [8, 0] / 4
+        [2.0, 0.0]
+    """
+
+    def __init__(self, body: nn.Module, temperature: float = 1.0) -> None:
+        super().__init__()
+        if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) \
+                or not temperature > 0:
+            raise ValueError(f"sensor temperature must be a positive number, got {temperature!r}")
+        self.body = body
+        self.log_temperature = nn.Parameter(torch.tensor(math.log(temperature)))
+
+    def forward(self, observation: Tensor) -> Tensor:
+        return self.body(observation) / self.log_temperature.exp()
+
+
 def _probabilistic(network: nn.Module, group: str, params: list[str],
                    distribution_class) -> ProbabilisticTensorDictSequential:
     """``network`` on ``(group, "observation")`` writing ``params``, then the distribution
@@ -155,6 +194,11 @@ class ProbabilisticJointPolicy(TensorDictModuleBase):
         """The UAVs' log-std parameter (before its clamp)."""
         return self.uav_actor.module[0].module.log_std
 
+    @property
+    def temperature(self) -> float:
+        """The sensors' current temperature (:class:`TemperedScores`)."""
+        return float(self.sensor_actor.module[0].module.log_temperature.detach().exp())
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         self.sensor_actor(tensordict)
         choice = tensordict.get(("sensor", "action"))  # the categorical samples integers
@@ -165,8 +209,8 @@ class ProbabilisticJointPolicy(TensorDictModuleBase):
         return tensordict
 
 
-def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0
-                              ) -> ProbabilisticJointPolicy:
+def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0,
+                              sensor_temperature: float = 1.0) -> ProbabilisticJointPolicy:
     """The probabilistic policy around ``policy``, sharing its actors' bodies.
 
     Args:
@@ -174,13 +218,14 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0
 
     Keyword Args:
         log_std_init: the UAVs' initial log-std (see :class:`GaussianParameters`).
+        sensor_temperature: the sensors' initial temperature (see :class:`TemperedScores`).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig
         >>> from itdt_rl.modules.builders import build_joint_policy
         >>> mode = build_joint_policy(ITDTConfig(num_uavs=2, num_sensors=3))
         >>> ppo = make_probabilistic_policy(mode)
-        >>> ppo.sensor_actor.module[0].module is mode.actor("sensor").module.body
+        >>> ppo.sensor_actor.module[0].module.body is mode.actor("sensor").module.body
         True
     """
     config = policy.uav_observation.config
@@ -189,7 +234,8 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0
     gaussian = GaussianParameters(uav_body, config.uav_action_dim, per_agent, log_std_init,
                                   bounded)
     return ProbabilisticJointPolicy(
-        _probabilistic(sensor_body, "sensor", ["logits"], OneHotCategorical),
+        _probabilistic(TemperedScores(sensor_body, sensor_temperature), "sensor", ["logits"],
+                       OneHotCategorical),
         _probabilistic(gaussian, "uav", ["loc", "scale"], diagonal_normal),
         policy.uav_observation, policy,
     )

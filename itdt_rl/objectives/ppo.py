@@ -82,7 +82,7 @@ class MultiGroupPPOLoss(nn.Module):
         policy: the probabilistic joint policy, or a deterministic
             :class:`~itdt_rl.modules.policy.JointPolicy` that it is built around
             (:func:`~itdt_rl.modules.probabilistic.make_probabilistic_policy` with
-            ``log_std_init``), as the assembly passes it.
+            ``log_std_init`` and ``sensor_temperature``), as the assembly passes it.
         value_network: one module writing ``"state_value"`` ``[*, 1]`` from the joint state
             (MAPPO; :func:`~itdt_rl.modules.values.make_pooled_value` by default), or a
             mapping group -> module writing ``(group, "state_value")`` ``[*, n, 1]`` from
@@ -105,6 +105,9 @@ class MultiGroupPPOLoss(nn.Module):
             before any weighting (MAPPO's and HAPPO's practice).
         log_std_init: the UAVs' initial log-std, when ``policy`` is a deterministic joint
             policy (a probabilistic one keeps its own).
+        sensor_temperature: the sensors' initial temperature, likewise
+            (:class:`~itdt_rl.modules.probabilistic.TemperedScores`: the scores' distance
+            prior makes a near-deterministic categorical at 1).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -145,13 +148,15 @@ class MultiGroupPPOLoss(nn.Module):
         clip_value: float | None = None,
         normalize_advantage: bool = True,
         log_std_init: float = -1.0,
+        sensor_temperature: float = 1.0,
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
             raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
                 f"log_std_init must be a number, got {log_std_init!r}")
         if isinstance(policy, JointPolicy):
-            policy = make_probabilistic_policy(policy, log_std_init=log_std_init)
+            policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
+                                               sensor_temperature=sensor_temperature)
         if not isinstance(policy, ProbabilisticJointPolicy):
             raise ValueError(  # noqa: TRY004 (a config error)
                 f"policy must be a ProbabilisticJointPolicy or a JointPolicy, got {type(policy).__name__}")

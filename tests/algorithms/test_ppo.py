@@ -221,3 +221,42 @@ def test_a_deterministic_policy_is_wrapped_with_the_initial_log_std():
                              log_std_init=-2.0)
     assert loss.policy.mode is mode  # the probabilistic policy around it: its mode
     assert torch.equal(loss.policy.log_std.detach(), torch.full_like(loss.policy.log_std, -2.0))
+
+
+def test_the_temperature_keeps_the_mode_and_flattens_the_categorical():
+    # scores (8, 0): at T = 1, p(UAV 0) = 1 / (1 + e^-8) = 0.99966; at T = 4 the logits are
+    # (2, 0) and p(UAV 0) = 1 / (1 + e^-2) = 0.88080; the argmax is UAV 0 at both
+    mode = build_joint_policy(tiny_config(), ModelConfig([8], [8], **FLAT))
+    set_constant_actor(mode.actor("sensor"), [8.0, 0.0])
+    state = ITDTEnv(tiny_config(), batch_size=[1], seed=0).reset()
+    for temperature, expected in ((1.0, 0.99966), (4.0, 0.88080)):
+        policy = make_probabilistic_policy(mode, sensor_temperature=temperature)
+        dist = policy.actor("sensor").get_dist(state.clone())
+        assert dist.probs[0, :, 0].tolist() == pytest.approx([expected] * R, abs=1e-5)
+        assert policy.temperature == pytest.approx(temperature)
+        assert dist.mode.argmax(-1).tolist() == [[0] * R]
+
+
+def test_the_sensor_objective_averages_its_agents_gradient_by_hand():
+    # scores (2, 0) for every sensor, T = 1: pi = (0.88080, 0.11920). With lambda = log T,
+    # the logits are z = s e^-lambda, so d log pi(a) / d lambda = -z_a + sum_k pi_k z_k =
+    # -z_a + 1.76159: -0.23841 for UAV 0, +1.76159 for UAV 1. At ratio 1 (the stored
+    # log-probabilities are the current ones) nothing is clipped, and the objective
+    # -mean_r A_r r_r has d / d lambda = -(1/R) sum_r A_r d log pi(a_r) / d lambda; with
+    # actions (0, 1, 0) and advantages (1, 2, -1): -(-0.23841 + 3.52318 + 0.23841) / 3
+    mode = build_joint_policy(tiny_config(), ModelConfig([8], [8], **FLAT))
+    set_constant_actor(mode.actor("sensor"), [2.0, 0.0])
+    loss = MultiGroupPPOLoss(mode, make_pooled_value(tiny_config(), pair_cells=[4]),
+                             sensor_entropy_coeff=0.0)
+    batch = ITDTEnv(tiny_config(), batch_size=[1], seed=0).reset()
+    actions = torch.tensor([[[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]]])
+    pi = torch.tensor([math.exp(2) / (1 + math.exp(2)), 1 / (1 + math.exp(2))])
+    batch.set(("sensor", "action"), actions)
+    batch.set(("sensor", "log_prob"), (actions * pi.log()).sum(-1))
+    batch.set(("sensor", "advantage"), torch.tensor([[[1.0], [2.0], [-1.0]]]))
+    objective, info = loss.actor_loss(batch, "sensor")
+    objective.backward()
+    log_temperature = loss.policy.sensor_actor.module[0].module.log_temperature
+    assert log_temperature.grad.item() == pytest.approx(-3.52318 / 3, abs=1e-4)  # -1.17439
+    assert objective.item() == pytest.approx(-(1 + 2 - 1) / 3, abs=1e-5)
+    assert info["clip_fraction"] == 0.0
