@@ -60,7 +60,11 @@ class OnPolicyUpdater(abc.ABC):
         minibatches: minibatches per pass (the batch's B x T samples split evenly).
         actor_lr: each actor's Adam rate.
         critic_lr: the value networks' Adam rate.
-        sensor_actor_lr: the sensors' own rate (``None``: ``actor_lr``).
+        sensor_actor_lr: the sensors' own rate (``None``: ``actor_lr``). 40x the actors'
+            by default: Adam moves each weight by about its rate, and at 5e-4 the 10
+            steps of an iteration moved the differences of a sensor's scores across the
+            UAVs so little that the sensors' KL stayed near 1e-6 an iteration
+            (docs/algorithms.md, "Why the sensors hardly learned").
         max_grad_norm: clip each optimizer's gradient norm (``None``: no clipping).
         unit: ``"group"`` or ``"agent"``: what one actor update covers.
         order: the order of the groups in a round.
@@ -84,7 +88,7 @@ class OnPolicyUpdater(abc.ABC):
         minibatches: int = 2,
         actor_lr: float = 5e-4,
         critic_lr: float = 5e-4,
-        sensor_actor_lr: float | None = None,
+        sensor_actor_lr: float | None = 2e-2,
         max_grad_norm: float | None = 10.0,
         unit: Literal["group", "agent"] = "group",
         order: Sequence[str] = ("sensor", "uav"),
