@@ -109,20 +109,26 @@ class TemperedScores(nn.Module):
     Args:
         body: the sensor actor's body, ``[*, R, obs] -> [*, R, N]`` scores.
         temperature: the initial temperature (positive).
+        n_agents: one temperature per agent (a body with one network per agent), or
+            ``None``: one the group shares.
 
     Examples:
         >>> tempered = TemperedScores(nn.Identity(), temperature=4.0)
         >>> tempered(torch.tensor([8.0, 0.0])).tolist()   # [8, 0] / 4
         [2.0, 0.0]
+        >>> TemperedScores(nn.Identity(), n_agents=3).log_temperature.shape
+        torch.Size([3, 1])
     """
 
-    def __init__(self, body: nn.Module, temperature: float = 1.0) -> None:
+    def __init__(self, body: nn.Module, temperature: float = 1.0,
+                 n_agents: int | None = None) -> None:
         super().__init__()
         if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) \
                 or not temperature > 0:
             raise ValueError(f"sensor temperature must be a positive number, got {temperature!r}")
         self.body = body
-        self.log_temperature = nn.Parameter(torch.tensor(math.log(temperature)))
+        shape = () if n_agents is None else (n_agents, 1)
+        self.log_temperature = nn.Parameter(torch.full(shape, math.log(temperature)))
 
     def forward(self, observation: Tensor) -> Tensor:
         return self.body(observation) / self.log_temperature.exp()
@@ -196,8 +202,9 @@ class ProbabilisticJointPolicy(TensorDictModuleBase):
 
     @property
     def temperature(self) -> float:
-        """The sensors' current temperature (:class:`TemperedScores`)."""
-        return float(self.sensor_actor.module[0].module.log_temperature.detach().exp())
+        """The sensors' current temperature (:class:`TemperedScores`; their mean, one per
+        agent)."""
+        return float(self.sensor_actor.module[0].module.log_temperature.detach().exp().mean())
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         self.sensor_actor(tensordict)
@@ -231,11 +238,12 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0,
     config = policy.uav_observation.config
     (sensor_body, _), (uav_body, bounded) = _body(policy, "sensor"), _body(policy, "uav")
     per_agent = None if getattr(uav_body, "share_params", True) else config.num_uavs
+    per_sensor = None if getattr(sensor_body, "share_params", True) else config.num_sensors
     gaussian = GaussianParameters(uav_body, config.uav_action_dim, per_agent, log_std_init,
                                   bounded)
     return ProbabilisticJointPolicy(
-        _probabilistic(TemperedScores(sensor_body, sensor_temperature), "sensor", ["logits"],
-                       OneHotCategorical),
+        _probabilistic(TemperedScores(sensor_body, sensor_temperature, per_sensor), "sensor",
+                       ["logits"], OneHotCategorical),
         _probabilistic(gaussian, "uav", ["loc", "scale"], diagonal_normal),
         policy.uav_observation, policy,
     )

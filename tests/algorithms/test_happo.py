@@ -1,7 +1,7 @@
 """HAPPO's sequential update: each unit's advantages weighted by the product of the
 probability ratios of the units updated before it, computed here independently (by hand
-from the updated networks' outputs: a log-softmax for the sensors, the Gaussian's density
-for the UAVs)."""
+from the updated networks' outputs: a log-softmax of the scores over the temperature for
+the sensors, the Gaussian's density for the UAVs)."""
 from __future__ import annotations
 
 import math
@@ -40,10 +40,11 @@ def setup(**updater_kwargs):
 
 
 def sensor_log_prob(policy, td):
-    """log pi(a_r | o_r) [M, R] from the sensors' bodies, by hand."""
+    """log pi(a_r | o_r) [M, R] from the sensors' bodies and temperatures, by hand."""
     body = actor_network(policy.mode.actor("sensor"), "sensor").body
+    temperature = policy.sensor_actor.module[0].module.log_temperature.detach().exp()  # [R, 1]
     with torch.no_grad():
-        logits = body(td["sensor", "observation"])
+        logits = body(td["sensor", "observation"]) / temperature
     chosen = td["sensor", "action"].argmax(-1, keepdim=True)
     return torch.log_softmax(logits, -1).gather(-1, chosen).squeeze(-1)
 
