@@ -99,12 +99,13 @@ class TemperedScores(nn.Module):
 
     The default sensor body adds a distance prior ``-beta d_n,r`` (``beta = 20``) to its
     scores, so that a new policy offloads to the nearest UAV; as logits, those scores make
-    a categorical that picks the nearest UAV with probability near 1 for most sensors.
-    Its log-probability's gradient, ``onehot(a) - pi``, then vanishes on almost every
-    sample, and the collected actions hardly ever try another UAV: the PPO objective has
-    nothing to learn from. Dividing by a temperature ``T > 1`` keeps the argmax (the
-    mode) and flattens the distribution, so that the sensors explore; ``log T`` is a
-    parameter, learned with the sensors' actor, as the UAVs' log-std is.
+    a categorical that picks the nearest UAV with probability above 0.99 for many sensors
+    (71% at N=2, R=4, 13% at N=5, R=40), where its log-probability's gradient,
+    ``onehot(a) - pi``, vanishes and the collected actions hardly ever try another UAV.
+    Dividing by a temperature keeps the argmax (the mode) and, above 1, flattens the
+    distribution; ``log T`` is a parameter learned with the sensors' actor, as the UAVs'
+    log-std is theirs: the group's exploration as a whole, which the single prior weight
+    moves only slowly.
 
     Args:
         body: the sensor actor's body, ``[*, R, obs] -> [*, R, N]`` scores.
@@ -125,7 +126,7 @@ class TemperedScores(nn.Module):
         super().__init__()
         if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) \
                 or not temperature > 0:
-            raise ValueError(f"sensor temperature must be a positive number, got {temperature!r}")
+            raise ValueError(f"temperature must be a positive number, got {temperature!r}")
         self.body = body
         shape = () if n_agents is None else (n_agents, 1)
         self.log_temperature = nn.Parameter(torch.full(shape, math.log(temperature)))

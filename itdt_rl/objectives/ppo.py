@@ -106,8 +106,7 @@ class MultiGroupPPOLoss(nn.Module):
         log_std_init: the UAVs' initial log-std, when ``policy`` is a deterministic joint
             policy (a probabilistic one keeps its own).
         sensor_temperature: the sensors' initial temperature, likewise
-            (:class:`~itdt_rl.modules.probabilistic.TemperedScores`: the scores' distance
-            prior makes a near-deterministic categorical at 1).
+            (:class:`~itdt_rl.modules.probabilistic.TemperedScores`; learned).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -154,6 +153,10 @@ class MultiGroupPPOLoss(nn.Module):
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
             raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
                 f"log_std_init must be a number, got {log_std_init!r}")
+        temperature = sensor_temperature
+        if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) \
+                or not temperature > 0:
+            raise ValueError(f"sensor_temperature must be a positive number, got {temperature!r}")
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature)

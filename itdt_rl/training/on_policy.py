@@ -39,7 +39,8 @@ class OnPolicyIteration:
     and clip fraction, the value's explained variance), the collected slots'
     :func:`~itdt_rl.metrics.rollout_metrics` (``return`` per finished episode, mean
     ``utility``, ...), the collected slots' mean ``reward``, the UAVs' mean standard
-    deviation ``sigma``, the sensors' temperature ``sensor_temperature``, the ``frames`` so far and the iteration's ``frames_per_second``.
+    deviation ``sigma``, the sensors' temperature ``sensor_temperature``, the ``frames`` so
+    far and the iteration's ``frames_per_second``.
     :meth:`state_dict` holds everything a resumed run needs to continue bit-exactly on
     the same device and thread count: the networks, the optimizers, the collection's
     state (:meth:`collection_state`: the environments' current state and generator) and

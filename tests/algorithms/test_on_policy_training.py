@@ -182,6 +182,7 @@ BAD_ON_POLICY = [  # (override, the key named, the value as shown)
     ("algo.objective.value=mlp", "algo.objective.value", "got 'mlp'"),
     ("algo.objective.clip_epsilon=1.5", "algo.objective.clip_epsilon", "got 1.5"),
     ("algo.objective.log_std_init=high", "algo.objective.log_std_init", "got 'high'"),
+    ("algo.objective.sensor_temperature=0", "algo.objective.sensor_temperature", "got 0"),
     ("+algo.objective.num_critics=2", "algo.objective.num_critics", "not an argument"),
     ("+algo.updater.policy_delay=2", "algo.updater.policy_delay", "not an argument"),
 ]
