@@ -14,7 +14,10 @@ per group around the bodies of a deterministic
 - ``"uav"``: a diagonal Gaussian over ``u``, ``("uav", "pre_tanh")``, with the UAV body's
   output as its mean (a ``bounded_output`` body's: its atanh) and a learned,
   state-independent log-std per action dimension; the environment gets ``tanh(u)`` as
-  ``("uav", "action")``. The ratio of two tanh-Gaussian densities at ``tanh(u)`` equals
+  ``("uav", "action")``. Of a UAV's ``2 + R`` dimensions only the flight and the weights
+  of the sensors offloaded to it act on the slot (the environment reads weight ``r`` of
+  UAV ``n(r)`` alone): by default its log-probability and entropy count those
+  dimensions only (:class:`ActingNormal`), the density of what the UAV did. The ratio of two tanh-Gaussian densities at ``tanh(u)`` equals
   the ratio of the Gaussian densities at ``u`` (the tanh's Jacobian cancels), so the PPO
   ratio is exact on ``u``, and the Gaussian's entropy is analytic.
 
@@ -48,6 +51,11 @@ from itdt_rl.modules.stochastic import BOUND_EPS, LOG_STD_MAX, LOG_STD_MIN, _bod
 SAMPLE_KEYS = {"sensor": ("sensor", "action"), "uav": ("uav", "pre_tanh")}
 
 
+#: What a UAV's log-probability counts: ``"acting"`` (the flight and its own sensors'
+#: weights, :class:`ActingNormal`) or ``"all"`` (every dimension, :func:`diagonal_normal`).
+UAV_DENSITIES = ("acting", "all")
+
+
 def diagonal_normal(loc: Tensor, scale: Tensor) -> Independent:
     """A Gaussian with independent dimensions: its log-prob and entropy sum over the last.
 
@@ -57,6 +65,55 @@ def diagonal_normal(loc: Tensor, scale: Tensor) -> Independent:
         (torch.Size([2]), 4.2568)
     """
     return Independent(Normal(loc, scale), 1)
+
+
+class ActingNormal(Independent):
+    """A diagonal Gaussian whose log-probability and entropy sum the dimensions where
+    ``acting`` is 1: the density of the action's part that acts.
+
+    The environment reads a UAV's weight ``r`` only if sensor ``r`` offloads to it; the
+    other weights are sampled but change nothing. Integrating them out leaves the
+    Gaussian of the acting dimensions (independent dimensions), so the PPO ratio and the
+    entropy of that marginal are those of what the UAV did, and the score of a weight
+    that did not act, pure noise in the policy gradient, is not in them. Sampling, mean
+    and mode are the full Gaussian's.
+
+    Args:
+        loc, scale: the Gaussian's ``[*, D]``.
+        acting: ``[*, D]``, 1 on the dimensions that act, 0 elsewhere.
+
+    Examples:
+        >>> dist = ActingNormal(torch.zeros(3), torch.ones(3), torch.tensor([1.0, 0.0, 1.0]))
+        >>> round(float(dist.log_prob(torch.tensor([1.0, 5.0, 0.0]))), 4)  # -1/2 - log(2 pi)
+        -2.3379
+        >>> round(float(dist.entropy()), 4)   # 2 x (1 + log(2 pi)) / 2
+        2.8379
+    """
+
+    def __init__(self, loc: Tensor, scale: Tensor, acting: Tensor) -> None:
+        super().__init__(Normal(loc, scale), 1)
+        self.acting = acting.to(loc.dtype)
+
+    def log_prob(self, value: Tensor) -> Tensor:
+        return (self.base_dist.log_prob(value) * self.acting).sum(-1)
+
+    def entropy(self) -> Tensor:
+        return (self.base_dist.entropy() * self.acting).sum(-1)
+
+
+class ActingDimensions(nn.Module):
+    """Which of each UAV's ``2 + R`` action dimensions act, from the sensors' one-hot
+    offloading ``[*, R, N]``: ``[*, N, 2 + R]``, 1 on the flight (the first two) and on
+    weight ``r`` of the UAV sensor ``r`` offloads to.
+
+    Examples:
+        >>> ActingDimensions()(torch.tensor([[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])).tolist()
+        [[1.0, 1.0, 0.0, 1.0, 0.0], [1.0, 1.0, 1.0, 0.0, 1.0]]
+    """
+
+    def forward(self, sensor_action: Tensor) -> Tensor:
+        own = sensor_action.transpose(-1, -2).float()
+        return torch.cat((torch.ones_like(own[..., :2]), own), dim=-1)
 
 
 class GaussianParameters(nn.Module):
@@ -135,13 +192,16 @@ class TemperedScores(nn.Module):
         return self.body(observation) / self.log_temperature.exp()
 
 
-def _probabilistic(network: nn.Module, group: str, params: list[str],
-                   distribution_class) -> ProbabilisticTensorDictSequential:
-    """``network`` on ``(group, "observation")`` writing ``params``, then the distribution
+def _probabilistic(network: nn.Module, group: str, params: list[str], distribution_class,
+                   *extra: TensorDictModule) -> ProbabilisticTensorDictSequential:
+    """``network`` on ``(group, "observation")`` writing ``params``, then the ``extra``
+    modules (each writing one more of ``params``, ``(group, param)``), then the distribution
     sampling :data:`SAMPLE_KEYS` ``[group]`` with its log-prob ``(group, "log_prob")``."""
     keys = [(group, p) for p in params]
+    outputs = keys[:len(keys) - len(extra)]
     return ProbabilisticTensorDictSequential(
-        TensorDictModule(network, in_keys=[(group, "observation")], out_keys=keys),
+        TensorDictModule(network, in_keys=[(group, "observation")], out_keys=outputs),
+        *extra,
         ProbabilisticTensorDictModule(
             in_keys=dict(zip(params, keys)), out_keys=[SAMPLE_KEYS[group]],
             distribution_class=distribution_class, return_log_prob=True,
@@ -218,7 +278,8 @@ class ProbabilisticJointPolicy(TensorDictModuleBase):
 
 
 def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0,
-                              sensor_temperature: float = 1.0) -> ProbabilisticJointPolicy:
+                              sensor_temperature: float = 1.0,
+                              uav_density: str = "acting") -> ProbabilisticJointPolicy:
     """The probabilistic policy around ``policy``, sharing its actors' bodies.
 
     Args:
@@ -227,6 +288,8 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0,
     Keyword Args:
         log_std_init: the UAVs' initial log-std (see :class:`GaussianParameters`).
         sensor_temperature: the sensors' initial temperature (see :class:`TemperedScores`).
+        uav_density: what the UAVs' log-probability and entropy count, one of
+            :data:`UAV_DENSITIES`: ``"acting"`` (:class:`ActingNormal`) or ``"all"``.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig
@@ -236,6 +299,8 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0,
         >>> ppo.sensor_actor.module[0].module.body is mode.actor("sensor").module.body
         True
     """
+    if uav_density not in UAV_DENSITIES:
+        raise ValueError(f"uav_density must be one of {list(UAV_DENSITIES)}, got {uav_density!r}")
     config = policy.uav_observation.config
     (sensor_body, _), (uav_body, bounded) = _body(policy, "sensor"), _body(policy, "uav")
     per_agent = None if getattr(uav_body, "share_params", True) else config.num_uavs
@@ -245,7 +310,11 @@ def make_probabilistic_policy(policy: JointPolicy, *, log_std_init: float = 0.0,
     return ProbabilisticJointPolicy(
         _probabilistic(TemperedScores(sensor_body, sensor_temperature, per_sensor), "sensor",
                        ["logits"], OneHotCategorical),
-        _probabilistic(gaussian, "uav", ["loc", "scale"], diagonal_normal),
+        _probabilistic(gaussian, "uav", ["loc", "scale"], diagonal_normal)
+        if uav_density == "all" else
+        _probabilistic(gaussian, "uav", ["loc", "scale", "acting"], ActingNormal,
+                       TensorDictModule(ActingDimensions(), in_keys=[("sensor", "action")],
+                                        out_keys=[("uav", "acting")])),
         policy.uav_observation, policy,
     )
 

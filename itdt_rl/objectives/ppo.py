@@ -107,6 +107,10 @@ class MultiGroupPPOLoss(nn.Module):
             policy (a probabilistic one keeps its own).
         sensor_temperature: the sensors' initial temperature, likewise
             (:class:`~itdt_rl.modules.probabilistic.TemperedScores`; learned).
+        uav_density: what the UAVs' log-probability (their ratio) and entropy count,
+            likewise: ``"acting"``, the flight and the weights of the sensors offloaded to
+            the UAV, the only dimensions the environment reads
+            (:class:`~itdt_rl.modules.probabilistic.ActingNormal`), or ``"all"`` ``2 + R``.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -148,6 +152,7 @@ class MultiGroupPPOLoss(nn.Module):
         normalize_advantage: bool = True,
         log_std_init: float = -1.0,
         sensor_temperature: float = 1.0,
+        uav_density: str = "acting",
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
@@ -159,7 +164,8 @@ class MultiGroupPPOLoss(nn.Module):
             raise ValueError(f"sensor_temperature must be a positive number, got {temperature!r}")
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
-                                               sensor_temperature=sensor_temperature)
+                                               sensor_temperature=sensor_temperature,
+                                               uav_density=uav_density)
         if not isinstance(policy, ProbabilisticJointPolicy):
             raise ValueError(  # noqa: TRY004 (a config error)
                 f"policy must be a ProbabilisticJointPolicy or a JointPolicy, got {type(policy).__name__}")
