@@ -30,6 +30,7 @@ from torchrl.objectives.utils import ValueEstimators
 from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.probabilistic import (
     SAMPLE_KEYS,
+    UAV_DENSITIES,
     ProbabilisticJointPolicy,
     make_probabilistic_policy,
 )
@@ -91,7 +92,10 @@ class MultiGroupPPOLoss(nn.Module):
 
     Keyword Args:
         gamma: the discount.
-        lmbda: GAE's lambda.
+        lmbda: GAE's lambda. 0.5: the UAVs' weights (R of their 2 + R dimensions) act on
+            their slot's reward alone, and a longer horizon adds the later slots' variance
+            to their advantage (docs/algorithms.md, "Why the UAVs' learning hardly
+            helped").
         reward_scale: the factor on the team reward that GAE sees (the values learn the
             scaled return; the off-policy critics' ``reward_scale`` likewise).
         clip_epsilon: the ratio's clip range ``[1 - eps, 1 + eps]``.
@@ -142,7 +146,7 @@ class MultiGroupPPOLoss(nn.Module):
         value_network: TensorDictModuleBase | Mapping[str, TensorDictModuleBase],
         *,
         gamma: float = 0.99,
-        lmbda: float = 0.95,
+        lmbda: float = 0.5,
         reward_scale: float = 1e-4,
         clip_epsilon: float = 0.2,
         sensor_entropy_coeff: float = 0.01,
@@ -162,6 +166,9 @@ class MultiGroupPPOLoss(nn.Module):
         if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) \
                 or not temperature > 0:
             raise ValueError(f"sensor_temperature must be a positive number, got {temperature!r}")
+        if uav_density not in UAV_DENSITIES:
+            raise ValueError(f"uav_density must be one of {list(UAV_DENSITIES)}, got "
+                             f"{uav_density!r}")
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,

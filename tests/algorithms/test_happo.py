@@ -50,14 +50,16 @@ def sensor_log_prob(policy, td):
 
 
 def uav_log_prob(policy, td):
-    """log N(u_n; body_n(o_n), exp(log_std_n)) [M, N], summed over the action's dimensions."""
+    """log N(u_n; body_n(o_n), exp(log_std_n)) [M, N], summed over the dimensions that act:
+    the 2 flight dimensions and the weights of the sensors offloaded to UAV n."""
     body = actor_network(policy.mode.actor("uav"), "uav").body
     with torch.no_grad():
         loc = body(td["uav", "observation"])
         log_std = policy.log_std.clamp(-5.0, 2.0)
     u = td["uav", "pre_tanh"]
     density = -0.5 * ((u - loc) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
-    return density.sum(-1)
+    offloaded = td["sensor", "action"].transpose(-1, -2)  # [M, N, R]: sensor r on UAV n
+    return density[..., :2].sum(-1) + (density[..., 2:] * offloaded).sum(-1)
 
 
 def test_agent_units_weighted_by_their_predecessors_ratios():

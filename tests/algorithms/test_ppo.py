@@ -155,6 +155,7 @@ def test_local_values_read_the_next_uav_observation():
     ({"loss_critic_type": "huber"}, "loss_critic_type"),
     ({"gamma": 1.5}, "gamma"),
     ({"reward_scale": 0.0}, "reward_scale"),
+    ({"uav_density": "some"}, "uav_density"),
 ])
 def test_bad_loss_arguments_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -260,3 +261,29 @@ def test_the_sensor_objective_averages_its_agents_gradient_by_hand():
     assert log_temperature.grad.item() == pytest.approx(-3.52318 / 3, abs=1e-4)  # -1.17439
     assert objective.item() == pytest.approx(-(1 + 2 - 1) / 3, abs=1e-5)
     assert info["clip_fraction"] == 0.0
+
+
+@pytest.mark.parametrize("density", ["acting", "all"])
+def test_the_uav_density_counts_the_flight_and_its_own_sensors_weights(density):
+    # log_std 0: every dimension's log N(loc + 1; loc, 1) = -1/2 - log(2 pi)/2 = -1.4189385
+    # and its entropy (1 + log(2 pi))/2 = 1.4189385. Sensors 0..R-1 offload to UAV r % N:
+    # UAV n acts with its 2 flight dims and the weights of the k_n sensors r = n mod N
+    mode = build_joint_policy(tiny_config(), ModelConfig([8], [8]))
+    policy = make_probabilistic_policy(mode, log_std_init=0.0, uav_density=density)
+    batch = policy(ITDTEnv(tiny_config(), batch_size=[2], seed=0).reset())
+    choice = torch.eye(N)[torch.arange(R) % N].expand(2, R, N)
+    batch.set(("sensor", "action"), choice.clone())
+    dist = policy.actor("uav").get_dist(batch.clone())
+    u = dist.mean.detach() + 1.0
+    own = torch.tensor([float(sum(r % N == n for r in range(R))) for n in range(N)])
+    dims = 2.0 + own if density == "acting" else torch.full((N,), 2.0 + R)
+    torch.testing.assert_close(dist.log_prob(u), (-1.4189385 * dims).expand(2, N))
+    torch.testing.assert_close(dist.entropy(), (1.4189385 * dims).expand(2, N))
+    # moving UAV 0's weight of sensor 1 (offloaded to UAV 1 % N) changes its density only
+    # when every dimension counts
+    moved = u.clone()
+    moved[:, 0, 2 + 1] += 3.0  # (1 + 3)^2 / 2 - 1 / 2 = 7.5 lower
+    change = (dist.log_prob(moved) - dist.log_prob(u))[:, 0]
+    expected = 0.0 if density == "acting" and N > 1 else -7.5
+    torch.testing.assert_close(change, torch.full((2,), expected))
+
