@@ -47,7 +47,8 @@ def learner_of(record: dict) -> str:
 def summarize(records: Sequence[dict], refs: dict[str, dict]) -> dict:
     """Per learner: the seeds' utilities, their mean with its 95% CI, each seed's score,
     frames and updates, and the comparison with the defaults (``compare``: Welch's test on
-    "higher than the defaults", the lead in percent of the utility above random's).
+    "higher than the defaults", the lead in percent of the utility above random's); the
+    table says "higher" or "lower" where p < 0.05.
 
     Examples:
         >>> refs = {"random": {"score": {"utility_mean": -800.0}},
@@ -88,11 +89,11 @@ def coordination_table(summary: dict) -> str:
         ...          "ci95": None, "n": 1}, "scores": [0.65], "frames": [1000],
         ...          "updates": [20], "minutes": [27.0]}
         >>> print(coordination_table({"defaults": entry}).splitlines()[2])
-        | defaults | 1 | +500 (n=1) | 0.65 | 0.65 | 1k | 20 | 27.0 |  |  |
+        | defaults | 1 | +500 (n=1) | 0.650 | 0.650 | 1k | 20 | 27.0 |  |  |
     """
     header = ["learner", "seeds", "utility per slot (95% CI)", "score per seed",
               "lowest score", "frames (mean)", "updates (mean)", "minutes (mean)",
-              "above the defaults (95% CI)", "Welch p, verdict"]
+              "above the defaults (95% CI)", "Welch p: higher than the defaults?"]
     rows = []
     for name in sorted(summary, key=lambda n: (n != DEFAULTS, n)):
         e = summary[name]
@@ -102,9 +103,10 @@ def coordination_table(summary: dict) -> str:
             c = e["vs_defaults"]
             lo, hi = c["percent_above_random_ci95"]
             lead = f"{c['percent_above_random']:+.1f}% [{lo:+.1f}, {hi:+.1f}]"
-            test = f"{fmt_p(c['welch_p'])}, {c['verdict']}"
-        rows.append([name, n, fmt_ci(e["utility"]), " ".join(f"{s:.2f}" for s in e["scores"]),
-                     f"{min(e['scores']):.2f}", f"{sum(e['frames']) / n / 1000:,.0f}k",
+            said = {"reproduced": "higher", "refuted": "lower"}.get(c["verdict"], c["verdict"])
+            test = f"{fmt_p(c['welch_p'])}, {said}"
+        rows.append([name, n, fmt_ci(e["utility"]), " ".join(f"{s:.3f}" for s in e["scores"]),
+                     f"{min(e['scores']):.3f}", f"{sum(e['frames']) / n / 1000:,.0f}k",
                      fmt(sum(e["updates"]) / n, sign=False),
                      f"{sum(e['minutes']) / n:.1f}", lead, test])
     return markdown_table(header, rows)

@@ -51,9 +51,10 @@ def test_summary_scores_each_seed_and_compares_with_the_defaults():
 def test_table_rows_hold_the_lowest_seed_and_the_lead():
     table = coordination.coordination_table(coordination.summarize(_campaign(), REFS))
     lines = table.splitlines()
-    assert lines[2].startswith("| defaults | 3 | +700 +- 248 | 0.70 0.75 0.80 | 0.70 |")
+    assert lines[2].startswith("| defaults | 3 | +700 +- 248 | 0.700 0.750 0.800 | 0.700 |")
     two = next(line for line in lines if line.startswith("| two_round |"))
-    assert "| 0.85 0.90 0.95 | 0.85 |" in two and "+20.0% [" in two
+    assert "| 0.850 0.900 0.950 | 0.850 |" in two and "+20.0% [" in two
+    assert two.endswith(", higher |") or two.endswith(", not significant at n=3/3 |")
     assert next(line for line in lines if line.startswith("| two_round, after the clone | 1 |"))
 
 
