@@ -6,7 +6,9 @@ features and UAV n's block of its observation, ``h_rn = enc(own_r, pair_rn, uav_
 pairs are pooled per UAV through a learned soft assignment, ``w_rn = softmax_n(s(h_rn))``
 (where the critic uses the offloading actually chosen, a state value has only the
 policy's expected one), ``pool_n = sum_r w_rn h_rn / (R / N)``; a head per UAV gives
-``v_n = head(pool_n, x_n, y_n, f_n)`` and the state's value is ``V = sum_n v_n``. It reads
+``v_n = head(pool_n, x_n, y_n, f_n)`` and the state's value is ``V = sum_n v_n``; the
+per-UAV values ``v_n`` are written too, the value of each UAV's own return of reward
+shares (the on-policy learners' ``reward=per_uav``). It reads
 the sensor observations alone, which hold every sensor's and every UAV's features: the
 whole state, so it is centralized, for any R and N.
 """
@@ -30,9 +32,13 @@ from itdt_rl.modules.entities import (
     split_uav_blocks,
 )
 
+#: Where a centralized value writes its per-UAV terms (one head per UAV).
+PER_UAV_VALUE = ("uav", "state_value")
+
 
 class PooledValue(nn.Module):
-    """``V(s) [*, 1]`` from sensor-UAV pair encodings pooled per UAV (see the module).
+    """``(V(s) [*, 1], v_n(s) [*, N, 1])``: the state's value and its per-UAV terms,
+    from sensor-UAV pair encodings pooled per UAV (see the module).
 
     Args:
         num_uavs: N.
@@ -47,10 +53,13 @@ class PooledValue(nn.Module):
         ...                     activation_class=nn.ReLU)
         >>> obs = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[6],
         ...               seed=0).reset()["sensor", "observation"]
-        >>> value(obs).shape
-        torch.Size([6, 1])
+        >>> total, per_uav = value(obs)
+        >>> total.shape, per_uav.shape
+        (torch.Size([6, 1]), torch.Size([6, 2, 1]))
+        >>> torch.allclose(per_uav.sum(-2), total)
+        True
         >>> swapped = obs[:, [2, 0, 1]]   # the sensors' order does not matter
-        >>> torch.allclose(value(swapped), value(obs), atol=1e-6)
+        >>> torch.allclose(value(swapped)[0], total, atol=1e-6)
         True
     """
 
@@ -67,7 +76,7 @@ class PooledValue(nn.Module):
         self.head = MLP(in_features=width + UAV_OWN, out_features=1,
                         num_cells=list(head_cells), activation_class=activation_class)
 
-    def forward(self, sensor_observation: Tensor) -> Tensor:
+    def forward(self, sensor_observation: Tensor) -> tuple[Tensor, Tensor]:
         own, uavs = split_sensor_observation(sensor_observation, self.num_uavs)
         uav_own, pair = split_uav_blocks(uavs)  # [*, 1, N, 3], [*, R, N, per - 3]
         parts = [own.unsqueeze(-2), uav_own] + ([pair] if pair.shape[-1] else [])
@@ -76,25 +85,28 @@ class PooledValue(nn.Module):
         share = own.shape[-2] / self.num_uavs
         pooled = (weight * pairs).sum(-3) / share  # [*, N, H]
         per_uav = self.head(torch.cat([pooled, uav_own.squeeze(-3)], -1))  # [*, N, 1]
-        return per_uav.sum(-2)
+        return per_uav.sum(-2), per_uav
 
 
 def make_pooled_value(config: ITDTConfig, *, pair_cells: Sequence[int] = (16,),
                       head_cells: Sequence[int] = CRITIC_CELLS,
                       activation: str = ACTIVATION) -> TensorDictModule:
     """MAPPO's centralized value by default: a :class:`PooledValue` for ``config`` reading
-    ``("sensor", "observation")`` and writing ``"state_value"`` ``[*, 1]``.
+    ``("sensor", "observation")`` and writing ``"state_value"`` ``[*, 1]`` and the
+    per-UAV values ``("uav", "state_value")`` ``[*, N, 1]`` (:data:`PER_UAV_VALUE`).
 
     Examples:
         >>> from itdt_rl.envs import ITDTEnv
         >>> env = ITDTEnv(ITDTConfig(num_uavs=2, num_sensors=3), batch_size=[4], seed=0)
-        >>> make_pooled_value(env.config, pair_cells=[8])(env.reset())["state_value"].shape
-        torch.Size([4, 1])
+        >>> out = make_pooled_value(env.config, pair_cells=[8])(env.reset())
+        >>> out["state_value"].shape, out["uav", "state_value"].shape
+        (torch.Size([4, 1]), torch.Size([4, 2, 1]))
     """
     uav_features = (config.sensor_obs_dim - SENSOR_OWN) // config.num_uavs
     value = PooledValue(config.num_uavs, uav_features, pair_cells, head_cells,
                         activation_class(activation))
-    return TensorDictModule(value, in_keys=[("sensor", "observation")], out_keys=["state_value"])
+    return TensorDictModule(value, in_keys=[("sensor", "observation")],
+                            out_keys=["state_value", PER_UAV_VALUE])
 
 
 def make_local_value(config: ITDTConfig, group: str, *, num_cells: Sequence[int] = CRITIC_CELLS,

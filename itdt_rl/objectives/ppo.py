@@ -27,6 +27,7 @@ from torch import Tensor, nn
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.utils import ValueEstimators
 
+from itdt_rl.envs import REWARD_KEYS
 from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.probabilistic import (
     SAMPLE_KEYS,
@@ -34,6 +35,7 @@ from itdt_rl.modules.probabilistic import (
     ProbabilisticJointPolicy,
     make_probabilistic_policy,
 )
+from itdt_rl.modules.values import PER_UAV_VALUE
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
@@ -41,6 +43,9 @@ CENTRAL = "central"
 SCALED_REWARD = "scaled_reward"
 #: ClipPPOLoss's value-loss distances.
 CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
+#: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'), or
+#: that of the UAV the sensor offloaded to in the sample.
+SENSOR_ADVANTAGES = ("team", "offloaded")
 
 
 @dataclass
@@ -115,6 +120,14 @@ class MultiGroupPPOLoss(nn.Module):
             likewise: ``"acting"``, the flight and the weights of the sensors offloaded to
             the UAV, the only dimensions the environment reads
             (:class:`~itdt_rl.modules.probabilistic.ActingNormal`), or ``"all"`` ``2 + R``.
+        reward: the credit (:data:`~itdt_rl.envs.REWARD_KEYS`): ``"shared"``, one value
+            of the team reward and its advantage for every agent; ``"per_uav"``, the
+            centralized value's per-UAV heads (``("uav", "state_value")``) each regressed
+            on its UAV's own return of reward shares (``("uav", "reward_share")``), GAE per
+            UAV, and UAV n's advantage its own (docs/algorithms.md, "Per-UAV credit").
+        sensor_advantage: the sensors' advantage under ``reward="per_uav"``: ``"team"``,
+            the sum of the UAVs' (the team's advantage: GAE is linear in the rewards and
+            the values), or ``"offloaded"``, that of the UAV each sensor offloaded to.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -157,6 +170,8 @@ class MultiGroupPPOLoss(nn.Module):
         log_std_init: float = -1.0,
         sensor_temperature: float = 1.0,
         uav_density: str = "acting",
+        reward: str = "shared",
+        sensor_advantage: str = "team",
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
@@ -169,6 +184,11 @@ class MultiGroupPPOLoss(nn.Module):
         if uav_density not in UAV_DENSITIES:
             raise ValueError(f"uav_density must be one of {list(UAV_DENSITIES)}, got "
                              f"{uav_density!r}")
+        if reward not in REWARD_KEYS:
+            raise ValueError(f"reward must be one of {list(REWARD_KEYS)}, got {reward!r}")
+        if sensor_advantage not in SENSOR_ADVANTAGES:
+            raise ValueError(f"sensor_advantage must be one of {list(SENSOR_ADVANTAGES)}, got "
+                             f"{sensor_advantage!r}")
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,
@@ -197,6 +217,12 @@ class MultiGroupPPOLoss(nn.Module):
         else:
             raise ValueError("value_network must be one module (a centralized value) or one "
                              f"per group of {list(GROUPS)}, got {value_network!r}")
+        self.per_uav = reward == "per_uav"
+        if self.per_uav and PER_UAV_VALUE not in getattr(values.get(CENTRAL), "out_keys", ()):
+            raise ValueError(
+                "reward='per_uav' needs a centralized value with one head per UAV, writing "
+                f"{PER_UAV_VALUE} (algo.objective.value=pooled); use reward='shared'")
+        self.sensor_advantage = sensor_advantage
         self.policy = policy
         self.reward_scale = float(reward_scale)
         self.normalize_advantage = bool(normalize_advantage)
@@ -214,10 +240,13 @@ class MultiGroupPPOLoss(nn.Module):
             loss = ClipPPOLoss(policy.actor("sensor"), network, entropy_bonus=False,
                                functional=False, loss_critic_type=loss_critic_type,
                                clip_value=clip_value)
-            prefix = () if name == CENTRAL else (name,)
+            prefix = ("uav",) if self.per_uav else () if name == CENTRAL else (name,)
             loss.set_keys(value=(*prefix, "state_value"), advantage=(*prefix, "advantage"),
-                          value_target=(*prefix, "value_target"), reward=SCALED_REWARD)
-            kind = ValueEstimators.GAE if name == CENTRAL else ValueEstimators.MAGAE
+                          value_target=(*prefix, "value_target"),
+                          reward=("uav", SCALED_REWARD) if self.per_uav else SCALED_REWARD)
+            # GAE per agent (per-agent values against one team reward, or per-UAV ones
+            # against each UAV's share)
+            kind = ValueEstimators.MAGAE if prefix else ValueEstimators.GAE
             # no vmap over the value network: its fallback for in-place ops is slower
             loss.make_value_estimator(kind, gamma=gamma, lmbda=lmbda, deactivate_vmap=True)
             self.value_losses[name] = loss
@@ -244,11 +273,18 @@ class MultiGroupPPOLoss(nn.Module):
             self.policy.sensor_actor(nxt)
             self.policy.uav_observation(nxt)
             batch.set(("next", "uav", "observation"), nxt.get(("uav", "observation")))
-        batch.set(("next", SCALED_REWARD), batch.get(("next", "reward")) * self.reward_scale)
+        if self.per_uav:
+            share = batch.get(("next", *REWARD_KEYS["per_uav"])).unsqueeze(-1)  # [B, T, N, 1]
+            batch.set(("next", "uav", SCALED_REWARD), share * self.reward_scale)
+        else:
+            batch.set(("next", SCALED_REWARD), batch.get(("next", "reward")) * self.reward_scale)
         for loss in self.value_losses.values():
             loss.value_estimator(batch)
+        per_uav = batch.get(("uav", "advantage")) if self.per_uav else None
         for group in GROUPS:
-            if self.central:
+            if per_uav is not None:
+                advantage = self._per_uav_advantage(batch, group, per_uav)
+            elif self.central:
                 advantage = batch.get("advantage").unsqueeze(-2)
                 advantage = advantage.expand(*batch.get(group).batch_size, 1)
             else:
@@ -257,6 +293,17 @@ class MultiGroupPPOLoss(nn.Module):
                 advantage = _standardized(advantage)
             batch.set((group, "advantage"), advantage.contiguous())
         return batch
+
+    def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
+        """``[B, T, n, 1]`` from GAE's per-UAV ``[B, T, N, 1]``: UAV n's own advantage; a
+        sensor's, the team's (the sum over the UAVs) or its offloaded UAV's."""
+        if group == "uav":
+            return per_uav
+        sensors = batch.get("sensor").batch_size
+        if self.sensor_advantage == "team":
+            return per_uav.sum(-2, keepdim=True).expand(*sensors, 1)
+        chosen = batch.get(SAMPLE_KEYS["sensor"]).argmax(-1, keepdim=True)  # [B, T, R, 1]
+        return per_uav.squeeze(-1).gather(-1, chosen.squeeze(-1)).unsqueeze(-1)
 
     def actor_loss(self, batch: TensorDictBase, group: str, agent: int | None = None,
                    weight: Tensor | None = None) -> tuple[Tensor, dict[str, float]]:

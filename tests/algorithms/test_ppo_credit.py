@@ -1,0 +1,116 @@
+"""Per-UAV credit of the PPO objective (``reward="per_uav"``), against numbers worked out
+by hand: GAE per UAV on each UAV's reward shares, and the advantage each group receives.
+"""
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from itdt_rl.envs import ITDTEnv
+from itdt_rl.modules.values import PER_UAV_VALUE, make_local_value, make_pooled_value
+from itdt_rl.objectives.ppo import MultiGroupPPOLoss
+from tests.algorithms.conftest import N, R, tiny_config
+from tests.algorithms.test_ppo import tiny_loss, uniform_sensor_policy
+
+assert (N, R) == (2, 3), "the hand-computed numbers are for two UAVs and three sensors"
+
+#: Two steps; each UAV's reward shares, its values V_n(s_t) and V_n(s_{t+1}) (columns: UAV 0, UAV 1).
+SHARES = [[1.0, 3.0], [2.0, 0.0]]
+VALUES = [[0.5, 1.0], [1.0, 2.0]]
+NEXT_VALUES = [[1.0, 2.0], [2.0, 1.0]]
+#: gamma 0.9, lambda 0.8, no episode end. UAV 0: d1 = 2 + 0.9 * 2 - 1 = 2.8,
+#: d0 = 1 + 0.9 * 1 - 0.5 = 1.4, A0 = 1.4 + 0.72 * 2.8 = 3.416. UAV 1: d1 = 0 + 0.9 * 1 - 2
+#: = -1.1, d0 = 3 + 0.9 * 2 - 1 = 3.8, A0 = 3.8 - 0.72 * 1.1 = 3.008.
+ADVANTAGES = [[3.416, 3.008], [2.8, -1.1]]
+#: The sensors' choices at each step (the UAV each offloaded to).
+CHOICES = [[1, 0, 1], [0, 0, 1]]
+
+
+class _GivenPerUAVValue(nn.Module):
+    """The per-UAV values written into the batch by hand, and their sum."""
+
+    def forward(self, v):
+        return v.sum(-2), v
+
+
+def per_uav_loss(sensor_advantage: str = "team") -> MultiGroupPPOLoss:
+    value = TensorDictModule(_GivenPerUAVValue(), in_keys=["v"],
+                             out_keys=["state_value", PER_UAV_VALUE])
+    return MultiGroupPPOLoss(uniform_sensor_policy(), value, gamma=0.9, lmbda=0.8,
+                             reward_scale=1.0, normalize_advantage=False, reward="per_uav",
+                             sensor_advantage=sensor_advantage)
+
+
+def two_steps_two_uavs() -> TensorDict:
+    no_end = torch.zeros(1, 2, 1, dtype=torch.bool)
+    choice = torch.nn.functional.one_hot(torch.tensor([CHOICES]), N).float()
+    return TensorDict({
+        "v": torch.tensor([VALUES]).unsqueeze(-1),
+        "sensor": TensorDict({"action": choice}, batch_size=[1, 2, R]),
+        "uav": TensorDict(batch_size=[1, 2, N]),
+        "next": {"v": torch.tensor([NEXT_VALUES]).unsqueeze(-1),
+                 "reward": torch.tensor([SHARES]).sum(-1, keepdim=True),
+                 "uav": TensorDict({"reward_share": torch.tensor([SHARES])}, batch_size=[1, 2, N]),
+                 "done": no_end, "terminated": no_end},
+    }, batch_size=[1, 2])
+
+
+def test_gae_per_uav_on_two_steps_by_hand():
+    batch = per_uav_loss().estimate_advantages(two_steps_two_uavs())
+    uav = batch["uav", "advantage"].squeeze(-1)[0]  # [T, N]
+    assert uav.tolist() == [pytest.approx(row, abs=1e-5) for row in ADVANTAGES]
+    targets = [[a + v for a, v in zip(*rows)] for rows in zip(ADVANTAGES, VALUES)]
+    assert batch["uav", "value_target"].squeeze(-1)[0].tolist() == [
+        pytest.approx(row, abs=1e-5) for row in targets]
+
+
+def test_the_sensors_get_the_teams_advantage():
+    batch = per_uav_loss("team").estimate_advantages(two_steps_two_uavs())
+    team = [3.416 + 3.008, 2.8 - 1.1]  # 6.424, 1.7: every sensor of a step
+    assert batch["sensor", "advantage"].squeeze(-1)[0].tolist() == [
+        pytest.approx([t] * R, abs=1e-5) for t in team]
+
+
+def test_the_sensors_get_their_offloaded_uavs_advantage():
+    batch = per_uav_loss("offloaded").estimate_advantages(two_steps_two_uavs())
+    expected = [[3.008, 3.416, 3.008], [2.8, 2.8, -1.1]]  # ADVANTAGES[t][CHOICES[t][r]]
+    assert batch["sensor", "advantage"].squeeze(-1)[0].tolist() == [
+        pytest.approx(row, abs=1e-5) for row in expected]
+    # the UAVs' own advantages do not depend on the sensors' choice of credit
+    assert batch["uav", "advantage"].squeeze(-1)[0].tolist() == [
+        pytest.approx(row, abs=1e-5) for row in ADVANTAGES]
+
+
+def test_the_pooled_values_per_uav_heads_are_regressed():
+    """With the library's pooled value, the value loss is the mean squared error of the
+    per-UAV heads against the per-UAV targets."""
+    torch.manual_seed(0)
+    policy = uniform_sensor_policy()
+    loss = MultiGroupPPOLoss(policy, make_pooled_value(tiny_config(), pair_cells=[4]),
+                             reward="per_uav")
+    with torch.no_grad():
+        batch = loss.estimate_advantages(ITDTEnv(tiny_config(), batch_size=[3], seed=0)
+                                         .rollout(2, policy)).reshape(-1)
+    value, _ = loss.value_loss(batch)
+    with torch.no_grad():
+        heads = loss.value_losses["central"].critic_network(batch.clone(False))["uav", "state_value"]
+    expected = (heads - batch["uav", "value_target"]).square().mean()
+    assert value.item() == pytest.approx(expected.item(), rel=1e-5)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"reward": "per_sensor"}, "reward"),
+    ({"reward": "per_uav", "sensor_advantage": "nearest"}, "sensor_advantage"),
+])
+def test_bad_credit_arguments_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        tiny_loss(**kwargs)
+
+
+def test_per_uav_credit_needs_per_uav_heads():
+    local = {g: make_local_value(tiny_config(), g, num_cells=[4]) for g in ("sensor", "uav")}
+    with pytest.raises(ValueError, match="one head per UAV"):
+        MultiGroupPPOLoss(uniform_sensor_policy(), local, reward="per_uav")
