@@ -7,8 +7,9 @@ that an update unit (a group, or one agent of it) averages its own agents' terms
 ``ClipPPOLoss`` per value network holds its GAE
 estimator (:class:`~torchrl.objectives.value.GAE`, or
 :class:`~torchrl.objectives.value.MultiAgentGAE` for per-agent values against the shared
-team reward) and its value loss. Truncated episodes (the environment never terminates)
-bootstrap from the value of their last next state.
+team reward, and for ``reward="per_uav"``: the centralized value's per-UAV heads against
+each UAV's reward share, GAE per UAV) and its value loss. Truncated episodes (the
+environment never terminates) bootstrap from the value of their last next state.
 
 The sequential (HAPPO) weighting is not here: an updater passes each unit's weight, the
 product of its predecessors' probability ratios, to :meth:`MultiGroupPPOLoss.actor_loss`,
@@ -120,14 +121,16 @@ class MultiGroupPPOLoss(nn.Module):
             likewise: ``"acting"``, the flight and the weights of the sensors offloaded to
             the UAV, the only dimensions the environment reads
             (:class:`~itdt_rl.modules.probabilistic.ActingNormal`), or ``"all"`` ``2 + R``.
-        reward: the credit (:data:`~itdt_rl.envs.REWARD_KEYS`): ``"shared"``, one value
-            of the team reward and its advantage for every agent; ``"per_uav"``, the
+        reward: the credit (:data:`~itdt_rl.envs.REWARD_KEYS`): ``"per_uav"``, the
             centralized value's per-UAV heads (``("uav", "state_value")``) each regressed
             on its UAV's own return of reward shares (``("uav", "reward_share")``), GAE per
-            UAV, and UAV n's advantage its own (docs/algorithms.md, "Per-UAV credit").
-        sensor_advantage: the sensors' advantage under ``reward="per_uav"``: ``"team"``,
-            the sum of the UAVs' (the team's advantage: GAE is linear in the rewards and
-            the values), or ``"offloaded"``, that of the UAV each sensor offloaded to.
+            UAV, and UAV n's advantage its own (docs/algorithms.md, "Per-UAV credit");
+            ``"shared"``, one value of the team reward and its advantage for every agent
+            (per-agent local values, IPPO's, need it).
+        sensor_advantage: the sensors' advantage under ``reward="per_uav"``:
+            ``"offloaded"``, that of the UAV each sensor offloaded to, or ``"team"``, the
+            sum of the UAVs' (the team's advantage: GAE is linear in the rewards and the
+            values).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -170,8 +173,8 @@ class MultiGroupPPOLoss(nn.Module):
         log_std_init: float = -1.0,
         sensor_temperature: float = 1.0,
         uav_density: str = "acting",
-        reward: str = "shared",
-        sensor_advantage: str = "team",
+        reward: str = "per_uav",
+        sensor_advantage: str = "offloaded",
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):

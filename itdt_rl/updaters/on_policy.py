@@ -244,7 +244,7 @@ class SequentialPPOUpdater(OnPolicyUpdater):
         >>> policy = make_probabilistic_policy(build_joint_policy(config))
         >>> values = {"sensor": make_local_value(config, "sensor"),
         ...           "uav": make_local_value(config, "uav")}
-        >>> loss = MultiGroupPPOLoss(policy, values)
+        >>> loss = MultiGroupPPOLoss(policy, values, reward="shared")  # IPPO's: local values
         >>> with torch.no_grad():
         ...     rollout = ITDTEnv(config, batch_size=[4], seed=0).rollout(3, policy)
         >>> updater = SequentialPPOUpdater(loss, unit="agent", shuffle=True)

@@ -88,7 +88,7 @@ def gae_loss(**kwargs) -> MultiGroupPPOLoss:
     """A loss whose value is the entry ``"v"`` written into the batch by hand."""
     value = TensorDictModule(_GivenValue(), in_keys=["v"], out_keys=["state_value"])
     return MultiGroupPPOLoss(uniform_sensor_policy(), value, reward_scale=1.0,
-                             normalize_advantage=False, **kwargs)
+                             normalize_advantage=False, reward="shared", **kwargs)
 
 
 def two_steps(done: bool = False, terminated: bool = False) -> TensorDict:
@@ -127,7 +127,7 @@ def test_gae_two_steps_by_hand(done, terminated, expected):
 def test_reward_scale_scales_the_targets():
     value = TensorDictModule(_GivenValue(), in_keys=["v"], out_keys=["state_value"])
     loss = MultiGroupPPOLoss(uniform_sensor_policy(), value, gamma=0.9, lmbda=0.8,
-                             reward_scale=0.5, normalize_advantage=False)
+                             reward_scale=0.5, normalize_advantage=False, reward="shared")
     batch = loss.estimate_advantages(two_steps())
     # d1 = 1 + 1.8 - 1 = 1.8; d0 = 0.5 + 0.9 - 0.5 = 0.9; A0 = 0.9 + 0.72 * 1.8
     assert batch["advantage"].flatten().tolist() == pytest.approx([2.196, 1.8], abs=1e-5)
@@ -139,7 +139,7 @@ def test_local_values_read_the_next_uav_observation():
     cfg = tiny_config()
     policy = uniform_sensor_policy()
     loss = MultiGroupPPOLoss(policy, {g: make_local_value(cfg, g, num_cells=[4])
-                                      for g in ("sensor", "uav")})
+                                      for g in ("sensor", "uav")}, reward="shared")
     with torch.no_grad():
         batch = loss.estimate_advantages(ITDTEnv(cfg, batch_size=[3], seed=0).rollout(2, policy))
     assert batch["next", "uav", "observation"].shape == (3, 2, N, cfg.uav_obs_dim)

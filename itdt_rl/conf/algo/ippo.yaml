@@ -1,4 +1,5 @@
-# IPPO: MAPPO with per-agent values on each agent's own observation.
+# IPPO: MAPPO with per-agent values on each agent's own observation, on the one team
+# reward (per-UAV credit needs the centralized value's per-UAV heads).
 defaults:
   - mappo
   - _self_
@@ -6,3 +7,4 @@ defaults:
 name: ippo
 objective:
   value: local
+  reward: shared
