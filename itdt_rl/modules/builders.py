@@ -41,20 +41,21 @@ from itdt_rl.utils.config import from_mapping
 #: per-UAV or flat); a key that the chosen factory does not take is unused.
 NETWORKS: dict[str, dict[str, tuple[Callable, dict[str, str]]]] = {
     "sensor_actor": {
+        # two_round first (the default): the per-UAV pair features, then a round of UAV
+        # prices; the other sensor actors that coordinate (docs/learning.md, "Policy
+        # classes that coordinate"): attention across the sensors, choices made sensor by
+        # sensor; per_uav: each sensor on its own observation alone
+        **{name: (factory, {"num_cells": "sensor_actor_cells", "activation": "activation",
+                            "distance_prior": "distance_prior"})
+           for name, factory in (("two_round", two_round_score_actor),
+                                 ("attention", attention_score_actor),
+                                 ("sequential", sequential_score_actor))},
         "per_uav": (per_uav_score_actor, {"num_cells": "sensor_actor_cells",
                                           "activation": "activation",
                                           "distance_prior": "distance_prior",
                                           "pair_chunks": "pair_chunks"}),
         "mlp": (mlp_actor, {"num_cells": "sensor_actor_cells", "activation": "activation",
                             "share_params": "share_params"}),
-        # the sensor actors that coordinate (docs/learning.md, "Policy classes that
-        # coordinate"): the per-UAV pair features, then attention across the sensors, a
-        # round of UAV prices, or choices made sensor by sensor
-        **{name: (factory, {"num_cells": "sensor_actor_cells", "activation": "activation",
-                            "distance_prior": "distance_prior"})
-           for name, factory in (("attention", attention_score_actor),
-                                 ("two_round", two_round_score_actor),
-                                 ("sequential", sequential_score_actor))},
     },
     "uav_actor": {
         "per_sensor": (per_sensor_step_actor, {"num_cells": "actor_cells",
@@ -150,7 +151,11 @@ class ModelConfig:
             the pooled critic).
         sensor_actor_cells: hidden layer sizes of the sensor actors (kept small: see
             :data:`~itdt_rl.modules.actors.ACTOR_CELLS`).
-        sensor_actor: ``"per_uav"`` (one score head shared by all UAVs,
+        sensor_actor: ``"two_round"`` (per-UAV scores, then a round in which each UAV
+            publishes a price from the requests it receives and every sensor rescores,
+            :func:`~itdt_rl.modules.coordinated_sensors.two_round_score_actor`), the other
+            coordinating ``"attention"`` and ``"sequential"``, ``"per_uav"`` (one score head
+            shared by all UAVs on the sensor's own observation,
             :func:`~itdt_rl.modules.set_actors.per_uav_score_actor`) or ``"mlp"`` (the
             paper's flat MLP over the observation, :func:`~itdt_rl.modules.actors.mlp_actor`).
         uav_actor: ``"per_sensor"`` (one step head shared by all sensor slots, over the

@@ -88,7 +88,7 @@ def _with_uav_blocks_alike(obs: torch.Tensor) -> torch.Tensor:
 
 
 def test_the_coordinating_classes_are_options_of_the_sensor_actor():
-    assert set(COORDINATING) < set(CLASSES) and CLASSES[0] == "per_uav"  # the default
+    assert set(COORDINATING) < set(CLASSES) and CLASSES[0] == "two_round"  # the default
 
 
 @pytest.mark.parametrize("kind", CLASSES)

@@ -233,10 +233,16 @@ def test_the_default_run_builds_the_networks_and_hyperparameters_written_here():
     torch.manual_seed(0)
     algo = build_algorithm(ITDTConfig(), ModelConfig(), AlgoConfig())
     policy = dict(algo.policy.named_parameters())
-    # sensor actor: a [32] score encoder over the per-UAV features; UAV actor: [64]
-    assert policy["sensor_actor.module.0.encoder.first.parts.0.weight"].shape == (32, 5)
+    # sensor actor (two_round): round 1 is the per-UAV actor, a [32] score encoder over the
+    # per-UAV features; UAV actor: [64]
+    assert policy["sensor_actor.module.0.pairs.encoder.first.parts.0.weight"].shape == (32, 5)
     assert policy["uav_actor.module.0.motion_head.0.weight"].shape == (64, 67)
-    assert (len(policy), sum(p.numel() for p in policy.values())) == (21, 14055)
+    # the round of prices on top of per_uav's 21 tensors and 14,055 weights: the message
+    # Linear(32, 32) 1,056; the price MLP 36 -> [32] -> 4 (3 UAV features, the request sum,
+    # 32 message features) 36*32 + 32 + 32*4 + 4 = 1,316; the rescoring pair layer [32, 4]
+    # -> 32, one bias, 32*32 + 4*32 + 32 = 1,184; its output Linear(32, 1) 33: 11 tensors
+    assert (len(policy), sum(p.numel() for p in policy.values())) == (
+        21 + 11, 14055 + 1056 + 1316 + 1184 + 33)
     critics = dict(algo.loss.qvalue_network_params.items(True, True))
     # two pooled critics (stacked): pair encoder [64], per-UAV heads [64, 64]
     assert critics["module", "pair_encoder", "first", "parts", "0", "weight"].shape == (2, 64, 5)
