@@ -302,7 +302,7 @@ class Algorithm:
             >>> algo = build_algorithm(ITDTConfig(num_uavs=1, num_sensors=2),
             ...                        ModelConfig([8], [8]), AlgoConfig())
             >>> [type(n).__name__ for n in algo.networks()]
-            ['PerUAVScoreActor', 'PerSensorStepActor', 'PooledCritic']
+            ['TwoRoundScoreActor', 'PerSensorStepActor', 'PooledCritic']
         """
         bodies = [actor_network(getattr(self.policy, f"{g}_actor"), g).body
                   for g in ("sensor", "uav")]

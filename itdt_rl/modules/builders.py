@@ -296,7 +296,7 @@ class ModelConfig:
             ...                                                               rounds=3)
             >>> model.sensor_actor.rounds, model.sensor_actor.num_cells
             (3, [32])
-            >>> ModelConfig().with_arguments("sensor_actor", rounds=3)
+            >>> ModelConfig(sensor_actor="per_uav").with_arguments("sensor_actor", rounds=3)
             Traceback (most recent call last):
             ...
             ValueError: model.sensor_actor.rounds is not an argument of itdt_rl.modules.set_actors.per_uav_score_actor, got 3 (its arguments: ['num_cells', 'activation', 'distance_prior', 'pair_chunks'])

@@ -290,11 +290,11 @@ class Trainer:
             >>> trainer = Trainer(run, tempfile.mkdtemp())
             >>> target = trainer.algo.loss.target_actor_network_params
             >>> with torch.no_grad():
-            ...     _ = target["sensor_actor", "module", "0", "distance_weight"].fill_(-3.0)
+            ...     _ = target["sensor_actor", "module", "0", "pairs", "distance_weight"].fill_(-3.0)
             >>> with trainer.delivered_policy() as policy:
-            ...     print(policy.sensor_actor.module[0].distance_weight.item())
+            ...     print(policy.sensor_actor.module[0].pairs.distance_weight.item())
             -3.0
-            >>> trainer.algo.policy.sensor_actor.module[0].distance_weight.item()  # the online
+            >>> trainer.algo.policy.sensor_actor.module[0].pairs.distance_weight.item()  # online
             -20.0
         """
         target = target_actors(self.algo)

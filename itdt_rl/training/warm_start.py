@@ -123,7 +123,7 @@ def warm_start(algo, source: str | Path) -> dict[str, int]:
         ...             "policy": small.policy.state_dict()}, path)
         >>> big = build_algorithm(ITDTConfig(num_uavs=3, num_sensors=7), model, AlgoConfig())
         >>> warm_start(big, path)  # a set-based policy: another N and R
-        {'actors': 21, 'critics': 0}
+        {'actors': 32, 'critics': 0}
     """
     name = str(source)
     path = Path(source).expanduser()

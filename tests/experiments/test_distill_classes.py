@@ -18,7 +18,7 @@ SMALL = ITDTConfig(num_uavs=2, num_sensors=3, episode_length=4)
 
 def test_the_classes_are_the_sensor_actors_options_and_follow_them(monkeypatch):
     assert distill._arguments([]).classes == [
-        "per_uav", "mlp", "attention", "two_round", "sequential"] == list(NETWORKS["sensor_actor"])
+        "two_round", "attention", "sequential", "per_uav", "mlp"] == list(NETWORKS["sensor_actor"])
     # a class added to the config is one of --classes with nothing else to change
     monkeypatch.setitem(NETWORKS["sensor_actor"], "mine", NETWORKS["sensor_actor"]["per_uav"])
     assert distill._arguments(["--classes", "mine", "sequential"]).classes == ["mine",
