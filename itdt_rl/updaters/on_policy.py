@@ -69,6 +69,14 @@ class OnPolicyUpdater(abc.ABC):
         unit: ``"group"`` or ``"agent"``: what one actor update covers.
         order: the order of the groups in a round.
         shuffle: shuffle the units at every round instead of ``order``.
+        target_kl: stop a group's actor steps for the rest of this update once its
+            approximate KL from the collecting policy (TorchRL's ``kl_approx``, the mean of
+            ``log pi_old - log pi_new`` over the minibatch and the group's agents, measured
+            before each step) exceeds it; ``None``: every epoch and minibatch steps.
+            The clipped objective bounds each sample's ratio but not how far many steps
+            carry the whole policy: without it the UAVs' KL reached 0.6-1.7 an iteration,
+            and the validation utility fell by 300-600 (docs/algorithms.md, "The UAVs'
+            KL stop").
 
     Examples:
         >>> sorted(OnPolicyUpdater.__abstractmethods__)
@@ -93,9 +101,13 @@ class OnPolicyUpdater(abc.ABC):
         unit: Literal["group", "agent"] = "group",
         order: Sequence[str] = ("sensor", "uav"),
         shuffle: bool = False,
+        target_kl: float | None = None,
     ) -> None:
         lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
         check_round_options(shuffle, max_grad_norm)
+        if target_kl is not None and (isinstance(target_kl, bool) or not target_kl > 0):
+            raise ValueError(f"target_kl must be positive or None, got {target_kl!r}")
+        self.target_kl = target_kl
         self.steps = _positive_int("steps", steps)
         self.epochs = _positive_int("epochs", epochs)
         self.minibatches = _positive_int("minibatches", minibatches)
@@ -120,6 +132,20 @@ class OnPolicyUpdater(abc.ABC):
         """The minibatches' indices of :attr:`epochs` passes over ``range(size)``."""
         for _ in range(self.epochs):
             yield from self.minibatch_indices(size)
+
+    def kl_exceeded(self, info: dict[str, float]) -> bool:
+        """Whether a group's diagnostics (:meth:`~itdt_rl.objectives.ppo.MultiGroupPPOLoss.actor_loss`'s)
+        show its KL past :attr:`target_kl`: its steps stop for this update.
+
+        Examples:
+            >>> from types import SimpleNamespace
+            >>> updater = SimpleNamespace(target_kl=0.02)
+            >>> OnPolicyUpdater.kl_exceeded(updater, {"kl_approx": 0.05})
+            True
+            >>> OnPolicyUpdater.kl_exceeded(SimpleNamespace(target_kl=None), {"kl_approx": 9.0})
+            False
+        """
+        return self.target_kl is not None and info["kl_approx"] > self.target_kl
 
     def step_unit(self, unit: Unit, loss: torch.Tensor) -> None:
         """A backward and a step of ``unit``'s optimizer: only ``unit.agent``'s slice of a
@@ -157,16 +183,20 @@ class OnPolicyUpdater(abc.ABC):
         return metrics
 
     @staticmethod
-    def _average(records: list[tuple[str, float, dict[str, float]]]) -> dict[str, float]:
+    def _average(records: list[tuple[str, float, dict[str, float]]],
+                 steps: dict[str, int]) -> dict[str, float]:
         """``loss_actor``, each group's ``loss_actor_<group>`` and diagnostics, averaged
-        over the records ``(group, loss, info)``."""
+        over the records ``(group, loss, info)``, and each group's ``actor_steps_<group>``:
+        the optimizer steps it took (fewer than epochs x minibatches per unit after a KL
+        stop)."""
         out: dict[str, list[float]] = {"loss_actor": []}
         for group, loss, info in records:
             out["loss_actor"].append(loss)
             out.setdefault(f"loss_actor_{group}", []).append(loss)
             for key, value in info.items():
                 out.setdefault(f"{key}_{group}", []).append(value)
-        return {k: sum(v) / len(v) for k, v in out.items()}
+        averaged = {k: sum(v) / len(v) for k, v in out.items()}
+        return {**averaged, **{f"actor_steps_{g}": float(n) for g, n in steps.items()}}
 
     @abc.abstractmethod
     def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
@@ -207,19 +237,26 @@ class SimultaneousPPOUpdater(OnPolicyUpdater):
     """
 
     def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
-        records = []
+        records, steps = [], dict.fromkeys(GROUPS, 0)
+        active = set(GROUPS)  # the groups whose KL is still within target_kl
         for index in self.passes(flat.shape[0]):
-            minibatch, total = flat[index], 0.0
+            minibatch, terms = flat[index], {}
             for unit in round_order(self.units, self.shuffle):
+                if unit.group not in active:
+                    continue
                 loss, info = self.loss.actor_loss(minibatch, unit.group, unit.agent)
-                total = total + loss
+                terms.setdefault(unit.group, []).append((loss, info))
                 records.append((unit.group, loss.item(), info))
+            active -= {g for g, ts in terms.items() if any(self.kl_exceeded(i) for _, i in ts)}
+            if not active:
+                break
             for optimizer in self.actor_optimizers.values():
                 optimizer.zero_grad(set_to_none=True)
-            total.backward()
-            for optimizer in self.actor_optimizers.values():
-                clipped_step(optimizer, self.max_grad_norm)
-        return self._average(records)
+            sum(loss for g in active for loss, _ in terms[g]).backward()
+            for group in active:
+                clipped_step(self.actor_optimizers[group], self.max_grad_norm)
+                steps[group] += 1
+        return self._average(records, steps)
 
 
 class SequentialPPOUpdater(OnPolicyUpdater):
@@ -255,19 +292,22 @@ class SequentialPPOUpdater(OnPolicyUpdater):
 
     def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
         weight = torch.ones(flat.shape[0])
-        records, weights = [], []
+        records, weights, steps = [], [], dict.fromkeys(GROUPS, 0)
         for unit in round_order(self.units, self.shuffle):
             for index in self.passes(flat.shape[0]):
                 loss, info = self.loss.actor_loss(flat[index], unit.group, unit.agent,
                                                   weight=weight[index])
-                self.step_unit(unit, loss)
                 records.append((unit.group, loss.item(), info))
+                if self.kl_exceeded(info):  # this unit's steps end; the next unit's begin
+                    break
+                self.step_unit(unit, loss)
+                steps[unit.group] += 1
             with torch.no_grad():
                 log_ratio = (self.loss.log_prob(flat, unit.group, unit.agent)
                              - self.loss.stored_log_prob(flat, unit.group, unit.agent))
                 weight = weight * log_ratio.exp()
             weights.append(weight)
-        metrics = self._average(records)
+        metrics = self._average(records, steps)
         last = weights[-2] if len(weights) > 1 else weights[-1]  # the last unit's weight
         metrics["happo_weight_mean"] = float(last.mean())
         metrics["happo_weight_max"] = float(last.max())
