@@ -119,7 +119,7 @@ SECTIONS = {
         UPDATERS, updaters.__name__, ("loss", "env_config"),
         _has("update", "state_dict", "load_state_dict"),
         lambda o: isinstance(o, Updater),
-        "an updater (update, state_dict, load_state_dict, num_updates)",
+        "an updater (update, state_dict, load_state_dict, num_updates, behaviour)",
         passed=("behaviour",)),
     "exploration": Section(
         EXPLORATIONS, modules.__name__, ("policy",),

@@ -26,6 +26,7 @@ from tensordict import TensorDictBase
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.policy import GROUPS
+from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.objectives.ppo import MultiGroupPPOLoss
 from itdt_rl.updaters.steps import (
     adam,
@@ -77,6 +78,8 @@ class OnPolicyUpdater(abc.ABC):
 
     #: Updates on the batch its policy has just collected (the trainer's on-policy path).
     on_policy = True
+    #: No behaviour term on-policy (:attr:`~itdt_rl.updaters.protocol.Updater.behaviour`).
+    behaviour: BehaviourRegularizer | None = None
 
     def __init__(
         self,

@@ -5,11 +5,16 @@ from typing import Any, Protocol, runtime_checkable
 
 from tensordict import TensorDictBase
 
+from itdt_rl.objectives.behaviour import BehaviourRegularizer
+
 
 @runtime_checkable
 class Updater(Protocol):
     """Steps an objective's optimizers on replay batches, and checkpoints its state
     (:class:`~itdt_rl.updaters.SequentialUpdater` is one).
+
+    Its :attr:`behaviour` term is not checkpointed: a resumed run loads the reference's
+    frames into it again (the trainer rolls them out with the same seeds).
 
     Examples:
         >>> from itdt_rl.updaters import SequentialUpdater
@@ -21,6 +26,9 @@ class Updater(Protocol):
 
     #: gradient updates made so far
     num_updates: int
+    #: TD3+BC's term on a reference's frames (``train.clone_regularization``), or None
+    #: (always None for an on-policy updater)
+    behaviour: BehaviourRegularizer | None
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update on ``batch``; the numbers it logs."""
