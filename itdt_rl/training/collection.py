@@ -5,11 +5,16 @@ The trainer drives one :class:`Collection` and nothing path-specific: :meth:`~Co
 before its iterations and :meth:`~Collection.close` after them; per iteration
 :meth:`~Collection.collect`, then :meth:`~Collection.update`; per checkpoint
 :meth:`~Collection.checkpoint_entries` and :meth:`~Collection.replay_state`; on resume
-:meth:`~Collection.restore_steps`. :class:`OffPolicyCollection` (SU-HATD3, MATD3,
-HASAC, ...) collects whole episodes of the exploration policy with a TorchRL
-:class:`~torchrl.collectors.Collector` into a replay buffer, then makes
-``train.updates_per_iteration`` updates on batches sampled from it (once
-``algo.exploration.warmup_frames`` are collected).
+:meth:`~Collection.restore_steps`. :func:`build_collection` picks an algorithm's part:
+
+- :class:`OffPolicyCollection` (SU-HATD3, MATD3, HASAC, ...): whole episodes of the
+  exploration policy, collected by a TorchRL :class:`~torchrl.collectors.Collector` into a
+  replay buffer, then ``train.updates_per_iteration`` updates on batches sampled from it
+  (once ``algo.exploration.warmup_frames`` are collected);
+- :class:`OnPolicyCollection` (MAPPO, IPPO, HAPPO): an
+  :class:`~itdt_rl.training.on_policy.OnPolicyIteration`'s B x T slots of the current
+  stochastic policy (continuing the last iteration's episodes), the updater's epochs x
+  minibatches on them, and the batch discarded.
 """
 from __future__ import annotations
 
@@ -29,9 +34,11 @@ from itdt_rl.metrics import rollout_metrics
 from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.config import RunConfig
+from itdt_rl.training.on_policy import OnPolicyIteration
 from itdt_rl.utils.compiled import compile_networks
 
-__all__ = ["Collection", "OffPolicyCollection", "RestoreStep"]
+__all__ = ["Collection", "OffPolicyCollection", "OnPolicyCollection", "RestoreStep",
+           "build_collection"]
 
 #: A named step of a resume: the trainer runs it and, if it fails, names it in the
 #: :class:`~itdt_rl.training.checkpoint.CheckpointError` it raises.
@@ -226,3 +233,83 @@ class OffPolicyCollection(Collection):
 
     def extend(self, data: TensorDictBase) -> None:
         self.replay.extend(data)
+
+
+class OnPolicyCollection(Collection):
+    """An :class:`~itdt_rl.training.on_policy.OnPolicyIteration` as the trainer's
+    collection: each iteration collects ``train.num_envs`` x ``algo.updater.steps`` slots
+    with the current stochastic policy (continuing the episodes of the last), makes the
+    updater's epochs x minibatches on them, and discards them. A checkpoint holds the
+    environments' RNG state (``env_rng``) and the collection's state (``collection``:
+    the environments' current slot and generator), so a resume mid-episode is bit-exact;
+    it has no replay file.
+
+    Args:
+        env: the batched environments (their B environments are the batch's rows).
+        algo: the on-policy algorithm (:attr:`~itdt_rl.assembly.Algorithm.on_policy`).
+
+    Examples:
+        >>> from itdt_rl.assembly import AlgoConfig, build_algorithm
+        >>> run = RunConfig.from_mapping({
+        ...     "env": {"num_uavs": 2, "num_sensors": 3, "episode_length": 5},
+        ...     "model": {"actor_cells": [8], "sensor_actor_cells": [8], "critic_cells": [8]}})
+        >>> algo = build_algorithm(run.env, run.model, AlgoConfig.from_mapping({
+        ...     "objective": {"kind": "ppo"}, "exploration": {"kind": "on_policy"},
+        ...     "updater": {"kind": "simultaneous_ppo", "steps": 3, "minibatches": 2}}))
+        >>> collection = OnPolicyCollection(ITDTEnv(run.env, batch_size=[2], seed=0), algo)
+        >>> metrics, frames = collection.collect()  # 2 envs x 3 slots
+        >>> frames, collection.frames_per_iteration, collection.replay
+        (6, 6, None)
+        >>> "loss_actor" in collection.update(frames), algo.updater.num_updates
+        (True, 1)
+        >>> collection.checkpoint_entries()["collection"]["carry"]["slot"].flatten().tolist()
+        [3, 3]
+    """
+
+    def __init__(self, env: ITDTEnv, algo: Algorithm) -> None:
+        self.iteration = OnPolicyIteration(env, algo.loss.policy, algo.loss, algo.updater,
+                                           steps=algo.updater.steps)
+        self.exploration = algo.exploration
+        self.frames_per_iteration = env.batch_size[0] * self.iteration.steps
+        self._batch: TensorDictBase | None = None
+
+    def collect(self) -> tuple[dict[str, float], int]:
+        """The slots of the current policy: their metrics
+        (:meth:`~itdt_rl.training.on_policy.OnPolicyIteration.batch_metrics`) and frames."""
+        self._batch = self.iteration.collect()
+        frames = self._batch.numel()
+        self.exploration.step(frames)
+        return self.iteration.batch_metrics(self._batch), frames
+
+    def update(self, frames: int) -> dict[str, float]:
+        """The updater's epochs x minibatches on the collected slots, which are then
+        discarded (:meth:`~itdt_rl.training.on_policy.OnPolicyIteration.update`)."""
+        if self._batch is None:
+            raise RuntimeError("OnPolicyCollection.update before collect()")
+        batch, self._batch = self._batch, None
+        return self.iteration.update(batch)
+
+    def checkpoint_entries(self) -> dict[str, Any]:
+        return {"env_rng": self.iteration.env.get_rng_state(),
+                "collection": self.iteration.collection_state()}
+
+    def restore_steps(self, state: dict, path: Path) -> list[RestoreStep]:
+        """One step: the environments' current slot and generator, where the collection
+        stands."""
+        return [("collection",
+                 lambda: self.iteration.load_collection_state(state["collection"]))]
+
+
+def build_collection(run: RunConfig, env: ITDTEnv, algo: Algorithm) -> Collection:
+    """The collection part of ``algo``: :class:`OnPolicyCollection` for an on-policy
+    algorithm, else :class:`OffPolicyCollection`.
+
+    Examples:
+        >>> from itdt_rl.assembly import build_algorithm
+        >>> run = RunConfig.from_mapping({"env": {"num_uavs": 1, "num_sensors": 2},
+        ...                               "train": {"num_envs": 2}})
+        >>> env = ITDTEnv(run.env, batch_size=[2], seed=0)
+        >>> type(build_collection(run, env, build_algorithm(run.env, run.model, run.algo))).__name__
+        'OffPolicyCollection'
+    """
+    return OnPolicyCollection(env, algo) if algo.on_policy else OffPolicyCollection(run, env, algo)

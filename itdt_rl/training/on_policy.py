@@ -2,8 +2,9 @@
 policy, estimate the advantages, epochs x minibatches of updates, discard the batch.
 
 :class:`OnPolicyIteration` is built from parts (the environment, the probabilistic
-policy, the PPO objective and an on-policy updater), so a trainer can call it where an
-off-policy run does its replay updates. Consecutive iterations continue the environments'
+policy, the PPO objective and an on-policy updater); the trainer runs it as its collection
+part (:class:`~itdt_rl.training.collection.OnPolicyCollection`): its ``collect``, then
+``update`` on what it collected. Consecutive iterations continue the environments'
 episodes where the last one stopped (an episode may span iterations: a cut at the end of a
 batch bootstraps from the value of the next state, as a truncation does).
 """
@@ -89,17 +90,29 @@ class OnPolicyIteration:
         self.frames += batch.numel()
         return batch
 
+    def batch_metrics(self, batch: TensorDictBase) -> dict[str, float]:
+        """The collected slots' :func:`~itdt_rl.metrics.rollout_metrics` and mean
+        ``reward``."""
+        return {**rollout_metrics(batch, self.env.config),
+                "reward": batch.get(("next", "reward")).mean().item()}
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """Estimates the advantages of a :meth:`collect`-ed batch and makes the updater's
+        epochs x minibatches on it: the updater's diagnostics, and the policy's ``sigma``
+        and ``sensor_temperature`` after them."""
+        self.loss.estimate_advantages(batch)
+        metrics = self.updater.update(batch)
+        metrics.update({"sigma": self.policy.log_std.detach().exp().mean().item(),
+                        "sensor_temperature": self.policy.temperature})
+        return metrics
+
     def __call__(self) -> dict[str, float]:
         start = time.perf_counter()
         batch = self.collect()
-        self.loss.estimate_advantages(batch)
-        metrics = self.updater.update(batch)
+        metrics = self.update(batch)
         elapsed = time.perf_counter() - start
         metrics.update({
-            **rollout_metrics(batch, self.env.config),
-            "reward": batch.get(("next", "reward")).mean().item(),
-            "sigma": self.policy.log_std.detach().exp().mean().item(),
-            "sensor_temperature": self.policy.temperature,
+            **self.batch_metrics(batch),
             "frames": self.frames,
             "frames_per_second": batch.numel() / max(elapsed, 1e-9),
         })
