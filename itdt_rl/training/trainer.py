@@ -1,6 +1,9 @@
-"""The training loop: collect, update, evaluate, log, checkpoint (off-policy: whole
-episodes into a replay buffer and updates from it; on-policy: a batch of the current
-policy's slots, updated on and discarded)."""
+"""The training loop: collect, update, evaluate, log, checkpoint.
+
+What an iteration collects and updates on is the run's collection part
+(:mod:`itdt_rl.training.collection`: off-policy, whole episodes into a replay buffer and
+updates on batches sampled from it; on-policy, a batch of the current policy's slots,
+updated on and discarded); the rest of the loop is the same for every algorithm."""
 from __future__ import annotations
 
 import contextlib
@@ -14,26 +17,24 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torchrl.collectors import Collector
+from torchrl.data import ReplayBuffer
 from tqdm.auto import tqdm
 
 from itdt_rl.assembly import build_algorithm
 from itdt_rl.envs import ITDTEnv
-from itdt_rl.metrics import evaluate_policy, rollout_metrics
-from itdt_rl.replay import build_replay, load_replay_state_dict, replay_state_dict
+from itdt_rl.metrics import evaluate_policy
 from itdt_rl.training import checkpoint as ckpt
 from itdt_rl.training.behaviour_cloning import (
     behaviour_regularizer,
     clone_actors,
     run_reference_frames,
 )
+from itdt_rl.training.collection import build_collection
 from itdt_rl.training.config import RunConfig
 from itdt_rl.training.divergence import DivergenceError, check_finite
 from itdt_rl.training.logs import make_logger, truncate_scalars
-from itdt_rl.training.on_policy import OnPolicyIteration
 from itdt_rl.training.run_state import RunState
 from itdt_rl.training.warm_start import sync_target_actors, target_actors, warm_start
-from itdt_rl.utils.compiled import compile_networks
 
 logger = logging.getLogger(__name__)
 
@@ -71,30 +72,26 @@ def _without_device(config: dict) -> dict:
 class Trainer:
     """Trains one algorithm on the ITDT environment, logging into ``run_dir``.
 
-    Each iteration collects ``train.episodes_per_iteration`` whole episodes in each of
-    the ``train.num_envs`` environments with a TorchRL
-    :class:`~torchrl.collectors.Collector`, adds them to the replay buffer, and
-    (once the warm-up frames are collected) makes ``train.updates_per_iteration``
-    updates. It logs a CSV row per metric, evaluates the deterministic policy on seeded
-    episodes, and checkpoints models, optimizers, replay buffer, RNG states and counters
-    (the replay in a file of its own, removed when the run finishes unless
-    ``train.keep_replay``). A non-finite loss or evaluation return stops the run at that
-    iteration with a :class:`~itdt_rl.training.divergence.DivergenceError` (its row
-    logged, its checkpoint not written, ``summary.json`` saying why).
+    Each iteration collects and updates with the run's collection part
+    (:func:`~itdt_rl.training.collection.build_collection`): off-policy,
+    ``train.episodes_per_iteration`` whole episodes in each of the ``train.num_envs``
+    environments into the replay buffer and (once the warm-up frames are collected)
+    ``train.updates_per_iteration`` updates on batches sampled from it
+    (:class:`~itdt_rl.training.collection.OffPolicyCollection`); on-policy (MAPPO, IPPO,
+    HAPPO), ``train.num_envs`` x ``algo.updater.steps`` slots of the current stochastic
+    policy, the updater's epochs x minibatches on them, then discarded
+    (:class:`~itdt_rl.training.collection.OnPolicyCollection`). Then, for every
+    algorithm, it evaluates the delivered policy on seeded episodes, logs a CSV row per
+    metric, and checkpoints models, optimizers, RNG states, counters and what the
+    collection part keeps (off-policy: the replay buffer, in a file of its own removed
+    when the run finishes unless ``train.keep_replay``; on-policy: the environments'
+    current slot and generator, so a resume mid-episode is bit-exact). A non-finite loss
+    or evaluation return stops the run at that iteration with a
+    :class:`~itdt_rl.training.divergence.DivergenceError` (its row logged, its checkpoint
+    not written, ``summary.json`` saying why).
 
     The networks, the replay storage and the updates are on ``train.device``; the
-    environments step on the CPU, and the collector moves each step's data between the
-    two (its ``policy_device``, ``env_device`` and ``storing_device``).
-
-    An on-policy algorithm (:attr:`~itdt_rl.assembly.Algorithm.on_policy`: MAPPO, IPPO,
-    HAPPO) runs an :class:`~itdt_rl.training.on_policy.OnPolicyIteration` in place of the
-    collector, the replay and its updates: each iteration collects ``train.num_envs`` x
-    ``algo.updater.steps`` slots with the current stochastic policy (continuing the
-    episodes of the last), makes the updater's epochs x minibatches on them and discards
-    them. Evaluation (of the policy's mode), ``train.deliver``, the logs, the budget, the
-    non-finite stop and the checkpoints are the same; a checkpoint holds the collection's
-    state (the environments' current slot and generator) in place of a replay, so a
-    resume mid-episode is bit-exact.
+    environments step on the CPU.
 
     Args:
         run: the validated run config.
@@ -129,24 +126,12 @@ class Trainer:
         with self.device:  # every parameter and buffer is created there
             self.algo = build_algorithm(run.env, run.model, run.algo,
                                         behaviour=behaviour_regularizer(run))
-        if self.algo.on_policy:
-            self.on_policy_iteration = OnPolicyIteration(
-                self.env, self.algo.loss.policy, self.algo.loss, self.algo.updater,
-                steps=self.algo.updater.steps)
-            self.frames_per_iteration = t.num_envs * self.on_policy_iteration.steps
-            self.replay = None
-        else:
-            self.on_policy_iteration = None
-            self.frames_per_iteration = (t.num_envs * run.env.episode_length
-                                         * t.episodes_per_iteration)
-            if t.compile:
-                compile_networks(self.algo.networks())
-            self.replay = build_replay(run.replay, run.env, device=self.device)
+        self.collection = build_collection(run, self.env, self.algo)  # what an iteration does
         self.total_iterations = math.ceil(t.total_frames / self.frames_per_iteration)
         self.state = RunState()  # what a checkpoint saves of the run's progress
         self.best_policy: dict[str, torch.Tensor] | None = None  # train.deliver=best
         if resume:
-            if getattr(self.algo.updater, "behaviour", None) is not None:  # not checkpointed:
+            if self.algo.updater.behaviour is not None:  # not checkpointed:
                 self.algo.updater.behaviour.load(  # rolled out again, with the same seeds
                     run_reference_frames(self.run).to(self.device))
             self._resume()  # (and restores its draws' RNG with the updater, after them)
@@ -158,6 +143,16 @@ class Trainer:
                 self.state.clone = self._clone(t)
         self.logger = make_logger(self.run_dir)
 
+    @property
+    def frames_per_iteration(self) -> int:
+        """The frames an iteration collects (the collection part's)."""
+        return self.collection.frames_per_iteration
+
+    @property
+    def replay(self) -> ReplayBuffer | None:
+        """The replay buffer the updates sample (None on-policy)."""
+        return self.collection.replay
+
     def _clone(self, t) -> dict[str, float]:
         """Fits the actors to ``train.clone_from``'s decisions, its frames into the
         replay; the fit's losses, frames and seconds (counted in the time budget)."""
@@ -166,7 +161,7 @@ class Trainer:
         losses = clone_actors(self.algo.policy, data, steps=t.clone_steps,
                               batch_size=self.run.replay.batch_size, seed=self.run.seed)
         sync_target_actors(self.algo)
-        self.replay.extend(data)
+        self.collection.extend(data)
         if self.algo.updater.behaviour is not None:
             self.algo.updater.behaviour.load(data)
         seconds = time.perf_counter() - start
@@ -186,9 +181,6 @@ class Trainer:
                 f"the config of {str(self.run_dir)!r} differs from the checkpoint's; resume "
                 "a run with the config it was started with"
             )
-        # a finished off-policy run's replay is gone: a clear error; on-policy: none
-        on_policy = self.on_policy_iteration
-        replay = None if on_policy is not None else ckpt.load_replay(state, path)
 
         def counters() -> None:
             self.state = RunState.from_checkpoint(state)
@@ -197,17 +189,11 @@ class Trainer:
 
         # Everything is restored in memory before the run directory is touched (the CSV
         # truncation): a checkpoint that does not restore leaves the directory as it was.
-        if on_policy is None:
-            collection = [("replay", lambda: load_replay_state_dict(self.replay, replay)),
-                          ("env_rng", lambda: self.env.set_rng_state(state["env_rng"]))]
-        else:  # the environments' current slot and generator: where the collection stands
-            collection = [("collection",
-                           lambda: on_policy.load_collection_state(state["collection"]))]
         steps = [
             ("loss", lambda: self.algo.loss.load_state_dict(state["loss"])),
             ("updater", lambda: self.algo.updater.load_state_dict(state["updater"])),
             ("exploration", lambda: self.algo.exploration.frames.fill_(int(state["exploration_frames"]))),
-            *collection,
+            *self.collection.restore_steps(state, path),  # reads the replay file first
             ("counter", counters),
             ("rng", lambda: ckpt.set_rng_state(state["rng"])),
         ]
@@ -240,14 +226,6 @@ class Trainer:
         The ``final`` checkpoint of a finished run keeps no replay (and removes the last
         one) unless ``train.keep_replay``.
         """
-        env_rng = self.env.get_rng_state()
-        collection = {}
-        if self.on_policy_iteration is not None:  # the environments' slot: resumed there
-            collection = {"collection": self.on_policy_iteration.collection_state()}
-        else:
-            # The collector has already reset for the next iteration's episodes; a resumed
-            # collector resets once on start, so it must redo that same episode.
-            env_rng["episodes"] -= 1
         state = {
             "format": ckpt.CHECKPOINT_FORMAT,
             "version": ckpt.VERSION,
@@ -257,24 +235,23 @@ class Trainer:
             "loss": self.algo.loss.state_dict(),
             "updater": self.algo.updater.state_dict(),
             "exploration_frames": int(self.algo.exploration.frames),
-            "env_rng": env_rng,
-            **collection,
+            **self.collection.checkpoint_entries(),  # env_rng (on-policy: and collection)
             "rng": ckpt.rng_state(),
         }
-        keep = (not final or self.run.train.keep_replay) and self.replay is not None
-        replay = replay_state_dict(self.replay) if keep else None
-        return ckpt.save_checkpoint_files(state, replay, self.run_dir)
+        return ckpt.save_checkpoint_files(state, self.collection.replay_state(final=final),
+                                          self.run_dir)
 
     # ------------------------------------------------------------------ loop
+    def _run_iteration(self) -> tuple[dict[str, float], int]:
+        """Collects, then updates: the iteration's metrics and the frames it collected."""
+        collected, frames = self.collection.collect()
+        self.state.frames += frames
+        self.state.iteration += 1
+        return {"frames": float(self.state.frames), **collected, **self._update()}, frames
+
     def _update(self) -> dict[str, float]:
-        t = self.run.train
-        if self.state.frames < self.algo.exploration.warmup_frames or t.updates_per_iteration == 0:
-            return {}
-        sums: dict[str, list[float]] = {}
-        for _ in range(t.updates_per_iteration):
-            for key, value in self.algo.updater.update(self.replay.sample()).items():
-                sums.setdefault(key, []).append(value)
-        return {key: sum(v) / len(v) for key, v in sums.items()}
+        """The iteration's updates (the collection part's), the numbers they log."""
+        return self.collection.update(self.state.frames)
 
     @contextlib.contextmanager
     def delivered_policy(self):
@@ -317,81 +294,35 @@ class Trainer:
                 self.best_policy = self._evaluated_state_dict()
         return {f"eval_{k}": v for k, v in metrics.items()}
 
-    def _collector(self) -> Collector:
-        """The off-policy path's collector of whole episodes with the exploration policy."""
-        # The collector calls the policy once on construction to find its output keys; with
-        # exploration noise that draws from torch's RNG. Fork the RNG around it, so that a
-        # resumed run (which builds its collector after restoring the RNG) draws exactly
-        # what the uninterrupted run draws.
-        with torch.random.fork_rng(devices=[]):
-            collector = Collector(
-                self.env,
-                self.algo.exploration,
-                frames_per_batch=self.frames_per_iteration,
-                total_frames=-1,
-                auto_register_policy_transforms=False,
-                policy_device=self.device,
-                env_device=self.env.device,
-                storing_device=self.device,
-            )
-        if collector.policy is not self.algo.exploration:
-            collector.shutdown()
-            raise ValueError(  # TorchRL collects with a copy: it would never see the updates
-                "the exploration policy has parameters or buffers off train.device="
-                f"{self.run.train.device!r}; create them on the default device"
-            )
-        return collector
+    def _evaluate_started_policy(self) -> None:
+        """A started policy (train.init_from, train.clone_from) is a candidate itself:
+        training it on against fresh critics can make it worse, and ``train.deliver=best``
+        then delivers it. Evaluated and logged at iteration 0, before any update; its time
+        counts in the wall-clock budget, as every evaluation's does."""
+        started = self.state.warm_start or self.state.clone
+        if self.state.iteration == 0 and self.run.train.deliver == "best" and started:
+            start = time.perf_counter()
+            self.state.last_eval = self._evaluate()
+            self._log({"frames": 0.0, **self.state.last_eval}, step=0)
+            self.state.elapsed += time.perf_counter() - start
 
-    def _run_off_policy_iteration(self, batches) -> tuple[dict[str, float], int]:
-        """Collects whole episodes into the replay, then the updates: the metrics and the
-        frames collected."""
-        data = next(batches)
-        self.replay.extend(data.reshape(-1))
-        self.algo.exploration.step(data.numel())
-        self.state.frames += data.numel()
-        self.state.iteration += 1
-        metrics = {"frames": float(self.state.frames), **rollout_metrics(data, self.run.env)}
-        metrics["sigma"] = self.algo.exploration.sigma
-        metrics.update(self._update())
-        return metrics, data.numel()
-
-    def _run_on_policy_iteration(self) -> tuple[dict[str, float], int]:
-        """One :class:`~itdt_rl.training.on_policy.OnPolicyIteration`: its metrics (the
-        collected slots', the updater's PPO diagnostics, ``sigma``) and the frames."""
-        out = self.on_policy_iteration()
-        frames = self.frames_per_iteration
-        self.algo.exploration.step(frames)
-        self.state.frames += frames
-        self.state.iteration += 1
-        metrics = {"frames": float(self.state.frames),
-                   **{k: v for k, v in out.items() if k not in ("frames", "frames_per_second")}}
-        return metrics, frames
+    def _log(self, metrics: dict[str, float], *, step: int) -> None:
+        for name, value in metrics.items():
+            self.logger.log_scalar(name, value, step=step)
 
     def train(self) -> dict:
         """Runs the remaining iterations and returns the summary (also ``summary.json``)."""
         t = self.run.train
-        collector = self._collector() if self.on_policy_iteration is None else None
+        self.collection.start()
         bar = tqdm(
             total=self.total_iterations, initial=self.state.iteration, disable=not t.progress,
             desc=self.run.algo.name,
         )
-        batches = iter(collector) if collector is not None else None
-        started = self.state.warm_start or self.state.clone
-        if self.state.iteration == 0 and t.deliver == "best" and started:
-            # A started policy (train.init_from, train.clone_from) is a candidate itself:
-            # training it on against fresh critics can make it worse, and "best" then
-            # delivers it. Evaluated at iteration 0, before any update; its time counts in
-            # the wall-clock budget, as every evaluation's does.
-            start = time.perf_counter()
-            self.state.last_eval = self._evaluate()
-            for name, value in {"frames": 0.0, **self.state.last_eval}.items():
-                self.logger.log_scalar(name, value, step=0)
-            self.state.elapsed += time.perf_counter() - start
+        self._evaluate_started_policy()
         try:
             while self.state.iteration < self.total_iterations:
                 start = time.perf_counter()
-                metrics, frames = (self._run_off_policy_iteration(batches) if collector is not None
-                                   else self._run_on_policy_iteration())
+                metrics, frames = self._run_iteration()  # collect, update
                 out_of_time = t.max_minutes is not None and (
                     self.state.elapsed + time.perf_counter() - start >= 60.0 * t.max_minutes
                 )
@@ -400,8 +331,7 @@ class Trainer:
                     self.state.last_eval = self._evaluate()
                     metrics.update(self.state.last_eval)
                 metrics["frames_per_s"] = frames / (time.perf_counter() - start)
-                for name, value in metrics.items():
-                    self.logger.log_scalar(name, value, step=self.state.iteration)
+                self._log(metrics, step=self.state.iteration)
                 check_finite(self.state.iteration, metrics, self.run.algo)  # before any checkpoint
                 if self.state.iteration % t.checkpoint_every == 0 or last:
                     # the budget is wall clock: the writing counts (a replay of a million
@@ -421,8 +351,7 @@ class Trainer:
             raise
         finally:
             bar.close()
-            if collector is not None:
-                collector.shutdown()
+            self.collection.close()
         return self._write_summary(status="finished")
 
     def _write_summary(self, **status) -> dict:

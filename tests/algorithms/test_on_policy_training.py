@@ -96,14 +96,14 @@ def test_a_resume_mid_episode_is_bit_exact(tmp_path, monkeypatch):
     summary = train(config, run_dir=whole)
     assert summary["iterations"] == 6  # 36 / 6
 
-    iterate = Trainer._run_on_policy_iteration
+    iterate = Trainer._run_iteration
 
     def crash(self):
         if self.state.iteration == 5:
             raise Interrupted("killed during iteration 6")
         return iterate(self)
 
-    monkeypatch.setattr(Trainer, "_run_on_policy_iteration", crash)
+    monkeypatch.setattr(Trainer, "_run_iteration", crash)
     with pytest.raises(Interrupted):
         train(config, run_dir=parts)
     monkeypatch.undo()
