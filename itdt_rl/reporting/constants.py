@@ -12,7 +12,8 @@ ALGOS = ("su_hatd3", "haddpg", "matd3", "maddpg", "hasac", "masac")
 
 
 LABELS = {"su_hatd3": "SU-HATD3", "haddpg": "HADDPG", "matd3": "MATD3", "maddpg": "MADDPG",
-          "hasac": "HASAC", "masac": "MASAC"}
+          "hasac": "HASAC", "masac": "MASAC", "mappo": "MAPPO", "happo": "HAPPO",
+          "ippo": "IPPO"}
 
 
 #: The paper's Fig. 4a: SU-HATD3's advantage over each baseline, in percent.
@@ -85,13 +86,43 @@ FIGURE_FILES = {
        for n in ("fig6a", "fig6b", "fig6c")},
     "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
     "coordination_figure": ["coordination/coordination.png"],
+    "on_policy_figure": ["on_policy/on_policy.png"],
+    "on_policy_batch_figure": ["on_policy_batch/on_policy_batch.png"],
 }
 
 
 #: The page's table blocks.
 TABLE_BLOCKS = ("answer", "headline", "fig4a", "fig4a_percent", "fig4a_convergence",
                 "fig4a_stability", "fig5", "fig4b", "fig4c", "fig6a", "fig6b", "fig6c",
-                "coordination")
+                "coordination", "on_policy_batch", "on_policy", "on_policy_verdicts")
+
+
+#: The records' folder of a table block whose name is not its figure's (the others: their
+#: figure's if they start with it, else Fig. 4a's).
+BLOCK_FOLDERS = {"on_policy_verdicts": "on_policy"}
+
+
+#: The on-policy learners.
+ON_POLICY_ALGOS = ("mappo", "happo", "ippo")
+
+
+#: The learners of the on-policy campaign, in the table's order.
+ON_POLICY_CAMPAIGN = (*ON_POLICY_ALGOS, "su_hatd3")
+
+
+#: The batch setting of an on-policy record that does not set it (the library's defaults:
+#: ``train.num_envs`` and the on-policy updater's ``steps``, ``epochs``, ``minibatches``).
+ON_POLICY_DEFAULTS = {"train.num_envs": 64, "algo.updater.steps": 50, "algo.updater.epochs": 5,
+                      "algo.updater.minibatches": 2}
+
+
+#: The overrides that bound a run or its bookkeeping, not what it learns.
+BOOKKEEPING_KEYS = ("train.max_minutes=", "train.total_frames=", "train.eval_every=")
+
+
+#: The on-policy campaign's claims: (a, b, claim), each tested as "a is higher than b".
+ON_POLICY_CLAIMS = (("happo", "mappo", "the sequential update helps on-policy too"),
+                    *((a, "su_hatd3", "higher than SU-HATD3") for a in ON_POLICY_ALGOS))
 
 
 SUMMARY_HEADER = ["claim", "paper", "ours (95% CI)", "learner",

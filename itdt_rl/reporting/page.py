@@ -25,6 +25,7 @@ from itdt_rl.reporting.claims import (
 )
 from itdt_rl.reporting.constants import (
     ALGOS,
+    BLOCK_FOLDERS,
     FIGURE_FILES,
     OUTPERFORMS,
     PAPER_TRENDS,
@@ -36,6 +37,14 @@ from itdt_rl.reporting.constants import (
 from itdt_rl.reporting.coordination import coordination_table
 from itdt_rl.reporting.coordination import summarize as coordination_summary
 from itdt_rl.reporting.formatting import point_label
+from itdt_rl.reporting.on_policy import (
+    campaign_summary,
+    campaign_table,
+    greedy_validation,
+    sweep_summary,
+    sweep_table,
+    verdict_table,
+)
 from itdt_rl.reporting.records import load_records, references_by_point, with_shared_point
 from itdt_rl.reporting.scale_references import reference_module
 from itdt_rl.reporting.tables import fig4a_tables, fig4b_table, grid_table
@@ -150,6 +159,8 @@ def build(results: Path) -> dict[str, str]:
         write_summary(results / "coordination", c, rows, ["learner", "seed", "utility",
                                                           "score", "frames", "updates",
                                                           "wall_minutes"])
+    if all(p in refs0 for p in REFERENCES):
+        blocks.update(on_policy_blocks(results, refs0))
     details["fig10"] = [fig10_summary(results)]
     blocks["summary"] = claims_table(h, grids, results)
     for name, rows in details.items():
@@ -158,8 +169,44 @@ def build(results: Path) -> dict[str, str]:
         have = [p for p in paths if (results / p).is_file()]
         blocks[name] = "\n".join(f"![{Path(p).stem}](results/{p})" for p in have)
     for name in TABLE_BLOCKS:  # a table without records says so
-        folder = name if name.startswith(("fig4b", "fig4c", "fig6", "coordination")) else "fig4a"
+        folder = BLOCK_FOLDERS.get(name) or (
+            name if name.startswith(("fig4b", "fig4c", "fig6", "coordination", "on_policy"))
+            else "fig4a")
         blocks.setdefault(name, f"*No records yet* (`docs/results/{folder}/runs/`).")
+    return blocks
+
+
+
+def on_policy_blocks(results: Path, refs0: dict[str, dict]) -> dict[str, str]:
+    """The on-policy section's tables from the records under ``results`` (the batch
+    sweep's, the campaign's and its verdicts; those without records left out) and their
+    summary files; ``refs0``: the references at N=5, R=40 on the scoring episodes.
+
+    Examples:
+        >>> on_policy_blocks(Path("no/such/results"), {})
+        {}
+    """
+    blocks = {}
+    sweep = load_records(results / "on_policy_batch" / "runs")
+    if sweep:
+        s = sweep_summary(sweep, refs0)
+        blocks["on_policy_batch"] = sweep_table(s)
+        columns = ["name", "algo", "seed", "B", "T", "E", "K", "target_kl", "minutes", "frames",
+                   "frames_per_second", "iterations", "actor_steps", "utility", "score",
+                   "best_validation"]
+        write_summary(results / "on_policy_batch", s,
+                      [[e[k] for k in columns] for e in s["runs"]], columns)
+    campaign = load_records(results / "on_policy" / "runs")
+    greedy = greedy_validation(results)
+    if campaign and greedy is not None:
+        c = campaign_summary(campaign, refs0, greedy)
+        blocks["on_policy"], blocks["on_policy_verdicts"] = campaign_table(c), verdict_table(c)
+        rows = [[algo, e["setting"], *seed] for algo, e in c["learners"].items()
+                for seed in zip(e["seeds"], e["utilities"], e["scores"], e["frames"],
+                                e["frames_per_second"], e["minutes"], e["minutes_to_greedy"])]
+        write_summary(results / "on_policy", c, rows,
+                      ["learner", "setting", "seed", "utility", "score", "frames",
+                       "frames_per_second", "wall_minutes", "minutes_to_greedy"])
     return blocks
 
 
