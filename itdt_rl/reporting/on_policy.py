@@ -129,6 +129,20 @@ def setting_label(record: dict) -> str:
     return ", ".join(parts + s["other"])
 
 
+def sweep_order(record: dict) -> tuple:
+    """Where a run stands in the sweep's table and figure: by B, T, E, K, then the rest
+    of its setting, its learner and seed.
+
+    Examples:
+        >>> runs = [{"algo": "mappo", "seed": 0, "overrides": [f"train.num_envs={b}"]}
+        ...         for b in (2048, 512)]
+        >>> [sweep_order(r)[0] for r in sorted(runs, key=sweep_order)]
+        [512, 2048]
+    """
+    s = batch_setting(record)
+    return s["B"], s["T"], s["E"], s["K"], setting_label(record), record["algo"], record["seed"]
+
+
 def frames_per_second(record: dict) -> float:
     """Frames collected per second of the run's wall clock.
 
@@ -180,9 +194,10 @@ def sweep_summary(records: Sequence[dict], refs: dict[str, dict]) -> dict:
         (12800.0, 1600.0, 600, 0.6)
     """
     rnd, opt = ref_value(refs, "random"), ref_value(refs, "optimum")
-    runs = []
     for r in records:
         check_record(r, ON_POLICY_ALGOS)
+    runs = []
+    for r in sorted(records, key=sweep_order):
         s = batch_setting(r)
         u = r["score"]["utility_mean"]
         runs.append({"name": r["name"], "algo": r["algo"], "seed": r["seed"], **s,
@@ -193,7 +208,6 @@ def sweep_summary(records: Sequence[dict], refs: dict[str, dict]) -> dict:
                      "actor_steps": r["iterations"] * s["E"] * s["K"], "utility": u,
                      "score": round(optimality(u, rnd, opt), 4),
                      "best_validation": best_validation(r)})
-    runs.sort(key=lambda e: (e["B"], e["T"], e["E"], e["K"], e["label"], e["algo"], e["seed"]))
     return {"runs": runs}
 
 

@@ -1,7 +1,7 @@
 """The on-policy section's figures: validation utility against wall-clock minutes.
 
 ``on_policy.png``: every campaign learner's runs, a thin line per seed and a bold line for
-the mean over its seeds (each seed's curve interpolated linearly on a common grid of
+the mean over its seeds (a learner of one seed: its curve, bold) (each seed's curve interpolated linearly on a common grid of
 minutes, over the minutes that all its seeds cover), greedy's validation level dashed.
 ``on_policy_batch.png``: the batch sweep, a line per setting. Each figure's plotted numbers
 are written beside it as CSV (``kind, label, seed, minutes, utility``).
@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from itdt_rl.reporting.constants import LABELS, ON_POLICY_ALGOS, ON_POLICY_CAMPAIGN
-from itdt_rl.reporting.on_policy import check_record, setting_label
+from itdt_rl.reporting.on_policy import check_record, setting_label, sweep_order
 
 #: Points of the common grid on which a learner's mean curve is drawn.
 GRID_POINTS = 100
@@ -107,7 +107,8 @@ def draw_campaign(records: Sequence[dict], greedy_validation: float | None, png:
             ax.plot(m, u, color=color, linewidth=0.8, alpha=0.45)
             rows += [["seed", algo, r["seed"], x, y] for x, y in zip(m.tolist(), u.tolist())]
         m, u = mean_curve(curves)
-        ax.plot(m, u, color=color, linewidth=2.4, label=f"{label} (mean of {len(runs)} seed{'s' * (len(runs) > 1)})")
+        ax.plot(m, u, color=color, linewidth=2.4, label=f"{label} (mean of {len(runs)} seeds)"
+                if len(runs) > 1 else f"{label} (seed {runs[0]['seed']})")
         rows += [["mean", algo, "", x, y] for x, y in zip(m.tolist(), u.tolist())]
     if greedy_validation is not None:
         ax.axhline(greedy_validation, color="C4", linestyle="--", linewidth=1.2,
@@ -133,8 +134,8 @@ def draw_sweep(records: Sequence[dict], png: Path) -> Path:
     rows: list[list] = []
     for r in records:
         check_record(r, ON_POLICY_ALGOS)
-    labelled = sorted(((setting_label(r), r) for r in records), key=lambda p: (p[0], p[1]["seed"]))
-    for i, (label, r) in enumerate(labelled):
+    for i, r in enumerate(sorted(records, key=sweep_order)):
+        label = setting_label(r)
         m, u = minutes_and_utility(r)
         name = f"{LABELS.get(r['algo'], r['algo'])} {label}, seed {r['seed']}"
         ax.plot(m, u, color=f"C{i % 10}", linestyle="-" if i < 10 else ":", label=name)
