@@ -120,10 +120,13 @@ def setting_label(record: dict) -> str:
         'B=2048, T=50, E=5, K=2, target_kl=0.02'
         >>> setting_label({"algo": "su_hatd3", "overrides": ["train.max_minutes=27"]})
         'defaults'
+        >>> setting_label({"algo": "su_hatd3", "overrides": ["train.num_envs=16"]})
+        'train.num_envs=16'
     """
+    if record["algo"] not in ON_POLICY_ALGOS:  # its overrides as they are
+        return ", ".join(o for o in setting(record) if not o.startswith(BOOKKEEPING_KEYS)) \
+            or "defaults"
     s = batch_setting(record)
-    if record["algo"] not in ON_POLICY_ALGOS:
-        return ", ".join(s["other"]) or "defaults"
     parts = [f"{k}={s[k]}" for k in ("B", "T", "E", "K")]
     parts += [f"target_kl={s['target_kl']}"] if s["target_kl"] is not None else []
     return ", ".join(parts + s["other"])

@@ -172,7 +172,7 @@ def test_page_and_figures_read_the_records(tmp_path):
     written = figures.draw_all(results)
     assert {results / "on_policy" / "on_policy.png",
             results / "on_policy_batch" / "on_policy_batch.png"} <= set(written)
-    rows = list(csv.reader((results / "on_policy" / "on_policy.csv").open()))
+    rows = list(csv.reader((results / "on_policy" / "on_policy.csv").read_text().splitlines()))
     means = [r for r in rows if r[0] == "mean"]
     assert float(means[0][3]) == pytest.approx(1.0) and float(means[0][4]) == pytest.approx(50.0)
     assert float(means[-1][3]) == pytest.approx(3.0) and float(means[-1][4]) == pytest.approx(250.0)
