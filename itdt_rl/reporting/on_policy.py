@@ -69,9 +69,13 @@ def check_record(record: dict, algos: Sequence[str]) -> None:
         raise ValueError(f"record {name!r}: no {', '.join(map(repr, missing))}")
     if record["algo"] not in algos:
         raise ValueError(f"record {name!r}: algo {record['algo']!r} is not one of {list(algos)}")
-    if not isinstance(record["curve"], list) or "utility_mean" not in record["score"]:
-        raise ValueError(f"record {name!r}: its curve must be a list and its score hold "
-                         "utility_mean")
+    curve = record["curve"]
+    if not isinstance(curve, list) or any(not isinstance(p, dict) or "train_seconds" not in p
+                                          or "utility" not in p for p in curve):
+        raise ValueError(f"record {name!r}: its curve must be a list of points with "
+                         "train_seconds and utility")
+    if "utility_mean" not in record["score"]:
+        raise ValueError(f"record {name!r}: its score holds no utility_mean")
     if not record["wall_minutes"] > 0:
         raise ValueError(f"record {name!r}: wall_minutes={record['wall_minutes']!r} is not "
                          "positive")
@@ -191,7 +195,8 @@ def sweep_summary(records: Sequence[dict], refs: dict[str, dict]) -> dict:
         ...         "optimum": {"score": {"utility_mean": 1200.0}}}
         >>> rec = {"name": "mappo_seed0_B512", "algo": "mappo", "seed": 0, "frames": 1_536_000,
         ...        "iterations": 60, "wall_minutes": 16.0, "score": {"utility_mean": 400.0},
-        ...        "curve": [{"utility": 350.0}], "overrides": ["train.num_envs=512"]}
+        ...        "curve": [{"train_seconds": 60.0, "utility": 350.0}],
+        ...        "overrides": ["train.num_envs=512"]}
         >>> run = sweep_summary([rec], refs)["runs"][0]
         >>> run["samples_per_minibatch"], run["frames_per_second"], run["actor_steps"], run["score"]
         (12800.0, 1600.0, 600, 0.6)

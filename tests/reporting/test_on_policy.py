@@ -141,6 +141,10 @@ def test_bad_records_are_named_before_any_table():
     lacking = {k: v for k, v in run("mappo", 5, 1.0).items() if k != "curve"}
     with pytest.raises(ValueError, match="record 'mappo_seed5': no 'curve'"):
         on_policy.campaign_summary([*_campaign(), lacking], REFS, GREEDY_VALIDATION)
+    old = run("mappo", 6, 1.0)
+    old["curve"][1] = {"frames": 2000, "utility": 390.0}
+    with pytest.raises(ValueError, match="record 'mappo_seed6': its curve must be .* train_seconds"):
+        on_policy.campaign_summary([old], REFS, GREEDY_VALIDATION)
     with pytest.raises(ValueError, match="record 'su_hatd3_seed0': algo 'su_hatd3'"):
         on_policy.sweep_summary([run("su_hatd3", 0, 1.0)], REFS)
     mixed = [run("mappo", 0, 1.0), run("mappo", 1, 1.0, overrides=["train.num_envs=64"])]
