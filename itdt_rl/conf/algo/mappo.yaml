@@ -7,3 +7,9 @@ defaults:
   - _self_
 
 name: mappo
+# The batch sweep's steady setting (docs/algorithms.md, "The UAVs' KL stop"): the UAVs'
+# rate 1e-4 (the sensors keep their own, sensor_actor_lr) and their steps stopped at an
+# approximate KL of 0.02 from the collecting policy. HAPPO and IPPO inherit both.
+updater:
+  actor_lr: 1.0e-4
+  target_kl: 0.02
