@@ -30,6 +30,7 @@ from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.objectives.ppo import MultiGroupPPOLoss
 from itdt_rl.updaters.steps import (
     adam,
+    adapt_rate,
     check_round_options,
     clipped_step,
     group_learning_rates,
@@ -78,6 +79,16 @@ class OnPolicyUpdater(abc.ABC):
             carry the whole policy: without it the UAVs' KL reached 0.6-1.7 an iteration,
             and the validation utility fell by 300-600 (docs/algorithms.md, "The UAVs'
             KL stop").
+        adaptive_kl: the KL from the collecting policy that the rates aim at: before
+            each of a group's steps, its rate is divided by 1.5 when the KL measured on
+            that minibatch (as for ``target_kl``) exceeds twice this and multiplied by 1.5
+            when it is under half, within 1/100 of the configured rate and the configured
+            rate (:func:`~itdt_rl.updaters.steps.adapt_rate`); ``None``: constant rates.
+            The KL stop cannot bound one step: late in the 27-minute runs a single sensor
+            step moved their policy by 0.04-0.13 as the learned temperature sharpened the
+            categorical
+            (docs/algorithms.md, "Why the 27-minute runs fall"). Each group's rate is
+            logged as ``actor_lr_<group>``.
 
     Examples:
         >>> sorted(OnPolicyUpdater.__abstractmethods__)
@@ -105,12 +116,17 @@ class OnPolicyUpdater(abc.ABC):
         order: Sequence[str] = ("sensor", "uav"),
         shuffle: bool = False,
         target_kl: float | None = None,
+        adaptive_kl: float | None = None,
     ) -> None:
         lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
         check_round_options(shuffle, max_grad_norm)
         if target_kl is not None and (isinstance(target_kl, bool) or not target_kl > 0):
             raise ValueError(f"target_kl must be positive or None, got {target_kl!r}")
         self.target_kl = target_kl
+        if adaptive_kl is not None and (isinstance(adaptive_kl, bool) or not adaptive_kl > 0):
+            raise ValueError(f"adaptive_kl must be positive or None, got {adaptive_kl!r}")
+        self.adaptive_kl = adaptive_kl
+        self.base_rates = dict(lrs)
         self.steps = _positive_int("steps", steps)
         self.epochs = _positive_int("epochs", epochs)
         self.minibatches = _positive_int("minibatches", minibatches)
@@ -149,6 +165,13 @@ class OnPolicyUpdater(abc.ABC):
             False
         """
         return self.target_kl is not None and info["kl_approx"] > self.target_kl
+
+    def adapt(self, group: str, infos: Sequence[dict[str, float]]) -> None:
+        """With :attr:`adaptive_kl`, ``group``'s rate for its next step from the mean KL
+        of its diagnostics on this minibatch (:func:`~itdt_rl.updaters.steps.adapt_rate`)."""
+        if self.adaptive_kl is not None:
+            kl = sum(i["kl_approx"] for i in infos) / len(infos)
+            adapt_rate(self.actor_optimizers[group], kl, self.adaptive_kl, self.base_rates[group])
 
     def step_unit(self, unit: Unit, loss: torch.Tensor) -> None:
         """A backward and a step of ``unit``'s optimizer: only ``unit.agent``'s slice of a
@@ -200,6 +223,11 @@ class OnPolicyUpdater(abc.ABC):
                 out.setdefault(f"{key}_{group}", []).append(value)
         averaged = {k: sum(v) / len(v) for k, v in out.items()}
         return {**averaged, **{f"actor_steps_{g}": float(n) for g, n in steps.items()}}
+
+    def rates(self) -> dict[str, float]:
+        """Each group's current actor rate, ``actor_lr_<group>``."""
+        return {f"actor_lr_{g}": float(o.param_groups[0]["lr"])
+                for g, o in self.actor_optimizers.items()}
 
     @abc.abstractmethod
     def update_actors(self, flat: TensorDictBase) -> dict[str, float]:
@@ -257,9 +285,10 @@ class SimultaneousPPOUpdater(OnPolicyUpdater):
                 optimizer.zero_grad(set_to_none=True)
             sum(loss for g in active for loss, _ in terms[g]).backward()
             for group in active:
+                self.adapt(group, [info for _, info in terms[group]])
                 clipped_step(self.actor_optimizers[group], self.max_grad_norm)
                 steps[group] += 1
-        return self._average(records, steps)
+        return {**self._average(records, steps), **self.rates()}
 
 
 class SequentialPPOUpdater(OnPolicyUpdater):
@@ -303,6 +332,7 @@ class SequentialPPOUpdater(OnPolicyUpdater):
                 records.append((unit.group, loss.item(), info))
                 if self.kl_exceeded(info):  # this unit's steps end; the next unit's begin
                     break
+                self.adapt(unit.group, [info])
                 self.step_unit(unit, loss)
                 steps[unit.group] += 1
             with torch.no_grad():
@@ -310,7 +340,7 @@ class SequentialPPOUpdater(OnPolicyUpdater):
                              - self.loss.stored_log_prob(flat, unit.group, unit.agent))
                 weight = weight * log_ratio.exp()
             weights.append(weight)
-        metrics = self._average(records, steps)
+        metrics = {**self._average(records, steps), **self.rates()}
         last = weights[-2] if len(weights) > 1 else weights[-1]  # the last unit's weight
         metrics["happo_weight_mean"] = float(last.mean())
         metrics["happo_weight_max"] = float(last.max())

@@ -77,6 +77,38 @@ def clipped_step(optimizer: torch.optim.Optimizer, max_grad_norm: float | None) 
     optimizer.step()
 
 
+#: How much :func:`adapt_rate` divides or multiplies a rate by, and the lowest fraction
+#: of its configured rate it may reach.
+RATE_FACTOR, RATE_FLOOR = 1.5, 0.01
+
+
+def adapt_rate(optimizer: torch.optim.Optimizer, kl: float, desired_kl: float,
+               base_lr: float) -> float:
+    """A rate that keeps a measured KL near a desired one (the adaptive schedule of
+    rsl_rl's and rl_games' PPO): every parameter group's rate divided by :data:`RATE_FACTOR` when
+    ``kl`` exceeds twice ``desired_kl``, multiplied by it when ``kl`` is under half of
+    it, and kept within ``[RATE_FLOOR * base_lr, base_lr]`` (the configured rate is the
+    most it takes); returns the new rate. The rate is the optimizer's, so a checkpoint of
+    its state holds it.
+
+    Examples:
+        >>> optimizer = torch.optim.SGD(nn.Linear(1, 1).parameters(), lr=0.01)
+        >>> [round(adapt_rate(optimizer, kl, 0.02, 0.01), 6) for kl in (0.05, 0.05, 0.02, 0.001)]
+        [0.006667, 0.004444, 0.004444, 0.006667]
+        >>> round(adapt_rate(optimizer, 0.001, 0.02, 0.01), 6)   # never above the configured rate
+        0.01
+    """
+    lr = optimizer.param_groups[0]["lr"]
+    if kl > 2.0 * desired_kl:
+        lr = lr / RATE_FACTOR
+    elif kl < 0.5 * desired_kl:
+        lr = lr * RATE_FACTOR
+    lr = min(max(lr, RATE_FLOOR * base_lr), base_lr)
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+    return lr
+
+
 def has_per_agent_parameters(body: nn.Module) -> bool:
     """Whether a group's actor body holds one network per agent (stacked parameters).
 
