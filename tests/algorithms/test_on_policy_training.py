@@ -196,7 +196,10 @@ def test_a_bad_on_policy_key_is_refused_before_any_work(override, key, shown, tm
 
 @pytest.mark.parametrize("group", ["algo/updater=sequential", "algo/exploration=gaussian"])
 def test_an_off_policy_part_in_an_on_policy_algorithm_is_refused(group, tmp_path):
-    config = OmegaConf.to_container(composed("algo=mappo", group), resolve=True)
+    # mappo.yaml's target_kl is no argument of an off-policy updater (refused by name
+    # first); without it, the mix itself is what is refused
+    drop = ["~algo.updater.target_kl"] if "updater" in group else []
+    config = OmegaConf.to_container(composed("algo=mappo", group, *drop), resolve=True)
     with pytest.raises(ValueError, match=f"algo.objective.kind=ppo is on-policy and "
                                          f"{group.split('=')[0].replace('/', '.')} .* off-policy"):
         train(config, run_dir=tmp_path / "run")
