@@ -94,12 +94,13 @@ FIGURE_FILES = {
 #: The page's table blocks.
 TABLE_BLOCKS = ("answer", "headline", "fig4a", "fig4a_percent", "fig4a_convergence",
                 "fig4a_stability", "fig5", "fig4b", "fig4c", "fig6a", "fig6b", "fig6c",
-                "coordination", "on_policy_batch", "on_policy", "on_policy_verdicts")
+                "coordination", "on_policy_batch", "on_policy", "on_policy_verdicts",
+                "on_policy_diagnostics")
 
 
 #: The records' folder of a table block whose name is not its figure's (the others: their
 #: figure's if they start with it, else Fig. 4a's).
-BLOCK_FOLDERS = {"on_policy_verdicts": "on_policy"}
+BLOCK_FOLDERS = {"on_policy_verdicts": "on_policy", "on_policy_diagnostics": "on_policy"}
 
 
 #: The on-policy learners.

@@ -40,6 +40,7 @@ from itdt_rl.reporting.formatting import point_label
 from itdt_rl.reporting.on_policy import (
     campaign_summary,
     campaign_table,
+    diagnostics_table,
     greedy_validation,
     sweep_summary,
     sweep_table,
@@ -201,6 +202,7 @@ def on_policy_blocks(results: Path, refs0: dict[str, dict]) -> dict[str, str]:
     if campaign and greedy is not None:
         c = campaign_summary(campaign, refs0, greedy)
         blocks["on_policy"], blocks["on_policy_verdicts"] = campaign_table(c), verdict_table(c)
+        blocks["on_policy_diagnostics"] = diagnostics_table(c)
         rows = [[algo, e["setting"], *seed] for algo, e in c["learners"].items()
                 for seed in zip(e["seeds"], e["utilities"], e["scores"], e["frames"],
                                 e["frames_per_second"], e["minutes"], e["minutes_to_greedy"])]

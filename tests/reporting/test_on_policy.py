@@ -183,3 +183,21 @@ def test_page_and_figures_read_the_records(tmp_path):
     assert ["reference", "greedy", "", "", str(GREEDY_VALIDATION)] in rows
     assert page.build(results)["on_policy_figure"] == \
         "![on_policy](results/on_policy/on_policy.png)"
+
+
+def test_the_diagnostics_are_each_learners_mean_beside_the_references():
+    keys = ("fidelity", "delay", "penalty", "load_max", "nearest_share", "step_fraction")
+    seeds = [run("mappo", s, 100.0) for s in (0, 1)]
+    for record, values in zip(seeds, [(56.0, 11.0, 60.0, 12.0, 0.25, 0.50),
+                                      (58.0, 10.0, 70.0, 14.0, 0.35, 0.56)]):
+        record["score"].update({f"{k}_mean": v for k, v in zip(keys, values)})
+    refs = {"random": reference("random", -800.0), "optimum": reference("optimum", 1200.0),
+            "greedy": reference("greedy", 400.0)}
+    c = on_policy.campaign_summary(seeds, refs, GREEDY_VALIDATION)
+    assert c["learners"]["mappo"]["diagnostics"] == pytest.approx(
+        {"fidelity": 57.0, "delay": 10.5, "penalty": 65.0, "load_max": 13.0,
+         "nearest_share": 0.30, "step_fraction": 0.53})
+    lines = on_policy.diagnostics_table(c).splitlines()
+    assert lines[2] == "| MAPPO | 2 | 57.00 | 10.50 | 65.0 | 13.0 | 0.300 | 0.530 |"
+    # the test references hold a fidelity (55) and a delay (9) only
+    assert lines[3] == "| greedy (reference) |  | 55.00 | 9.00 |  |  |  |  |"
