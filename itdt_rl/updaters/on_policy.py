@@ -85,7 +85,7 @@ class OnPolicyUpdater(abc.ABC):
             when it is under half, within 1/100 of the configured rate and the configured
             rate (:func:`~itdt_rl.updaters.steps.adapt_rate`); ``None``: constant rates.
             The KL stop cannot bound one step: late in the 27-minute runs a single sensor
-            step moved their policy by 0.04-0.13 as the learned temperature sharpened the
+            step moved their policy by about 0.08-0.26 as the learned temperature sharpened the
             categorical
             (docs/algorithms.md, "Why the 27-minute runs fall"). Each group's rate is
             logged as ``actor_lr_<group>``.
