@@ -88,6 +88,23 @@ def replay_batch(config: ITDTConfig | None = None, *, envs: int = 4, steps: int 
     return env.rollout(steps).reshape(-1)
 
 
+def tiny_ppo_batch():
+    """A seeded tiny MAPPO loss (8-unit actors, a pooled value of 4-unit layers) and its
+    batch of 4 envs x 3 slots with the advantages estimated."""
+    from itdt_rl.modules.probabilistic import make_probabilistic_policy
+    from itdt_rl.modules.values import make_pooled_value
+    from itdt_rl.objectives.ppo import MultiGroupPPOLoss
+
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    model = ModelConfig(actor_cells=[8], sensor_actor_cells=[8], **FLAT)
+    policy = make_probabilistic_policy(build_joint_policy(cfg, model))
+    loss = MultiGroupPPOLoss(policy, make_pooled_value(cfg, pair_cells=[4], head_cells=[4]))
+    with torch.no_grad():
+        batch = loss.estimate_advantages(ITDTEnv(cfg, batch_size=[4], seed=0).rollout(3, policy))
+    return loss, batch
+
+
 def last_layer(mlp) -> str:
     """The key of the last Linear of a TorchRL MultiAgentMLP's parameters."""
     return max(mlp.params.keys(), key=int)  # only the Linear layers hold parameters

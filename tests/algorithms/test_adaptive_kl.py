@@ -10,14 +10,9 @@ import pytest
 import torch
 from torch import nn
 
-from itdt_rl.envs import ITDTEnv
-from itdt_rl.modules import ModelConfig, build_joint_policy
-from itdt_rl.modules.probabilistic import make_probabilistic_policy
-from itdt_rl.modules.values import make_pooled_value
-from itdt_rl.objectives.ppo import MultiGroupPPOLoss
 from itdt_rl.updaters.on_policy import SequentialPPOUpdater, SimultaneousPPOUpdater
 from itdt_rl.updaters.steps import adapt_rate
-from tests.algorithms.conftest import FLAT, tiny_config
+from tests.algorithms.conftest import tiny_ppo_batch
 
 BASE, DESIRED = 1e-3, 0.02
 #: One KL per minibatch of an update of 3 epochs x 2 minibatches.
@@ -33,13 +28,7 @@ UAV_RATES = [1e-3 / 1.5 ** k for k in range(1, 7)]
 def scripted_updater(kind, adaptive_kl=DESIRED):
     """A seeded tiny MAPPO/HAPPO updater whose groups report the scripted KLs, its batch
     of 4 envs x 3 slots, and the rate of every optimizer step, per group."""
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    model = ModelConfig(actor_cells=[8], sensor_actor_cells=[8], **FLAT)
-    policy = make_probabilistic_policy(build_joint_policy(cfg, model))
-    loss = MultiGroupPPOLoss(policy, make_pooled_value(cfg, pair_cells=[4], head_cells=[4]))
-    with torch.no_grad():
-        batch = loss.estimate_advantages(ITDTEnv(cfg, batch_size=[4], seed=0).rollout(3, policy))
+    loss, batch = tiny_ppo_batch()
     kls = {"sensor": iter(SENSOR_KL), "uav": iter(UAV_KL)}
     actor_loss = loss.actor_loss
 

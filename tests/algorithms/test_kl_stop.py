@@ -10,26 +10,15 @@ from __future__ import annotations
 import pytest
 import torch
 
-from itdt_rl.envs import ITDTEnv
-from itdt_rl.modules import ModelConfig, build_joint_policy
-from itdt_rl.modules.probabilistic import make_probabilistic_policy
-from itdt_rl.modules.values import make_pooled_value
-from itdt_rl.objectives.ppo import MultiGroupPPOLoss
 from itdt_rl.updaters.on_policy import SequentialPPOUpdater, SimultaneousPPOUpdater
-from tests.algorithms.conftest import FLAT, tiny_config
+from tests.algorithms.conftest import tiny_ppo_batch
 
 EPOCHS, MINIBATCHES = 3, 2
 
 
 def updater_and_batch(kind, target_kl, calls=None):
     """A seeded tiny loss, its batch of 4 envs x 3 slots, and the updater (lr 1.0)."""
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    model = ModelConfig(actor_cells=[8], sensor_actor_cells=[8], **FLAT)
-    policy = make_probabilistic_policy(build_joint_policy(cfg, model))
-    loss = MultiGroupPPOLoss(policy, make_pooled_value(cfg, pair_cells=[4], head_cells=[4]))
-    with torch.no_grad():
-        batch = loss.estimate_advantages(ITDTEnv(cfg, batch_size=[4], seed=0).rollout(3, policy))
+    loss, batch = tiny_ppo_batch()
     if calls is not None:  # record the group of every actor term the round computes
         actor_loss = loss.actor_loss
         loss.actor_loss = lambda mb, g, a=None, weight=None: (
