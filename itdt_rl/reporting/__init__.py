@@ -10,8 +10,8 @@ One job per module, each layer reading only those before it:
 - :mod:`~itdt_rl.reporting.aggregates`: every figure's statistics from its records;
 - :mod:`~itdt_rl.reporting.tables`: the per-figure tables;
 - :mod:`~itdt_rl.reporting.claims`: the summary, one row per claim of the paper;
-- :mod:`~itdt_rl.reporting.coordination`, :mod:`~itdt_rl.reporting.on_policy` (and
-  :mod:`~itdt_rl.reporting.on_policy_figures`): the campaigns beyond the paper;
+- :mod:`~itdt_rl.reporting.coordination`, :mod:`~itdt_rl.reporting.on_policy` (with
+  :mod:`~itdt_rl.reporting.on_policy_diagnostics` and :mod:`~itdt_rl.reporting.on_policy_figures`): the campaigns beyond the paper;
 - :mod:`~itdt_rl.reporting.page`: the page's blocks, their filling and the command line
   (``python scripts/results_page.py [--check]``).
 

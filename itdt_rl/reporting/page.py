@@ -40,12 +40,12 @@ from itdt_rl.reporting.formatting import point_label
 from itdt_rl.reporting.on_policy import (
     campaign_summary,
     campaign_table,
-    diagnostics_table,
     greedy_validation,
     sweep_summary,
     sweep_table,
     verdict_table,
 )
+from itdt_rl.reporting.on_policy_diagnostics import diagnostics_table
 from itdt_rl.reporting.records import load_records, references_by_point, with_shared_point
 from itdt_rl.reporting.scale_references import reference_module
 from itdt_rl.reporting.tables import fig4a_tables, fig4b_table, grid_table

@@ -8,7 +8,7 @@ import math
 import pytest
 from scipy import stats
 
-from itdt_rl.reporting import constants, figures, on_policy, page
+from itdt_rl.reporting import constants, figures, on_policy, on_policy_diagnostics, page
 from itdt_rl.training.config import TrainConfig
 from itdt_rl.updaters.on_policy import OnPolicyUpdater
 
@@ -197,7 +197,7 @@ def test_the_diagnostics_are_each_learners_mean_beside_the_references():
     assert c["learners"]["mappo"]["diagnostics"] == pytest.approx(
         {"fidelity": 57.0, "delay": 10.5, "penalty": 65.0, "load_max": 13.0,
          "nearest_share": 0.30, "step_fraction": 0.53})
-    lines = on_policy.diagnostics_table(c).splitlines()
+    lines = on_policy_diagnostics.diagnostics_table(c).splitlines()
     assert lines[2] == "| MAPPO | 2 | 57.00 | 10.50 | 65.0 | 13.0 | 0.300 | 0.530 |"
     # the test references hold a fidelity (55) and a delay (9) only
     assert lines[3] == "| greedy (reference) |  | 55.00 | 9.00 |  |  |  |  |"
