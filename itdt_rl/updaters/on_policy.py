@@ -46,6 +46,12 @@ def _positive_int(name: str, value) -> int:
     return value
 
 
+def _positive_or_none(name: str, value) -> float | None:
+    if value is not None and (isinstance(value, bool) or not value > 0):
+        raise ValueError(f"{name} must be positive or None, got {value!r}")
+    return value
+
+
 class OnPolicyUpdater(abc.ABC):
     """One on-policy update of a collected batch: an actor round (the subclass's), then
     the value networks' epochs x minibatches. Minibatches are drawn with torch's RNG.
@@ -120,12 +126,8 @@ class OnPolicyUpdater(abc.ABC):
     ) -> None:
         lrs = group_learning_rates(actor_lr, sensor_actor_lr, critic_lr, GROUPS)
         check_round_options(shuffle, max_grad_norm)
-        if target_kl is not None and (isinstance(target_kl, bool) or not target_kl > 0):
-            raise ValueError(f"target_kl must be positive or None, got {target_kl!r}")
-        self.target_kl = target_kl
-        if adaptive_kl is not None and (isinstance(adaptive_kl, bool) or not adaptive_kl > 0):
-            raise ValueError(f"adaptive_kl must be positive or None, got {adaptive_kl!r}")
-        self.adaptive_kl = adaptive_kl
+        self.target_kl = _positive_or_none("target_kl", target_kl)
+        self.adaptive_kl = _positive_or_none("adaptive_kl", adaptive_kl)
         self.base_rates = dict(lrs)
         self.steps = _positive_int("steps", steps)
         self.epochs = _positive_int("epochs", epochs)
