@@ -90,6 +90,9 @@ class OnPolicyUpdater(abc.ABC):
             that minibatch (as for ``target_kl``) exceeds twice this and multiplied by 1.5
             when it is under half, within 1/100 of the configured rate and the configured
             rate (:func:`~itdt_rl.updaters.steps.adapt_rate`); ``None``: constant rates.
+            With ``target_kl`` too, the measurement that stops a group's steps also
+            lowers its rate, so its next update starts slower (without that, a stop at
+            twice the desired KL would keep the rate from ever falling).
             The KL stop cannot bound one step: late in the 27-minute runs a single sensor
             step moved their policy by about 0.08-0.26 as the learned temperature sharpened the
             categorical
@@ -280,6 +283,8 @@ class SimultaneousPPOUpdater(OnPolicyUpdater):
                 loss, info = self.loss.actor_loss(minibatch, unit.group, unit.agent)
                 terms.setdefault(unit.group, []).append((loss, info))
                 records.append((unit.group, loss.item(), info))
+            for group, ts in terms.items():  # a stopping KL lowers the rate too
+                self.adapt(group, [info for _, info in ts])
             active -= {g for g, ts in terms.items() if any(self.kl_exceeded(i) for _, i in ts)}
             if not active:
                 break
@@ -287,7 +292,6 @@ class SimultaneousPPOUpdater(OnPolicyUpdater):
                 optimizer.zero_grad(set_to_none=True)
             sum(loss for g in active for loss, _ in terms[g]).backward()
             for group in active:
-                self.adapt(group, [info for _, info in terms[group]])
                 clipped_step(self.actor_optimizers[group], self.max_grad_norm)
                 steps[group] += 1
         return {**self._average(records, steps), **self.rates()}
@@ -332,9 +336,9 @@ class SequentialPPOUpdater(OnPolicyUpdater):
                 loss, info = self.loss.actor_loss(flat[index], unit.group, unit.agent,
                                                   weight=weight[index])
                 records.append((unit.group, loss.item(), info))
+                self.adapt(unit.group, [info])  # a stopping KL lowers the rate too
                 if self.kl_exceeded(info):  # this unit's steps end; the next unit's begin
                     break
-                self.adapt(unit.group, [info])
                 self.step_unit(unit, loss)
                 steps[unit.group] += 1
             with torch.no_grad():

@@ -84,3 +84,17 @@ def test_the_rate_stops_at_a_hundredth_of_the_configured_one():
 def test_a_desired_kl_that_is_not_positive_is_refused(bad):
     with pytest.raises(ValueError, match=f"adaptive_kl must be positive or None, got {bad!r}"):
         scripted_updater(SimultaneousPPOUpdater, adaptive_kl=bad)
+
+
+@pytest.mark.parametrize("kind", [SimultaneousPPOUpdater, SequentialPPOUpdater])
+def test_the_kl_that_stops_a_group_lowers_its_rate(kind):
+    # target_kl 0.03: the sensors step once (KL 0.0, the rate capped at the base), then
+    # 0.05 stops them; the UAVs' first KL, 1.0, stops them before any step. Each stopping
+    # measurement divides the rate once, so the next update starts at base / 1.5.
+    updater, batch, rates = scripted_updater(kind)
+    updater.target_kl = 0.03
+    metrics = updater.update(batch)
+    assert rates == {"sensor": [BASE], "uav": []}
+    assert (metrics["actor_steps_sensor"], metrics["actor_steps_uav"]) == (1.0, 0.0)
+    assert metrics["actor_lr_sensor"] == pytest.approx(BASE / 1.5, rel=1e-12)
+    assert metrics["actor_lr_uav"] == pytest.approx(BASE / 1.5, rel=1e-12)
