@@ -78,6 +78,11 @@ PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R"
                 "fig6c": "utility rises with f"}
 
 
+#: The on-policy campaigns' record folders under docs/results/, each with its own tables
+#: and figure: the adaptive-rate campaign, and the first one (the UAVs' KL stop, fb2d745).
+ON_POLICY_CAMPAIGNS = ("on_policy", "on_policy_kl_stop")
+
+
 #: The page's image blocks and the files they show, under docs/results/.
 FIGURE_FILES = {
     "fig4a_figure": ["fig4a/fig4a.png"], "fig5_figure": ["fig4a/fig5.png"],
@@ -86,7 +91,7 @@ FIGURE_FILES = {
        for n in ("fig6a", "fig6b", "fig6c")},
     "fig10_figure": [f"fig10/{p}.png" for p in ("trained", "greedy", "optimum")],
     "coordination_figure": ["coordination/coordination.png"],
-    "on_policy_figure": ["on_policy/on_policy.png"],
+    **{f"{n}_figure": [f"{n}/{n}.png"] for n in ON_POLICY_CAMPAIGNS},
     "on_policy_batch_figure": ["on_policy_batch/on_policy_batch.png"],
 }
 
@@ -94,13 +99,15 @@ FIGURE_FILES = {
 #: The page's table blocks.
 TABLE_BLOCKS = ("answer", "headline", "fig4a", "fig4a_percent", "fig4a_convergence",
                 "fig4a_stability", "fig5", "fig4b", "fig4c", "fig6a", "fig6b", "fig6c",
-                "coordination", "on_policy_batch", "on_policy", "on_policy_verdicts",
-                "on_policy_diagnostics")
+                "coordination", "on_policy_batch",
+                *(f"{n}{part}" for n in ON_POLICY_CAMPAIGNS
+                  for part in ("", "_verdicts", "_diagnostics")))
 
 
 #: The records' folder of a table block whose name is not its figure's (the others: their
 #: figure's if they start with it, else Fig. 4a's).
-BLOCK_FOLDERS = {"on_policy_verdicts": "on_policy", "on_policy_diagnostics": "on_policy"}
+BLOCK_FOLDERS = {f"{n}{part}": n for n in ON_POLICY_CAMPAIGNS
+                 for part in ("_verdicts", "_diagnostics")}
 
 
 #: The on-policy learners.

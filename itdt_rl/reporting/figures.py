@@ -18,7 +18,7 @@ import yaml
 
 from itdt_rl.plotting.aggregate import Run, flatten
 from itdt_rl.plotting.figures import FIGURES, FigureSpec, draw
-from itdt_rl.reporting.constants import SHARED_POINT
+from itdt_rl.reporting.constants import ON_POLICY_CAMPAIGNS, SHARED_POINT
 from itdt_rl.reporting.coordination import learner_of
 from itdt_rl.reporting.on_policy import greedy_validation
 from itdt_rl.reporting.on_policy_figures import draw_campaign, draw_sweep
@@ -116,10 +116,11 @@ def draw_all(results: Path) -> list[Path]:
                 for r in classes]
         written.append(draw("coordination", runs + [to_run(r) for r in refs],
                             results / "coordination", CLASS_CURVES)[0])
-    campaign = load_records(results / "on_policy" / "runs")
-    if campaign:
-        written.append(draw_campaign(campaign, greedy_validation(results),
-                                     results / "on_policy" / "on_policy.png"))
+    for folder in ON_POLICY_CAMPAIGNS:
+        campaign = load_records(results / folder / "runs")
+        if campaign:
+            written.append(draw_campaign(campaign, greedy_validation(results),
+                                         results / folder / f"{folder}.png"))
     sweep = load_records(results / "on_policy_batch" / "runs")
     if sweep:
         written.append(draw_sweep(sweep, results / "on_policy_batch" / "on_policy_batch.png"))

@@ -27,6 +27,7 @@ from itdt_rl.reporting.constants import (
     ALGOS,
     BLOCK_FOLDERS,
     FIGURE_FILES,
+    ON_POLICY_CAMPAIGNS,
     OUTPERFORMS,
     PAPER_TRENDS,
     REFERENCES,
@@ -180,8 +181,8 @@ def build(results: Path) -> dict[str, str]:
 
 def on_policy_blocks(results: Path, refs0: dict[str, dict]) -> dict[str, str]:
     """The on-policy section's tables from the records under ``results`` (the batch
-    sweep's, the campaign's and its verdicts; those without records left out) and their
-    summary files; ``refs0``: the references at N=5, R=40 on the scoring episodes.
+    sweep's, and each campaign's of :data:`ON_POLICY_CAMPAIGNS` with its verdicts and
+    diagnostics; those without records left out) and their summary files; ``refs0``: the references at N=5, R=40 on the scoring episodes.
 
     Examples:
         >>> on_policy_blocks(Path("no/such/results"), {})
@@ -197,16 +198,18 @@ def on_policy_blocks(results: Path, refs0: dict[str, dict]) -> dict[str, str]:
                    "best_validation"]
         write_summary(results / "on_policy_batch", s,
                       [[e[k] for k in columns] for e in s["runs"]], columns)
-    campaign = load_records(results / "on_policy" / "runs")
     greedy = greedy_validation(results)
-    if campaign and greedy is not None:
+    for folder in ON_POLICY_CAMPAIGNS:
+        campaign = load_records(results / folder / "runs")
+        if not campaign or greedy is None:
+            continue
         c = campaign_summary(campaign, refs0, greedy)
-        blocks["on_policy"], blocks["on_policy_verdicts"] = campaign_table(c), verdict_table(c)
-        blocks["on_policy_diagnostics"] = diagnostics_table(c)
+        blocks[folder], blocks[f"{folder}_verdicts"] = campaign_table(c), verdict_table(c)
+        blocks[f"{folder}_diagnostics"] = diagnostics_table(c)
         rows = [[algo, e["setting"], *seed] for algo, e in c["learners"].items()
                 for seed in zip(e["seeds"], e["utilities"], e["scores"], e["frames"],
                                 e["frames_per_second"], e["minutes"], e["minutes_to_greedy"])]
-        write_summary(results / "on_policy", c, rows,
+        write_summary(results / folder, c, rows,
                       ["learner", "setting", "seed", "utility", "score", "frames",
                        "frames_per_second", "wall_minutes", "minutes_to_greedy"])
     return blocks

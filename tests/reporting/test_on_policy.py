@@ -201,3 +201,20 @@ def test_the_diagnostics_are_each_learners_mean_beside_the_references():
     assert lines[2] == "| MAPPO | 2 | 57.00 | 10.50 | 65.0 | 13.0 | 0.300 | 0.530 |"
     # the test references hold a fidelity (55) and a delay (9) only
     assert lines[3] == "| greedy (reference) |  | 55.00 | 9.00 |  |  |  |  |"
+
+
+def test_each_campaign_has_its_own_tables_and_figure(tmp_path):
+    # the first campaign (one MAPPO seed, its utility 100) beside the current one (200):
+    # each folder's table holds its own record, and neither takes the other's setting
+    results = _results(tmp_path, [run("mappo", 0, 200.0)])
+    first = run("mappo", 0, 100.0, overrides=["algo.updater.target_kl=0.02", "train.max_minutes=27"])
+    write(results / "on_policy_kl_stop" / "runs", [first])
+    blocks = page.build(results)
+    assert "| +200 (n=1) |" in blocks["on_policy"]
+    assert "| +100 (n=1) |" in blocks["on_policy_kl_stop"]
+    assert "target_kl=0.02" in blocks["on_policy_kl_stop"]
+    assert "target_kl" not in blocks["on_policy"]
+    written = figures.draw_all(results)
+    assert results / "on_policy_kl_stop" / "on_policy_kl_stop.png" in written
+    assert page.build(results)["on_policy_kl_stop_figure"] == \
+        "![on_policy_kl_stop](results/on_policy_kl_stop/on_policy_kl_stop.png)"
