@@ -33,8 +33,10 @@ from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.probabilistic import (
     SAMPLE_KEYS,
     UAV_DENSITIES,
+    UAV_PARTS,
     ProbabilisticJointPolicy,
     make_probabilistic_policy,
+    uav_part_actor,
 )
 from itdt_rl.modules.values import PER_UAV_VALUE
 
@@ -47,6 +49,12 @@ CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
 #: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'), or
 #: that of the UAV the sensor offloaded to in the sample.
 SENSOR_ADVANTAGES = ("team", "offloaded")
+#: The UAVs' advantage under ``reward=per_uav``: their own on every acting dimension, or
+#: ``split``: the team's on the flight and their own on the weights.
+UAV_ADVANTAGES = ("own", "split")
+#: Under ``uav_advantage="split"``, the advantage each part of the UAVs' action is credited
+#: with (under ``"uav"``): the team's for the flight, the UAV's own for the weights.
+PART_ADVANTAGES = {"flight": "team_advantage", "weights": "advantage"}
 
 
 @dataclass
@@ -131,6 +139,12 @@ class MultiGroupPPOLoss(nn.Module):
             ``"offloaded"``, that of the UAV each sensor offloaded to, or ``"team"``, the
             sum of the UAVs' (the team's advantage: GAE is linear in the rewards and the
             values).
+        uav_advantage: the UAVs' advantage under ``reward="per_uav"``: ``"own"``, UAV
+            n's own on its whole acting density, or ``"split"``: two clipped terms, the
+            flight's ratio on the team's advantage (a UAV's flight moves which sensors
+            offload to it, so its own share rewards taking tasks from the others) and the
+            weights' ratio on its own (they act on its own tasks alone). Needs
+            ``uav_density="acting"``.
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -175,6 +189,7 @@ class MultiGroupPPOLoss(nn.Module):
         uav_density: str = "acting",
         reward: str = "per_uav",
         sensor_advantage: str = "offloaded",
+        uav_advantage: str = "own",
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
@@ -192,6 +207,13 @@ class MultiGroupPPOLoss(nn.Module):
         if sensor_advantage not in SENSOR_ADVANTAGES:
             raise ValueError(f"sensor_advantage must be one of {list(SENSOR_ADVANTAGES)}, got "
                              f"{sensor_advantage!r}")
+        if uav_advantage not in UAV_ADVANTAGES:
+            raise ValueError(f"uav_advantage must be one of {list(UAV_ADVANTAGES)}, got "
+                             f"{uav_advantage!r}")
+        if uav_advantage == "split" and (reward != "per_uav" or uav_density != "acting"):
+            raise ValueError("uav_advantage='split' needs reward='per_uav' and "
+                             f"uav_density='acting', got reward={reward!r}, "
+                             f"uav_density={uav_density!r}")
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,
@@ -237,6 +259,16 @@ class MultiGroupPPOLoss(nn.Module):
             loss.set_keys(action=SAMPLE_KEYS[group], sample_log_prob=(group, "log_prob"),
                           advantage=(group, "advantage"))
             self.actor_losses[group] = loss
+        self.split_uav = uav_advantage == "split"
+        self.uav_part_losses = nn.ModuleDict()
+        for part in UAV_PARTS if self.split_uav else ():
+            # the parts share the UAV actor's parameters; only their densities differ
+            loss = ClipPPOLoss(uav_part_actor(policy, part), None, clip_epsilon=clip_epsilon,
+                               entropy_coeff=float(coeffs["uav"]), functional=False,
+                               reduction="none")
+            loss.set_keys(action=SAMPLE_KEYS["uav"], sample_log_prob=("uav", f"log_prob_{part}"),
+                          advantage=("uav", PART_ADVANTAGES[part]))
+            self.uav_part_losses[part] = loss
         self.value_losses = nn.ModuleDict()
         for name, network in values.items():
             # ClipPPOLoss needs an actor; only its value estimator and loss_critic are used
@@ -295,6 +327,15 @@ class MultiGroupPPOLoss(nn.Module):
             if self.normalize_advantage:
                 advantage = _standardized(advantage)
             batch.set((group, "advantage"), advantage.contiguous())
+        if self.split_uav:
+            team = per_uav.sum(-2, keepdim=True).expand_as(per_uav)
+            if self.normalize_advantage:
+                team = _standardized(team)
+            batch.set(("uav", PART_ADVANTAGES["flight"]), team.contiguous())
+            for part, loss in self.uav_part_losses.items():  # the collecting policy's
+                log_prob = loss.actor_network.get_dist(batch.clone(False)).log_prob(
+                    batch.get(SAMPLE_KEYS["uav"]))
+                batch.set(("uav", f"log_prob_{part}"), log_prob)
         return batch
 
     def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
@@ -314,15 +355,19 @@ class MultiGroupPPOLoss(nn.Module):
         alone if given: an update unit), averaged over its agents and the samples of a
         flat batch; the advantages times ``weight`` ``[M]`` if given (HAPPO's product of
         the predecessors' ratios). Diagnostics of the group."""
+        split = group == "uav" and self.split_uav
         if weight is not None:
             batch = batch.clone(False)
-            advantage = batch.get((group, "advantage"))
-            batch.set((group, "advantage"), advantage * weight.view(-1, 1, 1))
-        out = self.actor_losses[group](batch)
-        terms = out.get("loss_objective") + out.get("loss_entropy")  # [M, n]
+            for key in set(PART_ADVANTAGES.values()) if split else ("advantage",):
+                batch.set((group, key), batch.get((group, key)) * weight.view(-1, 1, 1))
+        outs = list(self.uav_part_losses.values()) if split else [self.actor_losses[group]]
+        outs = [loss(batch) for loss in outs]
+        terms = sum(o.get("loss_objective") + o.get("loss_entropy") for o in outs)  # [M, n]
         if agent is not None:
             terms = terms[..., agent]
-        info = {k: float(out.get(k)) for k in ("entropy", "kl_approx", "clip_fraction")}
+        # the parts' densities are independent: their KLs and entropies add up
+        info = {k: sum(float(o.get(k)) for o in outs) for k in ("entropy", "kl_approx")}
+        info["clip_fraction"] = sum(float(o.get("clip_fraction")) for o in outs) / len(outs)
         return terms.mean(), info
 
     def log_prob(self, batch: TensorDictBase, group: str, agent: int | None = None) -> Tensor:

@@ -114,3 +114,67 @@ def test_per_uav_credit_needs_per_uav_heads():
     local = {g: make_local_value(tiny_config(), g, num_cells=[4]) for g in ("sensor", "uav")}
     with pytest.raises(ValueError, match="one head per UAV"):
         MultiGroupPPOLoss(uniform_sensor_policy(), local, reward="per_uav")
+
+
+def _split_loss_and_batch():
+    from itdt_rl.modules.builders import ModelConfig, build_joint_policy
+    from itdt_rl.modules.probabilistic import make_probabilistic_policy
+    from tests.algorithms.conftest import FLAT
+
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    policy = make_probabilistic_policy(build_joint_policy(
+        cfg, ModelConfig(actor_cells=[8], sensor_actor_cells=[8], **FLAT)), log_std_init=-1.0)
+    loss = MultiGroupPPOLoss(policy, make_pooled_value(cfg, pair_cells=[4], head_cells=[4]),
+                             uav_advantage="split", normalize_advantage=False)
+    with torch.no_grad():
+        batch = loss.estimate_advantages(ITDTEnv(cfg, batch_size=[4], seed=0).rollout(3, policy))
+    return loss, batch.reshape(-1)
+
+
+def _log_normal(x, loc, scale):
+    return -(x - loc) ** 2 / (2 * scale ** 2) - scale.log() - 0.5 * torch.log(torch.tensor(2 * torch.pi))
+
+
+def test_split_credit_clips_the_flight_on_the_team_and_the_weights_on_their_own():
+    loss, batch = _split_loss_and_batch()
+    own = batch.get(("uav", "advantage"))                               # [M, N, 1], raw GAE
+    team = batch.get(("uav", "team_advantage"))
+    assert torch.allclose(team, own.sum(-2, keepdim=True).expand_as(own))
+    actor = loss.policy.actor("uav")
+    x = batch.get(("uav", "pre_tanh"))                                  # [M, N, 2 + R]
+    with torch.no_grad():
+        before = actor.get_dist(batch.clone(False)).base_dist
+        loc0, scale0 = before.loc, before.scale
+        for p in actor.parameters():                                    # move the policy
+            p.add_(0.2 * torch.randn_like(p))
+        after = actor.get_dist(batch.clone(False)).base_dist
+        loc1, scale1 = after.loc, after.scale
+    # the masks by hand: the flight is dimensions 0-1; weight r acts for the UAV r chose
+    chosen = batch.get(("sensor", "action")).argmax(-1)                 # [M, R]
+    flight = torch.zeros_like(x)
+    flight[..., :2] = 1.0
+    weights = torch.zeros_like(x)
+    for m in range(x.shape[0]):
+        for r in range(R):
+            weights[m, chosen[m, r], 2 + r] = 1.0
+    step = _log_normal(x, loc1, scale1) - _log_normal(x, loc0, scale0)
+    expected = 0.0
+    for mask, advantage in ((flight, team), (weights, own)):
+        ratio = (step * mask).sum(-1, keepdim=True).exp()
+        clipped = ratio.clamp(0.8, 1.2)
+        expected = expected - torch.minimum(ratio * advantage, clipped * advantage)
+    objective, info = loss.actor_loss(batch, "uav")
+    assert float(objective) == pytest.approx(float(expected.mean()), rel=1e-4, abs=1e-6)
+    assert 0.0 < info["clip_fraction"] <= 1.0
+
+
+def test_split_credit_needs_per_uav_credit_and_the_acting_density():
+    loss, _ = _split_loss_and_batch()
+    with pytest.raises(ValueError, match="uav_advantage='split' needs reward='per_uav' and "
+                                         "uav_density='acting', got reward='shared'"):
+        MultiGroupPPOLoss(loss.policy, make_pooled_value(tiny_config()), reward="shared",
+                          uav_advantage="split")
+    with pytest.raises(ValueError, match="uav_advantage must be one of \\['own', 'split'\\], "
+                                         "got 'both'"):
+        MultiGroupPPOLoss(loss.policy, make_pooled_value(tiny_config()), uav_advantage="both")
