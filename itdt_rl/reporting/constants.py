@@ -79,8 +79,9 @@ PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R"
 
 
 #: The on-policy campaigns' record folders under docs/results/, each with its own tables
-#: and figure: the adaptive-rate campaign, and the first one (the UAVs' KL stop, fb2d745).
-ON_POLICY_CAMPAIGNS = ("on_policy", "on_policy_kl_stop")
+#: and figure: the first (the UAVs' KL stop, fb2d745), the second (adaptive rates, the
+#: sensors at 2e-3, cd24dd9), the third (the same with the UAVs' split credit, 4e9cc96).
+ON_POLICY_CAMPAIGNS = ("on_policy_kl_stop", "on_policy", "on_policy_split")
 
 
 #: The page's image blocks and the files they show, under docs/results/.
