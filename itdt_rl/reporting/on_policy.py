@@ -84,12 +84,16 @@ def check_record(record: dict, algos: Sequence[str]) -> None:
 
 def batch_setting(record: dict) -> dict:
     """A record's batch setting: B, T, E, K (the defaults where it does not set them),
-    ``target_kl`` (None where not set) and its other overrides but the bookkeeping ones.
+    ``target_kl`` (None where not set; an override switching it off, ``null``, is kept
+    among the others, since the library's default may set one) and its other overrides
+    but the bookkeeping ones.
 
     Examples:
         >>> batch_setting({"overrides": ["train.num_envs=512", "algo.updater.epochs=10",
         ...                              "train.max_minutes=27", "train.eval_every=5"]})
         {'B': 512, 'T': 50, 'E': 10, 'K': 2, 'target_kl': None, 'other': []}
+        >>> batch_setting({"overrides": ["algo.updater.target_kl=null"]})["other"]
+        ['algo.updater.target_kl=null']
         >>> batch_setting({"name": "r", "overrides": ["algo.updater.steps=0.5"]})
         Traceback (most recent call last):
         ...
@@ -105,7 +109,9 @@ def batch_setting(record: dict) -> dict:
             out["other"].append(override)
             continue
         value = yaml.safe_load(text)
-        if key == "algo.updater.target_kl":
+        if key == "algo.updater.target_kl" and value is None:
+            out["other"].append(override)  # switched off: the library's default may set one
+        elif key == "algo.updater.target_kl":
             out["target_kl"] = value
         elif isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"record {record.get('name')!r}: {override} is not a positive "
