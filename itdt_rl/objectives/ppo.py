@@ -358,10 +358,10 @@ class MultiGroupPPOLoss(nn.Module):
         split = group == "uav" and self.split_uav
         if weight is not None:
             batch = batch.clone(False)
-            for key in set(PART_ADVANTAGES.values()) if split else ("advantage",):
+            for key in PART_ADVANTAGES.values() if split else ("advantage",):
                 batch.set((group, key), batch.get((group, key)) * weight.view(-1, 1, 1))
-        outs = list(self.uav_part_losses.values()) if split else [self.actor_losses[group]]
-        outs = [loss(batch) for loss in outs]
+        losses = self.uav_part_losses.values() if split else [self.actor_losses[group]]
+        outs = [loss(batch) for loss in losses]
         terms = sum(o.get("loss_objective") + o.get("loss_entropy") for o in outs)  # [M, n]
         if agent is not None:
             terms = terms[..., agent]

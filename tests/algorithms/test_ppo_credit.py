@@ -178,3 +178,14 @@ def test_split_credit_needs_per_uav_credit_and_the_acting_density():
     with pytest.raises(ValueError, match="uav_advantage must be one of \\['own', 'split'\\], "
                                          "got 'both'"):
         MultiGroupPPOLoss(loss.policy, make_pooled_value(tiny_config()), uav_advantage="both")
+
+
+def test_split_credit_weighs_both_terms_by_happos_weight():
+    # a positive weight w scales both clipped terms: min(r w A, clip(r) w A) = w min(r A, clip(r) A)
+    loss, batch = _split_loss_and_batch()
+    with torch.no_grad():
+        for p in loss.policy.actor("uav").parameters():
+            p.add_(0.2 * torch.randn_like(p))
+    plain, _ = loss.actor_loss(batch, "uav")
+    weighted, _ = loss.actor_loss(batch, "uav", weight=torch.full((batch.shape[0],), 2.5))
+    assert float(weighted) == pytest.approx(2.5 * float(plain), rel=1e-5)
