@@ -16,6 +16,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from itdt_rl.reporting import record_fields
 from itdt_rl.reporting.constants import ZERO_SHOT
 from itdt_rl.reporting.learner import Learner
@@ -77,13 +79,16 @@ class Campaign:
         self.learner.run(["-m", "itdt_rl.export", str(run_dir), str(out / f"{name}.policy.pt")],
                          work / f"{name}.export.log")
         scalars = {k: list(zip(*v, strict=True)) for k, v in read_scalars(run_dir).items()}
+        config = run_dir / "config.yaml"
+        algo_config = yaml.safe_load(config.read_text())["algo"] if config.is_file() else None
         record = record_fields.run_record(
             figure=figure, name=name, algo=algo, seed=seed, overrides=overrides, warm=warm,
             commit=self.learner.commit(), budget_frames=frames,
             trained=json.loads((run_dir / "summary.json").read_text()), wall_seconds=wall,
             scored=json.loads((run_dir / "score" / "summary.json").read_text()),
             run_curve=record_fields.curve(scalars["eval_utility"], dict(scalars["frames"]),
-                                          dict(scalars["frames_per_s"])))
+                                          dict(scalars["frames_per_s"])),
+            algo_config=algo_config)
         record_path.write_text(json.dumps(record, indent=1) + "\n")
         (run_dir / "checkpoints" / "last.pt").unlink(missing_ok=True)  # the replay: gigabytes
         return record

@@ -55,7 +55,8 @@ def curve(utility: Iterable[tuple[int, float]], frames: dict[int, float],
 
 def run_record(*, figure: str, name: str, algo: str, seed: int, overrides: list[str],
                warm: dict | None, commit: str, budget_frames: int, trained: dict,
-               wall_seconds: float, scored: dict, run_curve: list[dict]) -> dict:
+               wall_seconds: float, scored: dict, run_curve: list[dict],
+               algo_config: dict | None = None) -> dict:
     """The record of one trained run.
 
     Args:
@@ -68,6 +69,9 @@ def run_record(*, figure: str, name: str, algo: str, seed: int, overrides: list[
         wall_seconds: the training's wall clock.
         scored: the scoring's ``summary.json``.
         run_curve: its :func:`curve`.
+        algo_config: the run's resolved ``algo`` section (its ``config.yaml``), kept last
+            as ``algo_config`` when given: what the overrides and the library's defaults
+            at ``commit`` made of it.
 
     Examples:
         >>> r = run_record(figure="fig6a", name="su_hatd3_seed0_N3", algo="su_hatd3", seed=0,
@@ -87,6 +91,7 @@ def run_record(*, figure: str, name: str, algo: str, seed: int, overrides: list[
         "wall_minutes": round(wall_seconds / 60, 2),
         "score": score_fields(scored),
         "curve": run_curve,
+        **({"algo_config": algo_config} if algo_config is not None else {}),
     }
 
 

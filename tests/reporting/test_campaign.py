@@ -104,6 +104,8 @@ class _StandIn(Learner):
                 json.dumps({"iterations": 3, "frames": 9600, "updates": 48}))
             (run_dir / "checkpoints").mkdir()
             (run_dir / "checkpoints" / "last.pt").write_bytes(b"replay")
+            (run_dir / "config.yaml").write_text(
+                "env: {num_uavs: 3}\nalgo:\n  name: su_hatd3\n  updater: {actor_lr: 0.001}\n")
         else:
             run_dir.mkdir(parents=True)
             (run_dir / "summary.json").write_text(json.dumps(
@@ -137,6 +139,9 @@ def test_run_one_trains_scores_exports_and_writes_its_record_once(tmp_path):
     assert rec["score"] == {"utility_mean": 250.0, "utility_std": 5.0}
     assert [(p["iteration"], p["train_seconds"]) for p in rec["curve"]] == [(0, 0.0), (3, 7.0)]
     assert not (run_dir / "checkpoints" / "last.pt").exists()  # the replay is deleted
+    # the resolved algo section of the run's config.yaml, last
+    assert list(rec)[-1] == "algo_config"
+    assert rec["algo_config"] == {"name": "su_hatd3", "updater": {"actor_lr": 0.001}}
     assert campaign.run_one("fig6a", "su_hatd3", 0, 9600, [], "su_hatd3_seed0_N3",
                             tmp_path / "work", out) == rec and len(learner.calls) == 3
 
