@@ -33,11 +33,10 @@ from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.probabilistic import (
     SAMPLE_KEYS,
     UAV_DENSITIES,
-    UAV_PARTS,
     ProbabilisticJointPolicy,
     make_probabilistic_policy,
-    uav_part_actor,
 )
+from itdt_rl.modules.uav_parts import UAV_PARTS, uav_part_actor
 from itdt_rl.modules.values import PER_UAV_VALUE
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
@@ -49,8 +48,7 @@ CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
 #: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'), or
 #: that of the UAV the sensor offloaded to in the sample.
 SENSOR_ADVANTAGES = ("team", "offloaded")
-#: The UAVs' advantage under ``reward=per_uav``: their own on every acting dimension, or
-#: ``split``: the team's on the flight and their own on the weights.
+#: The UAVs' advantage under ``reward=per_uav``: their own, or ``split`` (see the loss).
 UAV_ADVANTAGES = ("own", "split")
 #: Under ``uav_advantage="split"``, the advantage each part of the UAVs' action is credited
 #: with (under ``"uav"``): the team's for the flight, the UAV's own for the weights.
@@ -332,10 +330,11 @@ class MultiGroupPPOLoss(nn.Module):
             if self.normalize_advantage:
                 team = _standardized(team)
             batch.set(("uav", PART_ADVANTAGES["flight"]), team.contiguous())
-            for part, loss in self.uav_part_losses.items():  # the collecting policy's
-                log_prob = loss.actor_network.get_dist(batch.clone(False)).log_prob(
-                    batch.get(SAMPLE_KEYS["uav"]))
-                batch.set(("uav", f"log_prob_{part}"), log_prob)
+            # the collecting policy's flight part; the weights' is the rest of the stored total
+            flight = self.uav_part_losses["flight"].actor_network.get_dist(
+                batch.clone(False)).log_prob(batch.get(SAMPLE_KEYS["uav"]))
+            batch.set(("uav", "log_prob_flight"), flight)
+            batch.set(("uav", "log_prob_weights"), batch.get(("uav", "log_prob")) - flight)
         return batch
 
     def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
