@@ -26,6 +26,7 @@ from itdt_rl.modules import EXPLORATIONS, Exploration
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy, build_value
 from itdt_rl.modules.policy import JointPolicy
+from itdt_rl.modules.values import make_own_tasks_value
 from itdt_rl.objectives import OBJECTIVES, Objective
 from itdt_rl.objectives.behaviour import BehaviourRegularizer
 from itdt_rl.updaters import UPDATERS, Updater
@@ -113,7 +114,8 @@ SECTIONS = {
         OBJECTIVES, objectives.__name__, ("policy", "critics"),
         lambda c: issubclass(c, nn.Module) and _has("value_loss", "actor_loss")(c),
         lambda o: isinstance(o, nn.Module) and isinstance(o, Objective),
-        "an nn.Module objective with value_loss and actor_loss", passed=("reward_key",),
+        "an nn.Module objective with value_loss and actor_loss",
+        passed=("reward_key", "weights_baseline"),
         base=ObjectiveKeys),
     "updater": Section(
         UPDATERS, updaters.__name__, ("loss", "env_config"),
@@ -369,7 +371,13 @@ def _build_on_policy(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig,
     """The on-policy parts: the objective ``(policy, value)``, the updater ``(loss,
     env)``, the exploration ``(loss.policy)``."""
     value = build_value(env, model, algo.objective.value)
-    loss = _build("objective", algo.objective, policy, value, drop=("value",))
+    # the UAVs' weights credited on their slot's share need its baseline (a value network
+    # too, so sized by the same model keys)
+    baseline = ({"weights_baseline": make_own_tasks_value(
+        env, pair_cells=model.pair_cells, head_cells=model.critic_cells,
+        activation=model.activation)}
+        if getattr(algo.objective, "weights_advantage", None) == "slot" else {})
+    loss = _build("objective", algo.objective, policy, value, drop=("value",), **baseline)
     updater = _build("updater", algo.updater, loss, env)
     exploration = _build("exploration", algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater, on_policy=True)

@@ -156,6 +156,33 @@ class PairEncoder(nn.Module):
         return self.rest(self.first(*parts))
 
 
+def own_slot_encodings(encoder: PairEncoder, own: Tensor, slots: Tensor) -> tuple[Tensor, Tensor]:
+    """``(alpha [*, N, R], e [*, R, H])``: each sensor's slot encoded at its own UAV,
+    ``e_r = encoder(own_n(r), slot_n(r),r)``, from a UAV observation split into ``own``
+    ``[*, N, 3]`` and ``slots`` ``[*, N, R, per]`` (:func:`split_uav_observation`).
+
+    A sensor's block is non-zero in its own UAV's observation only (alpha_n,r, the
+    block's first entry, is 1 there and every entry 0 elsewhere), so the encoder runs on
+    the R own slots, found from alpha, rather than on all N x R: the same function, N
+    times fewer rows. ``alpha @ e`` sums the encodings of each UAV's own sensors.
+
+    Examples:
+        >>> encoder = PairEncoder([3, 2], [4], nn.ReLU)
+        >>> own = torch.rand(1, 2, 3)
+        >>> slots = torch.zeros(1, 2, 3, 2)
+        >>> slots[0, 0, 0] = slots[0, 1, 1] = slots[0, 1, 2] = torch.tensor([1.0, 0.5])
+        >>> alpha, encoded = own_slot_encodings(encoder, own, slots)
+        >>> alpha.tolist(), encoded.shape
+        ([[[1.0, 0.0, 0.0], [0.0, 1.0, 1.0]]], torch.Size([1, 3, 4]))
+        >>> torch.allclose(encoded[0, 2], encoder(own[0, 1], slots[0, 1, 2]))
+        True
+    """
+    # contiguous, as batched matmuls over a strided operand fall back to one copy per
+    # batch entry
+    alpha = slots[..., 0].contiguous()
+    return alpha, encoder(alpha.transpose(-1, -2) @ own, slots.sum(-3))
+
+
 def softmax_over_choices(scores: Tensor) -> Tensor:
     """``torch.softmax(scores, -1)`` for a short last dimension (the N UAVs a sensor
     chooses from), computed over the transposed view: on the CPU a softmax over a

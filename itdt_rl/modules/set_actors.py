@@ -38,6 +38,7 @@ from itdt_rl.modules.entities import (
     SENSOR_OWN,
     UAV_OWN,
     PairEncoder,
+    own_slot_encodings,
     split_sensor_observation,
     split_uav_blocks,
     split_uav_observation,
@@ -125,11 +126,10 @@ class PerSensorStepActor(nn.Module):
     / (R / N)`` pools the slots of the sensors that offloaded to this UAV (a sum, so it
     counts them; scaled by the even share R / N); ``w_r = step(e_r, load)``.
 
-    A sensor's block is non-zero in its own UAV's observation only (alpha_n,r = 1 there,
-    every entry 0 elsewhere), so the encoder runs on the R own slots of a batch entry,
-    found from alpha, plus one empty slot per UAV, rather than on all N x R slots: the
-    same function, N times fewer rows. The input must be built that way (as the
-    environment's :class:`~itdt_rl.envs.observation.UAVObservation` does).
+    The encoder runs on each sensor's own slot (:func:`~itdt_rl.modules.entities.own_slot_encodings`)
+    plus one empty slot per UAV, rather than on all N x R slots: the same function, N
+    times fewer rows. The input must be built that way (as the environment's
+    :class:`~itdt_rl.envs.observation.UAVObservation` does).
 
     Args:
         num_sensors: R.
@@ -203,11 +203,7 @@ class PerSensorStepActor(nn.Module):
 
     def forward(self, observation: Tensor) -> Tensor:
         own, slots = split_uav_observation(observation, self.num_sensors)  # [*, N, R, per]
-        # [*, N, R], one 1 per sensor; contiguous, as batched matmuls over a strided
-        # operand fall back to one copy per batch entry
-        alpha = slots[..., 0].contiguous()
-        own_slots = slots.sum(-3)  # [*, R, per]: each sensor's block at its own UAV
-        encoded = self.encoder(alpha.transpose(-1, -2) @ own, own_slots)  # [*, R, H]
+        alpha, encoded = own_slot_encodings(self.encoder, own, slots)  # [*, N, R], [*, R, H]
         load = alpha @ encoded / self.share  # [*, N, H]
         load_term = self.step_encoder.first.parts[1](load)  # [*, N, H]
         steps = self._steps(encoded, alpha.transpose(-1, -2) @ load_term)  # [*, R]

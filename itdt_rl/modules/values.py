@@ -28,12 +28,16 @@ from itdt_rl.modules.entities import (
     SENSOR_OWN,
     UAV_OWN,
     PairEncoder,
+    own_slot_encodings,
     split_sensor_observation,
     split_uav_blocks,
+    split_uav_observation,
 )
 
 #: Where a centralized value writes its per-UAV terms (one head per UAV).
 PER_UAV_VALUE = ("uav", "state_value")
+#: Where the UAVs' baseline of their own tasks writes (:class:`OwnTasksValue`).
+OWN_TASKS_VALUE = ("uav", "own_tasks_value")
 
 
 class PooledValue(nn.Module):
@@ -86,6 +90,82 @@ class PooledValue(nn.Module):
         pooled = (weight * pairs).sum(-3) / share  # [*, N, H]
         per_uav = self.head(torch.cat([pooled, uav_own.squeeze(-3)], -1))  # [*, N, 1]
         return per_uav.sum(-2), per_uav
+
+
+class OwnTasksValue(nn.Module):
+    """``b_n(o_n)`` ``[*, N, 1]``: a value of UAV n's own observation, built after the
+    sensors' choices: its own features and the encodings of the sensors that offloaded
+    to it, pooled, ``b_n = head(own_n, sum_r alpha_n,r e_r / (R / N))`` with ``e_r =
+    enc(own_n, slot_r)`` (:func:`~itdt_rl.modules.entities.own_slot_encodings`), the
+    structure of :class:`~itdt_rl.modules.set_actors.PerSensorStepActor`'s flight head.
+
+    What it is for: the on-policy learners' baseline of a UAV's share of its slot's
+    reward (``algo.objective.weights_advantage=slot``). Given the UAV's observation the
+    share is a function of the UAV's own step weights alone (its tasks, their data and
+    its position are observed; the other agents' actions do not enter it, and its flight
+    acts from the next slot on), so the share minus this baseline credits the weights
+    with nothing but their own effect.
+
+    Args:
+        num_sensors: R.
+        num_uavs: N (for the scale of the pooled load).
+        sensor_features: the length of one sensor block of the UAV observation.
+        pair_cells: hidden sizes of the slot encoder.
+        head_cells: hidden sizes of the head.
+        activation_class: the hidden activation.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
+        >>> from itdt_rl.envs.observation import UAVObservation
+        >>> cfg = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> td = ITDTEnv(cfg, batch_size=[4], seed=0).reset()
+        >>> td["sensor", "action"] = torch.rand(4, 3, 2)
+        >>> obs = UAVObservation(cfg)(td)["uav", "observation"]
+        >>> value = OwnTasksValue(3, 2, sensor_features=7, pair_cells=[8], head_cells=[8],
+        ...                       activation_class=nn.ReLU)
+        >>> value(obs).shape
+        torch.Size([4, 2, 1])
+        >>> fewer = obs.clone()   # sensor 0's task taken from UAV 0: UAV 1's value stays
+        >>> fewer[:, 0, 3:10] = 0.0
+        >>> torch.allclose(value(fewer)[:, 1], value(obs)[:, 1])
+        True
+    """
+
+    def __init__(self, num_sensors: int, num_uavs: int, sensor_features: int,
+                 pair_cells: Sequence[int], head_cells: Sequence[int],
+                 activation_class: type[nn.Module]) -> None:
+        super().__init__()
+        self.num_sensors, self.share = num_sensors, num_sensors / num_uavs
+        self.encoder = PairEncoder([UAV_OWN, sensor_features], pair_cells, activation_class)
+        self.head = MLP(in_features=UAV_OWN + self.encoder.out_features, out_features=1,
+                        num_cells=list(head_cells), activation_class=activation_class)
+
+    def forward(self, observation: Tensor) -> Tensor:
+        own, slots = split_uav_observation(observation, self.num_sensors)
+        alpha, encoded = own_slot_encodings(self.encoder, own, slots)
+        return self.head(torch.cat([own, alpha @ encoded / self.share], -1))
+
+
+def make_own_tasks_value(config: ITDTConfig, *, pair_cells: Sequence[int] = (16,),
+                         head_cells: Sequence[int] = CRITIC_CELLS,
+                         activation: str = ACTIVATION) -> TensorDictModule:
+    """An :class:`OwnTasksValue` for ``config`` reading ``("uav", "observation")`` and
+    writing :data:`OWN_TASKS_VALUE` ``[*, N, 1]``.
+
+    Examples:
+        >>> from itdt_rl.envs import ITDTEnv
+        >>> from itdt_rl.envs.observation import UAVObservation
+        >>> config = ITDTConfig(num_uavs=2, num_sensors=3)
+        >>> td = ITDTEnv(config, batch_size=[4], seed=0).reset()
+        >>> td["sensor", "action"] = torch.rand(4, 3, 2)
+        >>> td = make_own_tasks_value(config, pair_cells=[8])(UAVObservation(config)(td))
+        >>> td[OWN_TASKS_VALUE].shape
+        torch.Size([4, 2, 1])
+    """
+    sensor_features = (config.uav_obs_dim - UAV_OWN) // config.num_sensors
+    value = OwnTasksValue(config.num_sensors, config.num_uavs, sensor_features, pair_cells,
+                          head_cells, activation_class(activation))
+    return TensorDictModule(value, in_keys=[("uav", "observation")], out_keys=[OWN_TASKS_VALUE])
 
 
 def make_pooled_value(config: ITDTConfig, *, pair_cells: Sequence[int] = (16,),

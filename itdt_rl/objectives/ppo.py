@@ -37,7 +37,7 @@ from itdt_rl.modules.probabilistic import (
     make_probabilistic_policy,
 )
 from itdt_rl.modules.uav_parts import UAV_PARTS, uav_part_actor
-from itdt_rl.modules.values import PER_UAV_VALUE
+from itdt_rl.modules.values import OWN_TASKS_VALUE, PER_UAV_VALUE
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
@@ -53,6 +53,12 @@ UAV_ADVANTAGES = ("own", "split")
 #: Under ``uav_advantage="split"``, the advantage each part of the UAVs' action is credited
 #: with (under ``"uav"``): the team's for the flight, the UAV's own for the weights.
 PART_ADVANTAGES = {"flight": "team_advantage", "weights": "advantage"}
+#: The UAV's own advantage its weights get under the split: ``gae`` (its GAE against the
+#: centralized value's head) or ``slot`` (its share of the slot's reward against the
+#: baseline of its own observation, :class:`~itdt_rl.modules.values.OwnTasksValue`).
+WEIGHTS_ADVANTAGES = ("gae", "slot")
+#: The key of ``value_losses`` that holds the weights' baseline under ``slot``.
+OWN_TASKS = "own_tasks"
 
 
 @dataclass
@@ -76,6 +82,28 @@ class ValueKeys:
     """
 
     value: str = "pooled"  # or a _target_ mapping, as model.critic
+
+
+def _check_weights_credit(weights_advantage: str, baseline: TensorDictModuleBase | None,
+                          uav_advantage: str) -> None:
+    """A ValueError unless ``weights_advantage`` is known and its baseline and the
+    split credit are there exactly when it needs them."""
+    if weights_advantage not in WEIGHTS_ADVANTAGES:
+        raise ValueError(f"weights_advantage must be one of {list(WEIGHTS_ADVANTAGES)}, got "
+                         f"{weights_advantage!r}")
+    slot = weights_advantage == "slot"
+    if slot and uav_advantage != "split":
+        raise ValueError("weights_advantage='slot' credits the UAVs' weights apart from their "
+                         f"flight: it needs uav_advantage='split', got {uav_advantage!r}")
+    if slot and baseline is None:
+        raise ValueError("weights_advantage='slot' needs a weights_baseline (a module writing "
+                         f"{OWN_TASKS_VALUE}, as itdt_rl.modules.values.make_own_tasks_value)")
+    if not slot and baseline is not None:
+        raise ValueError(f"a weights_baseline is used by weights_advantage='slot' only, got "
+                         f"{weights_advantage!r}")
+    if baseline is not None and OWN_TASKS_VALUE not in getattr(baseline, "out_keys", ()):
+        raise ValueError(f"weights_baseline must write {OWN_TASKS_VALUE}, got one writing "
+                         f"{getattr(baseline, 'out_keys', None)!r}")
 
 
 def _standardized(advantage: Tensor) -> Tensor:
@@ -143,6 +171,16 @@ class MultiGroupPPOLoss(nn.Module):
             offload to it, so its own share rewards taking tasks from the others) and the
             weights' ratio on its own (they act on its own tasks alone). Needs
             ``uav_density="acting"``.
+        weights_advantage: under ``uav_advantage="split"``, the weights' own advantage:
+            ``"gae"``, UAV n's GAE against the centralized value's head ``v_n(s)``, or
+            ``"slot"``, its scaled share of the slot's reward minus ``weights_baseline``'s
+            ``b_n(o_n)`` (fitted by :meth:`value_loss` on that share). The weights act on
+            their slot's share alone, and given the UAV's own observation (its tasks, their
+            data, its position) nothing else moves that share: no later slot's variance,
+            no other agent's action, no load the sensors' sampling happened to pile.
+        weights_baseline: the module writing :data:`~itdt_rl.modules.values.OWN_TASKS_VALUE`
+            from ``("uav", "observation")`` that ``"slot"`` needs
+            (:func:`~itdt_rl.modules.values.make_own_tasks_value`; the assembly builds it).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -188,6 +226,8 @@ class MultiGroupPPOLoss(nn.Module):
         reward: str = "per_uav",
         sensor_advantage: str = "offloaded",
         uav_advantage: str = "own",
+        weights_advantage: str = "gae",
+        weights_baseline: TensorDictModuleBase | None = None,
     ) -> None:
         super().__init__()
         if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
@@ -212,6 +252,7 @@ class MultiGroupPPOLoss(nn.Module):
             raise ValueError("uav_advantage='split' needs reward='per_uav' and "
                              f"uav_density='acting', got reward={reward!r}, "
                              f"uav_density={uav_density!r}")
+        _check_weights_credit(weights_advantage, weights_baseline, uav_advantage)
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,
@@ -258,6 +299,9 @@ class MultiGroupPPOLoss(nn.Module):
                           advantage=(group, "advantage"))
             self.actor_losses[group] = loss
         self.split_uav = uav_advantage == "split"
+        self.part_advantages = dict(PART_ADVANTAGES)
+        if weights_advantage == "slot":
+            self.part_advantages["weights"] = "slot_advantage"
         self.uav_part_losses = nn.ModuleDict()
         for part in UAV_PARTS if self.split_uav else ():
             # the parts share the UAV actor's parameters; only their densities differ
@@ -265,7 +309,7 @@ class MultiGroupPPOLoss(nn.Module):
                                entropy_coeff=float(coeffs["uav"]), functional=False,
                                reduction="none")
             loss.set_keys(action=SAMPLE_KEYS["uav"], sample_log_prob=("uav", f"log_prob_{part}"),
-                          advantage=("uav", PART_ADVANTAGES[part]))
+                          advantage=("uav", self.part_advantages[part]))
             self.uav_part_losses[part] = loss
         self.value_losses = nn.ModuleDict()
         for name, network in values.items():
@@ -285,6 +329,11 @@ class MultiGroupPPOLoss(nn.Module):
             self.value_losses[name] = loss
         self._reads_uav_observation = any(
             ("uav", "observation") in n.in_keys for n in values.values())
+        if weights_baseline is not None:  # fitted by value_loss, on its own target
+            loss = ClipPPOLoss(policy.actor("sensor"), weights_baseline, entropy_bonus=False,
+                               functional=False, loss_critic_type=loss_critic_type)
+            loss.set_keys(value=OWN_TASKS_VALUE, value_target=("uav", "own_tasks_target"))
+            self.value_losses[OWN_TASKS] = loss
 
     @property
     def central(self) -> bool:
@@ -311,8 +360,9 @@ class MultiGroupPPOLoss(nn.Module):
             batch.set(("next", "uav", SCALED_REWARD), share * self.reward_scale)
         else:
             batch.set(("next", SCALED_REWARD), batch.get(("next", "reward")) * self.reward_scale)
-        for loss in self.value_losses.values():
-            loss.value_estimator(batch)
+        for name, loss in self.value_losses.items():
+            if name != OWN_TASKS:
+                loss.value_estimator(batch)
         per_uav = batch.get(("uav", "advantage")) if self.per_uav else None
         for group in GROUPS:
             if per_uav is not None:
@@ -329,13 +379,25 @@ class MultiGroupPPOLoss(nn.Module):
             team = per_uav.sum(-2, keepdim=True).expand_as(per_uav)
             if self.normalize_advantage:
                 team = _standardized(team)
-            batch.set(("uav", PART_ADVANTAGES["flight"]), team.contiguous())
+            batch.set(("uav", self.part_advantages["flight"]), team.contiguous())
+            if OWN_TASKS in self.value_losses:
+                batch.set(("uav", "slot_advantage"), self._slot_advantage(batch))
             # the collecting policy's flight part; the weights' is the rest of the stored total
             flight = self.uav_part_losses["flight"].actor_network.get_dist(
                 batch.clone(False)).log_prob(batch.get(SAMPLE_KEYS["uav"]))
             batch.set(("uav", "log_prob_flight"), flight)
             batch.set(("uav", "log_prob_weights"), batch.get(("uav", "log_prob")) - flight)
         return batch
+
+    def _slot_advantage(self, batch: TensorDictBase) -> Tensor:
+        """``c share_n,t - b_n(o_n,t)`` ``[B, T, N, 1]`` (standardized if configured): the
+        UAV's scaled share of the slot's reward against the baseline of its own
+        observation; writes the baseline's regression target, the scaled share."""
+        target = batch.get(("next", "uav", SCALED_REWARD))
+        batch.set(("uav", "own_tasks_target"), target)
+        baseline = self.value_losses[OWN_TASKS].critic_network(batch.clone(False))
+        advantage = target - baseline.get(OWN_TASKS_VALUE)
+        return (_standardized(advantage) if self.normalize_advantage else advantage).contiguous()
 
     def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
         """``[B, T, n, 1]`` from GAE's per-UAV ``[B, T, N, 1]``: UAV n's own advantage; a
@@ -357,7 +419,7 @@ class MultiGroupPPOLoss(nn.Module):
         split = group == "uav" and self.split_uav
         if weight is not None:
             batch = batch.clone(False)
-            for key in PART_ADVANTAGES.values() if split else ("advantage",):
+            for key in self.part_advantages.values() if split else ("advantage",):
                 batch.set((group, key), batch.get((group, key)) * weight.view(-1, 1, 1))
         losses = self.uav_part_losses.values() if split else [self.actor_losses[group]]
         outs = [loss(batch) for loss in losses]
@@ -388,12 +450,15 @@ class MultiGroupPPOLoss(nn.Module):
     def value_loss(self, batch: TensorDictBase) -> tuple[Tensor, dict[str, float]]:
         """The value networks' loss on a batch holding their targets (summed over the
         networks), and their explained variance (averaged over networks and agents)."""
-        total, explained = 0.0, []
-        for loss in self.value_losses.values():
+        total, explained, info = 0.0, [], {}
+        for name, loss in self.value_losses.items():
             value_loss, _, variance = loss.loss_critic(batch)
             total = total + value_loss.mean()
-            explained.append(variance.mean())
-        return total, {"explained_variance": float(torch.stack(explained).mean())}
+            if name == OWN_TASKS:
+                info["explained_variance_own_tasks"] = float(variance.mean())
+            else:
+                explained.append(variance.mean())
+        return total, {"explained_variance": float(torch.stack(explained).mean()), **info}
 
     def value_parameters(self) -> list[nn.Parameter]:
         """The value networks' parameters (what the critic optimizer steps)."""

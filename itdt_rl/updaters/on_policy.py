@@ -200,16 +200,17 @@ class OnPolicyUpdater(abc.ABC):
         returns the diagnostics averaged over the minibatches."""
         flat = batch.reshape(-1)
         metrics = self.update_actors(flat)
-        values, explained = [], []
+        values, infos = [], []
         for index in self.passes(flat.shape[0]):
             value_loss, info = self.loss.value_loss(flat[index])
             self.critic_optimizer.zero_grad(set_to_none=True)
             value_loss.backward()
             clipped_step(self.critic_optimizer, self.max_grad_norm)
             values.append(value_loss.item())
-            explained.append(info["explained_variance"])
+            infos.append(info)
         metrics["loss_critic"] = sum(values) / len(values)
-        metrics["explained_variance"] = sum(explained) / len(explained)
+        for key in infos[0]:  # the explained variance of each fit the loss reports
+            metrics[key] = sum(info[key] for info in infos) / len(infos)
         self.num_updates += 1
         return metrics
 

@@ -89,9 +89,15 @@ def test_ippo_builds_a_value_per_group(tmp_path):
     assert trainer.replay is None and trainer.frames_per_iteration == 6
 
 
-def test_a_resume_mid_episode_is_bit_exact(tmp_path, monkeypatch):
+@pytest.mark.parametrize("credit", [
+    [],
+    # the split credit with the weights on their slot's share: a third network, the
+    # weights' baseline, whose weights and optimizer state the checkpoint must carry
+    ["algo.objective.uav_advantage=split", "algo.objective.weights_advantage=slot"],
+], ids=["own", "split_slot"])
+def test_a_resume_mid_episode_is_bit_exact(tmp_path, monkeypatch, credit):
     config = on_policy_config("happo", "train.total_frames=36", "train.checkpoint_every=2",
-                              "algo.updater.unit=agent")
+                              "algo.updater.unit=agent", *credit)
     whole, parts = tmp_path / "whole", tmp_path / "parts"
     summary = train(config, run_dir=whole)
     assert summary["iterations"] == 6  # 36 / 6
