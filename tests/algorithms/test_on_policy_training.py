@@ -171,10 +171,12 @@ def test_init_from_an_on_policy_run_starts_actors_and_values(tmp_path):
     summary = train(on_policy_config("mappo", f"train.init_from={source}",
                                      "train.total_frames=6"), run_dir=tmp_path / "run")
     saved = load_checkpoint(source)["loss"]
-    values = [k for k in saved if k.startswith("value_losses.central.critic_network.")]
+    # mappo.yaml's values: the centralized one and the UAVs' weights' baseline
+    values = {name: [k for k in saved if k.startswith(f"value_losses.{name}.critic_network.")]
+              for name in ("central", "own_tasks")}
     assert summary["warm_start"] == {"actors": len(load_checkpoint(source)["policy"]),
-                                     "critics": len(values)}
-    assert len(values) > 0
+                                     "critics": sum(map(len, values.values()))}
+    assert all(len(keys) > 0 for keys in values.values())
     # the started policy is evaluated at iteration 0 (deliver=best)
     assert read_scalars(tmp_path / "run")["eval_return"][0] == [0, 1]
 
@@ -202,9 +204,9 @@ def test_a_bad_on_policy_key_is_refused_before_any_work(override, key, shown, tm
 
 @pytest.mark.parametrize("group", ["algo/updater=sequential", "algo/exploration=gaussian"])
 def test_an_off_policy_part_in_an_on_policy_algorithm_is_refused(group, tmp_path):
-    # mappo.yaml's target_kl is no argument of an off-policy updater (refused by name
+    # mappo.yaml's adaptive_kl is no argument of an off-policy updater (refused by name
     # first); without it, the mix itself is what is refused
-    drop = ["~algo.updater.target_kl"] if "updater" in group else []
+    drop = ["~algo.updater.adaptive_kl"] if "updater" in group else []
     config = OmegaConf.to_container(composed("algo=mappo", group, *drop), resolve=True)
     with pytest.raises(ValueError, match=f"algo.objective.kind=ppo is on-policy and "
                                          f"{group.split('=')[0].replace('/', '.')} .* off-policy"):
