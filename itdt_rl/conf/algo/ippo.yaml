@@ -1,5 +1,6 @@
 # IPPO: MAPPO with per-agent values on each agent's own observation, on the one team
-# reward (per-UAV credit needs the centralized value's per-UAV heads).
+# reward (per-UAV credit, and with it the split of the UAVs' credit, needs the centralized
+# value's per-UAV heads).
 defaults:
   - mappo
   - _self_
@@ -8,3 +9,5 @@ name: ippo
 objective:
   value: local
   reward: shared
+  uav_advantage: own
+  weights_advantage: gae

@@ -7,9 +7,15 @@ defaults:
   - _self_
 
 name: mappo
-# The batch sweep's steady setting (docs/algorithms.md, "The UAVs' KL stop"): the UAVs'
-# rate 1e-4 (the sensors keep their own, sensor_actor_lr) and their steps stopped at an
-# approximate KL of 0.02 from the collecting policy. HAPPO and IPPO inherit both.
+# The fourth on-policy campaign's setting (docs/algorithms.md, "The UAVs' weights on their
+# slot's share"): the UAVs' flight on the team's advantage and their step weights on their
+# slot's share against a baseline of their own observation; the rates adapted to a KL of
+# 0.01 from the collecting policy (the UAVs' from 5e-4, the sensors' from 2e-3, a tenth of
+# their default: "The sensors' drift and their rate"). HAPPO inherits all of it.
+objective:
+  uav_advantage: split
+  weights_advantage: slot
 updater:
-  actor_lr: 1.0e-4
-  target_kl: 0.02
+  actor_lr: 5.0e-4
+  sensor_actor_lr: 2.0e-3
+  adaptive_kl: 0.01
