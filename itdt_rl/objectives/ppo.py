@@ -32,31 +32,20 @@ from itdt_rl.envs import REWARD_KEYS
 from itdt_rl.modules.policy import GROUPS, JointPolicy
 from itdt_rl.modules.probabilistic import (
     SAMPLE_KEYS,
-    UAV_DENSITIES,
     ProbabilisticJointPolicy,
     make_probabilistic_policy,
 )
 from itdt_rl.modules.uav_parts import UAV_PARTS, uav_part_actor
 from itdt_rl.modules.values import OWN_TASKS_VALUE, PER_UAV_VALUE
+from itdt_rl.objectives.ppo_arguments import check_arguments, check_weights_credit
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
 #: Where GAE reads the scaled team reward (under ``"next"``).
 SCALED_REWARD = "scaled_reward"
-#: ClipPPOLoss's value-loss distances.
-CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
-#: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'), or
-#: that of the UAV the sensor offloaded to in the sample.
-SENSOR_ADVANTAGES = ("team", "offloaded")
-#: The UAVs' advantage under ``reward=per_uav``: their own, or ``split`` (see the loss).
-UAV_ADVANTAGES = ("own", "split")
 #: Under ``uav_advantage="split"``, the advantage each part of the UAVs' action is credited
 #: with (under ``"uav"``): the team's for the flight, the UAV's own for the weights.
 PART_ADVANTAGES = {"flight": "team_advantage", "weights": "advantage"}
-#: The UAV's own advantage its weights get under the split: ``gae`` (its GAE against the
-#: centralized value's head) or ``slot`` (its share of the slot's reward against the
-#: baseline of its own observation, :class:`~itdt_rl.modules.values.OwnTasksValue`).
-WEIGHTS_ADVANTAGES = ("gae", "slot")
 #: The key of ``value_losses`` that holds the weights' baseline under ``slot``.
 OWN_TASKS = "own_tasks"
 
@@ -82,28 +71,6 @@ class ValueKeys:
     """
 
     value: str = "pooled"  # or a _target_ mapping, as model.critic
-
-
-def _check_weights_credit(weights_advantage: str, baseline: TensorDictModuleBase | None,
-                          uav_advantage: str) -> None:
-    """A ValueError unless ``weights_advantage`` is known and its baseline and the
-    split credit are there exactly when it needs them."""
-    if weights_advantage not in WEIGHTS_ADVANTAGES:
-        raise ValueError(f"weights_advantage must be one of {list(WEIGHTS_ADVANTAGES)}, got "
-                         f"{weights_advantage!r}")
-    slot = weights_advantage == "slot"
-    if slot and uav_advantage != "split":
-        raise ValueError("weights_advantage='slot' credits the UAVs' weights apart from their "
-                         f"flight: it needs uav_advantage='split', got {uav_advantage!r}")
-    if slot and baseline is None:
-        raise ValueError("weights_advantage='slot' needs a weights_baseline (a module writing "
-                         f"{OWN_TASKS_VALUE}, as itdt_rl.modules.values.make_own_tasks_value)")
-    if not slot and baseline is not None:
-        raise ValueError(f"a weights_baseline is used by weights_advantage='slot' only, got "
-                         f"{weights_advantage!r}")
-    if baseline is not None and OWN_TASKS_VALUE not in getattr(baseline, "out_keys", ()):
-        raise ValueError(f"weights_baseline must write {OWN_TASKS_VALUE}, got one writing "
-                         f"{getattr(baseline, 'out_keys', None)!r}")
 
 
 def _standardized(advantage: Tensor) -> Tensor:
@@ -230,29 +197,13 @@ class MultiGroupPPOLoss(nn.Module):
         weights_baseline: TensorDictModuleBase | None = None,
     ) -> None:
         super().__init__()
-        if isinstance(log_std_init, bool) or not isinstance(log_std_init, (int, float)):
-            raise ValueError(  # noqa: TRY004 (a config error: ValueError, like every config error)
-                f"log_std_init must be a number, got {log_std_init!r}")
-        temperature = sensor_temperature
-        if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) \
-                or not temperature > 0:
-            raise ValueError(f"sensor_temperature must be a positive number, got {temperature!r}")
-        if uav_density not in UAV_DENSITIES:
-            raise ValueError(f"uav_density must be one of {list(UAV_DENSITIES)}, got "
-                             f"{uav_density!r}")
-        if reward not in REWARD_KEYS:
-            raise ValueError(f"reward must be one of {list(REWARD_KEYS)}, got {reward!r}")
-        if sensor_advantage not in SENSOR_ADVANTAGES:
-            raise ValueError(f"sensor_advantage must be one of {list(SENSOR_ADVANTAGES)}, got "
-                             f"{sensor_advantage!r}")
-        if uav_advantage not in UAV_ADVANTAGES:
-            raise ValueError(f"uav_advantage must be one of {list(UAV_ADVANTAGES)}, got "
-                             f"{uav_advantage!r}")
-        if uav_advantage == "split" and (reward != "per_uav" or uav_density != "acting"):
-            raise ValueError("uav_advantage='split' needs reward='per_uav' and "
-                             f"uav_density='acting', got reward={reward!r}, "
-                             f"uav_density={uav_density!r}")
-        _check_weights_credit(weights_advantage, weights_baseline, uav_advantage)
+        check_arguments(gamma=gamma, lmbda=lmbda, reward_scale=reward_scale,
+                        clip_epsilon=clip_epsilon, sensor_entropy_coeff=sensor_entropy_coeff,
+                        uav_entropy_coeff=uav_entropy_coeff, loss_critic_type=loss_critic_type,
+                        log_std_init=log_std_init, sensor_temperature=sensor_temperature,
+                        uav_density=uav_density, reward=reward,
+                        sensor_advantage=sensor_advantage, uav_advantage=uav_advantage)
+        check_weights_credit(weights_advantage, weights_baseline, uav_advantage)
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,
@@ -260,20 +211,7 @@ class MultiGroupPPOLoss(nn.Module):
         if not isinstance(policy, ProbabilisticJointPolicy):
             raise ValueError(  # noqa: TRY004 (a config error)
                 f"policy must be a ProbabilisticJointPolicy or a JointPolicy, got {type(policy).__name__}")
-        for name, value, low, high in (("gamma", gamma, 0.0, 1.0), ("lmbda", lmbda, 0.0, 1.0)):
-            if not low <= value <= high:
-                raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
-        if not reward_scale > 0:
-            raise ValueError(f"reward_scale must be positive, got {reward_scale!r}")
-        if not 0 < clip_epsilon < 1:
-            raise ValueError(f"clip_epsilon must be in (0, 1), got {clip_epsilon!r}")
-        if loss_critic_type not in CRITIC_LOSSES:
-            raise ValueError(f"loss_critic_type must be one of {list(CRITIC_LOSSES)}, got "
-                             f"{loss_critic_type!r}")
         coeffs = {"sensor": sensor_entropy_coeff, "uav": uav_entropy_coeff}
-        for group, coeff in coeffs.items():
-            if not coeff >= 0:
-                raise ValueError(f"{group}_entropy_coeff must be non-negative, got {coeff!r}")
         if isinstance(value_network, TensorDictModuleBase):
             values = {CENTRAL: value_network}
         elif isinstance(value_network, Mapping) and sorted(value_network) == sorted(GROUPS):
