@@ -129,9 +129,11 @@ class MultiGroupPPOLoss(nn.Module):
             ``"shared"``, one value of the team reward and its advantage for every agent
             (per-agent local values, IPPO's, need it).
         sensor_advantage: the sensors' advantage under ``reward="per_uav"``:
-            ``"offloaded"``, that of the UAV each sensor offloaded to, or ``"team"``, the
+            ``"offloaded"``, that of the UAV each sensor offloaded to, ``"team"``, the
             sum of the UAVs' (the team's advantage: GAE is linear in the rewards and the
-            values).
+            values), or ``"pair"``: the offloaded UAV's plus, where the sample left the
+            collecting policy's mode, the mode UAV's (the two shares a choice moves
+            most: docs/algorithms.md, "The sensors' credit from two UAVs").
         uav_advantage: the UAVs' advantage under ``reward="per_uav"``: ``"own"``, UAV
             n's own on its whole acting density, or ``"split"``: two clipped terms, the
             flight's ratio on the team's advantage (a UAV's flight moves which sensors
@@ -345,8 +347,15 @@ class MultiGroupPPOLoss(nn.Module):
         sensors = batch.get("sensor").batch_size
         if self.sensor_advantage == "team":
             return per_uav.sum(-2, keepdim=True).expand(*sensors, 1)
+        per_uav = per_uav.squeeze(-1).unsqueeze(-2).expand(*sensors, per_uav.shape[-2])
         chosen = batch.get(SAMPLE_KEYS["sensor"]).argmax(-1, keepdim=True)  # [B, T, R, 1]
-        return per_uav.squeeze(-1).gather(-1, chosen.squeeze(-1)).unsqueeze(-1)
+        advantage = per_uav.gather(-1, chosen)
+        if self.sensor_advantage == "pair":  # and the mode's, where the sample left it
+            # the collecting policy's mode: the trainer estimates before any update
+            logits = self.policy.actor("sensor").get_dist(batch.clone(False)).logits
+            mode = logits.argmax(-1, keepdim=True)
+            advantage = advantage + (chosen != mode) * per_uav.gather(-1, mode)
+        return advantage
 
     def actor_loss(self, batch: TensorDictBase, group: str, agent: int | None = None,
                    weight: Tensor | None = None) -> tuple[Tensor, dict[str, float]]:

@@ -22,9 +22,10 @@ from itdt_rl.modules.values import OWN_TASKS_VALUE
 
 #: ClipPPOLoss's value-loss distances.
 CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
-#: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'), or
-#: that of the UAV the sensor offloaded to in the sample.
-SENSOR_ADVANTAGES = ("team", "offloaded")
+#: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'),
+#: that of the UAV the sensor offloaded to in the sample, or that one's plus the mode UAV's
+#: where the sample is not the mode.
+SENSOR_ADVANTAGES = ("team", "offloaded", "pair")
 #: The UAVs' advantage under ``reward=per_uav``: their own, or ``split`` (see the loss).
 UAV_ADVANTAGES = ("own", "split")
 #: The UAV's own advantage its weights get under the split: ``gae`` (its GAE against the

@@ -84,6 +84,29 @@ def test_the_sensors_get_their_offloaded_uavs_advantage():
         pytest.approx(row, abs=1e-5) for row in ADVANTAGES]
 
 
+def test_the_sensors_get_the_pair_of_their_offloaded_and_their_mode_uavs_advantage():
+    # the sensors' scores favour UAV 1 whatever they observe: the mode is UAV 1
+    from itdt_rl.modules import ModelConfig, build_joint_policy
+    from itdt_rl.modules.probabilistic import make_probabilistic_policy
+    from tests.algorithms.conftest import FLAT, SENSOR_OBS, set_constant_actor
+
+    mode = build_joint_policy(tiny_config(), ModelConfig(actor_cells=[8], sensor_actor_cells=[8],
+                                                         **FLAT))
+    set_constant_actor(mode.actor("sensor"), [0.0, 1.0])
+    value = TensorDictModule(_GivenPerUAVValue(), in_keys=["v"],
+                             out_keys=["state_value", PER_UAV_VALUE])
+    loss = MultiGroupPPOLoss(make_probabilistic_policy(mode), value, gamma=0.9, lmbda=0.8,
+                             reward_scale=1.0, normalize_advantage=False, reward="per_uav",
+                             sensor_advantage="pair")
+    batch = two_steps_two_uavs()
+    batch["sensor", "observation"] = torch.zeros(1, 2, R, SENSOR_OBS)
+    batch = loss.estimate_advantages(batch)
+    # a sample at the mode (UAV 1) gets A_1; one at UAV 0 gets A_0 + A_1 (ADVANTAGES[t])
+    expected = [[3.008, 3.416 + 3.008, 3.008], [2.8 - 1.1, 2.8 - 1.1, -1.1]]
+    assert batch["sensor", "advantage"].squeeze(-1)[0].tolist() == [
+        pytest.approx(row, abs=1e-5) for row in expected]
+
+
 def test_the_pooled_values_per_uav_heads_are_regressed():
     """With the library's pooled value, the value loss is the mean squared error of the
     per-UAV heads against the per-UAV targets."""
