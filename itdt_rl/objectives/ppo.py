@@ -37,7 +37,11 @@ from itdt_rl.modules.probabilistic import (
 )
 from itdt_rl.modules.uav_parts import UAV_PARTS, uav_part_actor
 from itdt_rl.modules.values import OWN_TASKS_VALUE, PER_UAV_VALUE
-from itdt_rl.objectives.ppo_arguments import check_arguments, check_weights_credit
+from itdt_rl.objectives.ppo_arguments import (
+    check_arguments,
+    check_flight_coeff,
+    check_weights_credit,
+)
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
@@ -147,6 +151,12 @@ class MultiGroupPPOLoss(nn.Module):
             their slot's share alone, and given the UAV's own observation (its tasks, their
             data, its position) nothing else moves that share: no later slot's variance,
             no other agent's action, no load the sensors' sampling happened to pile.
+        flight_coeff: under ``uav_advantage="split"``, the factor on the flight's clipped
+            term (1: as the weights'; 0: the policy gradient leaves the flight's own
+            parameters, its head, its centroid lean and its log-std, where they started:
+            the centroid prior's flight, :class:`~itdt_rl.modules.set_actors.PerSensorStepActor`;
+            the pooled load it reads is the weights' encoder's, which they train). Its KL
+            still counts in the group's.
         weights_baseline: the module writing :data:`~itdt_rl.modules.values.OWN_TASKS_VALUE`
             from ``("uav", "observation")`` that ``"slot"`` needs
             (:func:`~itdt_rl.modules.values.make_own_tasks_value`; the assembly builds it).
@@ -197,6 +207,7 @@ class MultiGroupPPOLoss(nn.Module):
         uav_advantage: str = "own",
         weights_advantage: str = "gae",
         weights_baseline: TensorDictModuleBase | None = None,
+        flight_coeff: float = 1.0,
     ) -> None:
         super().__init__()
         check_arguments(gamma=gamma, lmbda=lmbda, reward_scale=reward_scale,
@@ -206,6 +217,7 @@ class MultiGroupPPOLoss(nn.Module):
                         uav_density=uav_density, reward=reward,
                         sensor_advantage=sensor_advantage, uav_advantage=uav_advantage)
         check_weights_credit(weights_advantage, weights_baseline, uav_advantage)
+        check_flight_coeff(flight_coeff, uav_advantage)
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,
@@ -239,6 +251,7 @@ class MultiGroupPPOLoss(nn.Module):
                           advantage=(group, "advantage"))
             self.actor_losses[group] = loss
         self.split_uav = uav_advantage == "split"
+        self.part_coeffs = {"flight": float(flight_coeff), "weights": 1.0}
         self.part_advantages = dict(PART_ADVANTAGES)
         if weights_advantage == "slot":
             self.part_advantages["weights"] = "slot_advantage"
@@ -368,9 +381,11 @@ class MultiGroupPPOLoss(nn.Module):
             batch = batch.clone(False)
             for key in self.part_advantages.values() if split else ("advantage",):
                 batch.set((group, key), batch.get((group, key)) * weight.view(-1, 1, 1))
-        losses = self.uav_part_losses.values() if split else [self.actor_losses[group]]
-        outs = [loss(batch) for loss in losses]
-        terms = sum(o.get("loss_objective") + o.get("loss_entropy") for o in outs)  # [M, n]
+        losses = self.uav_part_losses if split else {group: self.actor_losses[group]}
+        outs = [loss(batch) for loss in losses.values()]
+        coeffs = [self.part_coeffs.get(name, 1.0) for name in losses]
+        terms = sum(c * (o.get("loss_objective") + o.get("loss_entropy"))
+                    for c, o in zip(coeffs, outs))  # [M, n]
         if agent is not None:
             terms = terms[..., agent]
         # the parts' densities are independent: their KLs and entropies add up

@@ -95,3 +95,13 @@ def check_weights_credit(weights_advantage: str, baseline: TensorDictModuleBase 
     if baseline is not None and OWN_TASKS_VALUE not in getattr(baseline, "out_keys", ()):
         raise ValueError(f"weights_baseline must write {OWN_TASKS_VALUE}, got one writing "
                          f"{getattr(baseline, 'out_keys', None)!r}")
+
+
+def check_flight_coeff(flight_coeff: float, uav_advantage: str) -> None:
+    """A ValueError unless ``flight_coeff`` is a non-negative number, and 1 unless the
+    flight has a term of its own (``uav_advantage="split"``)."""
+    if not _number(flight_coeff) or not flight_coeff >= 0:
+        raise ValueError(f"flight_coeff must be a non-negative number, got {flight_coeff!r}")
+    if flight_coeff != 1 and uav_advantage != "split":
+        raise ValueError("flight_coeff weighs the flight's own clipped term: it needs "
+                         f"uav_advantage='split', got {uav_advantage!r}")

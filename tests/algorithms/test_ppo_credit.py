@@ -139,7 +139,7 @@ def test_per_uav_credit_needs_per_uav_heads():
         MultiGroupPPOLoss(uniform_sensor_policy(), local, reward="per_uav")
 
 
-def _split_loss_and_batch():
+def _split_loss_and_batch(flight_coeff: float = 1.0):
     from itdt_rl.modules.builders import ModelConfig, build_joint_policy
     from itdt_rl.modules.probabilistic import make_probabilistic_policy
     from tests.algorithms.conftest import FLAT
@@ -149,7 +149,8 @@ def _split_loss_and_batch():
     policy = make_probabilistic_policy(build_joint_policy(
         cfg, ModelConfig(actor_cells=[8], sensor_actor_cells=[8], **FLAT)), log_std_init=-1.0)
     loss = MultiGroupPPOLoss(policy, make_pooled_value(cfg, pair_cells=[4], head_cells=[4]),
-                             uav_advantage="split", normalize_advantage=False)
+                             uav_advantage="split", normalize_advantage=False,
+                             flight_coeff=flight_coeff)
     with torch.no_grad():
         batch = loss.estimate_advantages(ITDTEnv(cfg, batch_size=[4], seed=0).rollout(3, policy))
     return loss, batch.reshape(-1)
@@ -159,8 +160,9 @@ def _log_normal(x, loc, scale):
     return -(x - loc) ** 2 / (2 * scale ** 2) - scale.log() - 0.5 * torch.log(torch.tensor(2 * torch.pi))
 
 
-def test_split_credit_clips_the_flight_on_the_team_and_the_weights_on_their_own():
-    loss, batch = _split_loss_and_batch()
+@pytest.mark.parametrize("flight_coeff", [1.0, 0.5, 0.0])
+def test_split_credit_clips_the_flight_on_the_team_and_the_weights_on_their_own(flight_coeff):
+    loss, batch = _split_loss_and_batch(flight_coeff)
     own = batch.get(("uav", "advantage"))                               # [M, N, 1], raw GAE
     team = batch.get(("uav", "team_advantage"))
     assert torch.allclose(team, own.sum(-2, keepdim=True).expand_as(own))
@@ -183,13 +185,35 @@ def test_split_credit_clips_the_flight_on_the_team_and_the_weights_on_their_own(
             weights[m, chosen[m, r], 2 + r] = 1.0
     step = _log_normal(x, loc1, scale1) - _log_normal(x, loc0, scale0)
     expected = 0.0
-    for mask, advantage in ((flight, team), (weights, own)):
+    for mask, advantage, coeff in ((flight, team, flight_coeff), (weights, own, 1.0)):
         ratio = (step * mask).sum(-1, keepdim=True).exp()
         clipped = ratio.clamp(0.8, 1.2)
-        expected = expected - torch.minimum(ratio * advantage, clipped * advantage)
+        expected = expected - coeff * torch.minimum(ratio * advantage, clipped * advantage)
     objective, info = loss.actor_loss(batch, "uav")
     assert float(objective) == pytest.approx(float(expected.mean()), rel=1e-4, abs=1e-6)
     assert 0.0 < info["clip_fraction"] <= 1.0
+
+
+def test_a_zero_flight_coeff_gives_the_flights_own_parameters_no_gradient():
+    loss, batch = _split_loss_and_batch(0.0)
+    with torch.no_grad():
+        for p in loss.policy.actor("uav").parameters():
+            p.add_(0.2 * torch.randn_like(p))
+    objective, info = loss.actor_loss(batch, "uav")
+    objective.backward()
+    log_std = next(p for n, p in loss.policy.actor("uav").named_parameters() if "log_std" in n)
+    assert log_std.grad[:2].abs().max() == 0.0      # the flight's two dimensions
+    assert log_std.grad[2:].abs().max() > 0.0       # the weights'
+    assert info["kl_approx"] != 0.0                 # the flight's KL still counted
+
+
+def test_a_flight_coeff_needs_the_split_and_no_sign():
+    loss, _ = _split_loss_and_batch()
+    with pytest.raises(ValueError, match="flight_coeff must be a non-negative number, got -1"):
+        MultiGroupPPOLoss(loss.policy, make_pooled_value(tiny_config()), uav_advantage="split",
+                          flight_coeff=-1)
+    with pytest.raises(ValueError, match="needs uav_advantage='split', got 'own'"):
+        MultiGroupPPOLoss(loss.policy, make_pooled_value(tiny_config()), flight_coeff=0.0)
 
 
 def test_split_credit_needs_per_uav_credit_and_the_acting_density():

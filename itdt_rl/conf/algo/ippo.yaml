@@ -11,3 +11,4 @@ objective:
   reward: shared
   uav_advantage: own
   weights_advantage: gae
+  flight_coeff: 1.0
