@@ -80,8 +80,10 @@ PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R"
 
 #: The on-policy campaigns' record folders under docs/results/, each with its own tables
 #: and figure: the first (the UAVs' KL stop, fb2d745), the second (adaptive rates, the
-#: sensors at 2e-3, cd24dd9), the third (the same with the UAVs' split credit, 4e9cc96).
-ON_POLICY_CAMPAIGNS = ("on_policy_kl_stop", "on_policy", "on_policy_split")
+#: sensors at 2e-3, cd24dd9), the third (the same with the UAVs' split credit, 4e9cc96),
+#: the fourth (mappo.yaml's setting at dbcd78b: the UAVs' weights on their slot's share,
+#: their flight held; the setting's earlier forms were stopped: docs/algorithms.md).
+ON_POLICY_CAMPAIGNS = ("on_policy_kl_stop", "on_policy", "on_policy_split", "on_policy_slot")
 
 
 #: The page's image blocks and the files they show, under docs/results/.
