@@ -1,16 +1,6 @@
 """The PPO objective's choices and the checks of its arguments: every bad value is a
 ValueError naming it, raised before any network is built
 (:class:`~itdt_rl.objectives.ppo.MultiGroupPPOLoss` calls these first).
-
-Examples:
-    >>> check_arguments(clip_epsilon=1.5)
-    Traceback (most recent call last):
-    ...
-    ValueError: clip_epsilon must be in (0, 1), got 1.5
-    >>> check_weights_credit("slot", None, "own")
-    Traceback (most recent call last):
-    ...
-    ValueError: weights_advantage='slot' credits the UAVs' weights apart from their flight: it needs uav_advantage='split', got 'own'
 """
 from __future__ import annotations
 
@@ -50,7 +40,15 @@ def check_arguments(*, gamma: float = 0.99, lmbda: float = 0.5, reward_scale: fl
                     uav_density: str = "acting", reward: str = "per_uav",
                     sensor_advantage: str = "offloaded", uav_advantage: str = "own") -> None:
     """A ValueError naming the first of the objective's scalar and named arguments that is
-    out of its range or unknown, or that a combination does not allow."""
+    out of its range or unknown, or that a combination does not allow.
+
+    Examples:
+        >>> check_arguments(uav_advantage="split")   # the defaults' per_uav and acting
+        >>> check_arguments(clip_epsilon=1.5)
+        Traceback (most recent call last):
+        ...
+        ValueError: clip_epsilon must be in (0, 1), got 1.5
+    """
     if not _number(log_std_init):
         raise ValueError(f"log_std_init must be a number, got {log_std_init!r}")
     if not _number(sensor_temperature) or not sensor_temperature > 0:
@@ -80,7 +78,15 @@ def check_arguments(*, gamma: float = 0.99, lmbda: float = 0.5, reward_scale: fl
 def check_weights_credit(weights_advantage: str, baseline: TensorDictModuleBase | None,
                          uav_advantage: str) -> None:
     """A ValueError unless ``weights_advantage`` is known and its baseline and the
-    split credit are there exactly when it needs them."""
+    split credit are there exactly when it needs them.
+
+    Examples:
+        >>> check_weights_credit("gae", None, "own")
+        >>> check_weights_credit("slot", None, "own")
+        Traceback (most recent call last):
+        ...
+        ValueError: weights_advantage='slot' credits the UAVs' weights apart from their flight: it needs uav_advantage='split', got 'own'
+    """
     _one_of("weights_advantage", weights_advantage, WEIGHTS_ADVANTAGES)
     slot = weights_advantage == "slot"
     if slot and uav_advantage != "split":
@@ -99,7 +105,15 @@ def check_weights_credit(weights_advantage: str, baseline: TensorDictModuleBase 
 
 def check_flight_coeff(flight_coeff: float, uav_advantage: str) -> None:
     """A ValueError unless ``flight_coeff`` is a non-negative number, and 1 unless the
-    flight has a term of its own (``uav_advantage="split"``)."""
+    flight has a term of its own (``uav_advantage="split"``).
+
+    Examples:
+        >>> check_flight_coeff(0.0, "split")
+        >>> check_flight_coeff(0.5, "own")
+        Traceback (most recent call last):
+        ...
+        ValueError: flight_coeff weighs the flight's own clipped term: it needs uav_advantage='split', got 'own'
+    """
     if not _number(flight_coeff) or not flight_coeff >= 0:
         raise ValueError(f"flight_coeff must be a non-negative number, got {flight_coeff!r}")
     if flight_coeff != 1 and uav_advantage != "split":
