@@ -72,7 +72,7 @@ class Section:
         what: what the part must be, for errors.
         base: keys of the section that the assembly reads beside the factory's arguments
             (a part's class may name its own instead, as ``assembly_keys``: the PPO
-            objective's :class:`~itdt_rl.objectives.ppo.ValueKeys`).
+            objective's :class:`~itdt_rl.objectives.ppo_arguments.ValueKeys`).
 
     Examples:
         >>> SECTIONS["updater"].path("simultaneous")

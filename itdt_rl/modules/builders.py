@@ -72,7 +72,7 @@ NETWORKS: dict[str, dict[str, tuple[Callable, dict[str, str]]]] = {
     },
 }
 #: The on-policy learners' value networks by short name (the values of
-#: ``algo.objective.value``, :class:`~itdt_rl.objectives.ppo.ValueKeys`), with the keys of
+#: ``algo.objective.value``, :class:`~itdt_rl.objectives.ppo_arguments.ValueKeys`), with the keys of
 #: :class:`ModelConfig` that set their arguments, as :data:`NETWORKS`.
 VALUE_NETWORKS: dict[str, tuple[Callable, dict[str, str]]] = {
     "pooled": (make_pooled_value, {"pair_cells": "pair_cells", "head_cells": "critic_cells",

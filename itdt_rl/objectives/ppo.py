@@ -19,7 +19,6 @@ which multiplies the unit's advantages by it (the weight is positive, so
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
@@ -38,6 +37,7 @@ from itdt_rl.modules.probabilistic import (
 from itdt_rl.modules.uav_parts import UAV_PARTS, uav_part_actor
 from itdt_rl.modules.values import OWN_TASKS_VALUE, PER_UAV_VALUE
 from itdt_rl.objectives.ppo_arguments import (
+    ValueKeys,
     check_arguments,
     check_flight_coeff,
     check_weights_credit,
@@ -52,29 +52,6 @@ SCALED_REWARD = "scaled_reward"
 PART_ADVANTAGES = {"flight": "team_advantage", "weights": "advantage"}
 #: The key of ``value_losses`` that holds the weights' baseline under ``slot``.
 OWN_TASKS = "own_tasks"
-
-
-@dataclass
-class ValueKeys:
-    """The key of ``algo.objective`` that the assembly reads beside the PPO loss's
-    arguments (in place of the actor-critic losses' ``num_critics`` and ``reward``).
-
-    Args:
-        value: the value network the assembly builds and passes: ``"pooled"`` (MAPPO's
-            centralized value over the joint state,
-            :func:`~itdt_rl.modules.values.make_pooled_value`), ``"local"`` (IPPO's
-            per-agent values on each agent's own observation,
-            :func:`~itdt_rl.modules.values.make_local_value`), or any factory named by
-            ``_target_`` (``factory(env_config, **args)``, see
-            :data:`~itdt_rl.modules.builders.VALUE_NETWORKS`); its sizes come from
-            ``model.critic_cells``, ``model.pair_cells`` and ``model.activation``.
-
-    Examples:
-        >>> ValueKeys().value
-        'pooled'
-    """
-
-    value: str = "pooled"  # or a _target_ mapping, as model.critic
 
 
 def _standardized(advantage: Tensor) -> Tensor:
@@ -325,14 +302,10 @@ class MultiGroupPPOLoss(nn.Module):
                 advantage = advantage.expand(*batch.get(group).batch_size, 1)
             else:
                 advantage = batch.get((group, "advantage"))
-            if self.normalize_advantage:
-                advantage = _standardized(advantage)
-            batch.set((group, "advantage"), advantage.contiguous())
+            batch.set((group, "advantage"), self._normalized(advantage))
         if self.split_uav:
             team = per_uav.sum(-2, keepdim=True).expand_as(per_uav)
-            if self.normalize_advantage:
-                team = _standardized(team)
-            batch.set(("uav", self.part_advantages["flight"]), team.contiguous())
+            batch.set(("uav", self.part_advantages["flight"]), self._normalized(team))
             if OWN_TASKS in self.value_losses:
                 batch.set(("uav", "slot_advantage"), self._slot_advantage(batch))
             # the collecting policy's flight part; the weights' is the rest of the stored total
@@ -342,6 +315,10 @@ class MultiGroupPPOLoss(nn.Module):
             batch.set(("uav", "log_prob_weights"), batch.get(("uav", "log_prob")) - flight)
         return batch
 
+    def _normalized(self, advantage: Tensor) -> Tensor:
+        """Standardized over the whole batch if configured, contiguous."""
+        return (_standardized(advantage) if self.normalize_advantage else advantage).contiguous()
+
     def _slot_advantage(self, batch: TensorDictBase) -> Tensor:
         """``c share_n,t - b_n(o_n,t)`` ``[B, T, N, 1]`` (standardized if configured): the
         UAV's scaled share of the slot's reward against the baseline of its own
@@ -350,7 +327,7 @@ class MultiGroupPPOLoss(nn.Module):
         batch.set(("uav", "own_tasks_target"), target)
         baseline = self.value_losses[OWN_TASKS].critic_network(batch.clone(False))
         advantage = target - baseline.get(OWN_TASKS_VALUE)
-        return (_standardized(advantage) if self.normalize_advantage else advantage).contiguous()
+        return self._normalized(advantage)
 
     def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
         """``[B, T, n, 1]`` from GAE's per-UAV ``[B, T, N, 1]``: UAV n's own advantage; a

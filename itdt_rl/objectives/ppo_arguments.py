@@ -1,8 +1,11 @@
-"""The PPO objective's choices and the checks of its arguments: every bad value is a
+"""The PPO objective's choices, the key the assembly reads beside its arguments
+(:class:`ValueKeys`), and the checks of its arguments: every bad value is a
 ValueError naming it, raised before any network is built
 (:class:`~itdt_rl.objectives.ppo.MultiGroupPPOLoss` calls these first).
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from tensordict.nn import TensorDictModuleBase
 
@@ -22,6 +25,29 @@ UAV_ADVANTAGES = ("own", "split")
 #: centralized value's head) or ``slot`` (its share of the slot's reward against the
 #: baseline of its own observation, :class:`~itdt_rl.modules.values.OwnTasksValue`).
 WEIGHTS_ADVANTAGES = ("gae", "slot")
+
+
+@dataclass
+class ValueKeys:
+    """The key of ``algo.objective`` that the assembly reads beside the PPO loss's
+    arguments (in place of the actor-critic losses' ``num_critics`` and ``reward``).
+
+    Args:
+        value: the value network the assembly builds and passes: ``"pooled"`` (MAPPO's
+            centralized value over the joint state,
+            :func:`~itdt_rl.modules.values.make_pooled_value`), ``"local"`` (IPPO's
+            per-agent values on each agent's own observation,
+            :func:`~itdt_rl.modules.values.make_local_value`), or any factory named by
+            ``_target_`` (``factory(env_config, **args)``, see
+            :data:`~itdt_rl.modules.builders.VALUE_NETWORKS`); its sizes come from
+            ``model.critic_cells``, ``model.pair_cells`` and ``model.activation``.
+
+    Examples:
+        >>> ValueKeys().value
+        'pooled'
+    """
+
+    value: str = "pooled"  # or a _target_ mapping, as model.critic
 
 
 def _one_of(name: str, value: object, choices: tuple) -> None:
