@@ -22,6 +22,7 @@ from torch import nn
 from itdt_rl import modules, objectives, updaters
 from itdt_rl.config import TARGET, build_part, locate, read_part
 from itdt_rl.envs import REWARD_KEYS, ITDTConfig
+from itdt_rl.envs.counterfactual import SlotModel
 from itdt_rl.modules import EXPLORATIONS, Exploration
 from itdt_rl.modules.actors import actor_network
 from itdt_rl.modules.builders import ModelConfig, build_critics, build_joint_policy, build_value
@@ -115,7 +116,7 @@ SECTIONS = {
         lambda c: issubclass(c, nn.Module) and _has("value_loss", "actor_loss")(c),
         lambda o: isinstance(o, nn.Module) and isinstance(o, Objective),
         "an nn.Module objective with value_loss and actor_loss",
-        passed=("reward_key", "weights_baseline"),
+        passed=("reward_key", "weights_baseline", "slot_model"),
         base=ObjectiveKeys),
     "updater": Section(
         UPDATERS, updaters.__name__, ("loss", "env_config"),
@@ -373,11 +374,14 @@ def _build_on_policy(env: ITDTConfig, model: ModelConfig, algo: AlgoConfig,
     value = build_value(env, model, algo.objective.value)
     # the UAVs' weights credited on their slot's share need its baseline (a value network
     # too, so sized by the same model keys)
-    baseline = ({"weights_baseline": make_own_tasks_value(
+    passed = ({"weights_baseline": make_own_tasks_value(
         env, pair_cells=model.pair_cells, head_cells=model.critic_cells,
         activation=model.activation)}
         if getattr(algo.objective, "weights_advantage", None) == "slot" else {})
-    loss = _build("objective", algo.objective, policy, value, drop=("value",), **baseline)
+    # the sensors' difference credit reads the environment's slot model
+    if getattr(algo.objective, "sensor_advantage", None) == "difference":
+        passed["slot_model"] = SlotModel(env)
+    loss = _build("objective", algo.objective, policy, value, drop=("value",), **passed)
     updater = _build("updater", algo.updater, loss, env)
     exploration = _build("exploration", algo.exploration, loss.policy)
     return Algorithm(policy, exploration, loss, updater, on_policy=True)

@@ -18,7 +18,7 @@ which multiplies the unit's advantages by it (the weight is positive, so
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import torch
 from tensordict import TensorDictBase
@@ -40,6 +40,7 @@ from itdt_rl.objectives.ppo_arguments import (
     ValueKeys,
     check_arguments,
     check_flight_coeff,
+    check_slot_model,
     check_weights_credit,
 )
 
@@ -114,7 +115,12 @@ class MultiGroupPPOLoss(nn.Module):
             sum of the UAVs' (the team's advantage: GAE is linear in the rewards and the
             values), or ``"pair"``: the offloaded UAV's plus, where the sample left the
             collecting policy's mode, the mode UAV's (the two shares a choice moves
-            most: docs/algorithms.md, "The sensors' credit from two UAVs").
+            most: docs/algorithms.md, "The sensors' credit from two UAVs"); or
+            ``"difference"``: the slot's reward as it was minus its expectation over the
+            sensor's own choice under the collecting policy, every other action held,
+            from ``slot_model`` (a difference reward; any ``reward``): exact for this
+            slot, blind to what the choice does to later ones (docs/algorithms.md, "The
+            sensors' difference credit").
         uav_advantage: the UAVs' advantage under ``reward="per_uav"``: ``"own"``, UAV
             n's own on its whole acting density, or ``"split"``: two clipped terms, the
             flight's ratio on the team's advantage (a UAV's flight moves which sensors
@@ -137,6 +143,9 @@ class MultiGroupPPOLoss(nn.Module):
         weights_baseline: the module writing :data:`~itdt_rl.modules.values.OWN_TASKS_VALUE`
             from ``("uav", "observation")`` that ``"slot"`` needs
             (:func:`~itdt_rl.modules.values.make_own_tasks_value`; the assembly builds it).
+        slot_model: the callable of a ``[B, T]`` batch returning its counterfactual rewards
+            ``[B, T, R, N]`` that ``"difference"`` needs
+            (:class:`~itdt_rl.envs.counterfactual.SlotModel`; the assembly builds it).
 
     Examples:
         >>> from itdt_rl.envs import ITDTConfig, ITDTEnv
@@ -185,6 +194,7 @@ class MultiGroupPPOLoss(nn.Module):
         weights_advantage: str = "gae",
         weights_baseline: TensorDictModuleBase | None = None,
         flight_coeff: float = 1.0,
+        slot_model: Callable[[TensorDictBase], Tensor] | None = None,
     ) -> None:
         super().__init__()
         check_arguments(gamma=gamma, lmbda=lmbda, reward_scale=reward_scale,
@@ -195,6 +205,7 @@ class MultiGroupPPOLoss(nn.Module):
                         sensor_advantage=sensor_advantage, uav_advantage=uav_advantage)
         check_weights_credit(weights_advantage, weights_baseline, uav_advantage)
         check_flight_coeff(flight_coeff, uav_advantage)
+        check_slot_model(sensor_advantage, slot_model)
         if isinstance(policy, JointPolicy):
             policy = make_probabilistic_policy(policy, log_std_init=log_std_init,
                                                sensor_temperature=sensor_temperature,
@@ -216,6 +227,7 @@ class MultiGroupPPOLoss(nn.Module):
                 "reward='per_uav' needs a centralized value with one head per UAV, writing "
                 f"{PER_UAV_VALUE} (algo.objective.value=pooled); use reward='shared'")
         self.sensor_advantage = sensor_advantage
+        self.slot_model = slot_model
         self.policy = policy
         self.reward_scale = float(reward_scale)
         self.normalize_advantage = bool(normalize_advantage)
@@ -295,7 +307,9 @@ class MultiGroupPPOLoss(nn.Module):
                 loss.value_estimator(batch)
         per_uav = batch.get(("uav", "advantage")) if self.per_uav else None
         for group in GROUPS:
-            if per_uav is not None:
+            if group == "sensor" and self.slot_model is not None:
+                advantage = self._difference_advantage(batch)
+            elif per_uav is not None:
                 advantage = self._per_uav_advantage(batch, group, per_uav)
             elif self.central:
                 advantage = batch.get("advantage").unsqueeze(-2)
@@ -328,6 +342,16 @@ class MultiGroupPPOLoss(nn.Module):
         baseline = self.value_losses[OWN_TASKS].critic_network(batch.clone(False))
         advantage = target - baseline.get(OWN_TASKS_VALUE)
         return self._normalized(advantage)
+
+    def _difference_advantage(self, batch: TensorDictBase) -> Tensor:
+        """``c (U(n(r)) - sum_m pi_r(m) U(m))`` ``[B, T, R, 1]``: the scaled slot reward as
+        it was minus its expectation over sensor r's choice under the collecting policy
+        (the trainer estimates before any update), the other actions held."""
+        rewards = self.slot_model(batch)  # [B, T, R, N]
+        probs = self.policy.actor("sensor").get_dist(batch.clone(False)).logits.softmax(-1)
+        chosen = batch.get(SAMPLE_KEYS["sensor"]).argmax(-1, keepdim=True)
+        advantage = rewards.gather(-1, chosen) - (probs * rewards).sum(-1, keepdim=True)
+        return advantage * self.reward_scale
 
     def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
         """``[B, T, n, 1]`` from GAE's per-UAV ``[B, T, N, 1]``: UAV n's own advantage; a

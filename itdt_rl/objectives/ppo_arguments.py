@@ -17,8 +17,10 @@ from itdt_rl.modules.values import OWN_TASKS_VALUE
 CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
 #: The sensors' advantage under ``reward=per_uav``: the team's (the sum of the UAVs'),
 #: that of the UAV the sensor offloaded to in the sample, or that one's plus the mode UAV's
-#: where the sample is not the mode.
-SENSOR_ADVANTAGES = ("team", "offloaded", "pair")
+#: where the sample is not the mode; or ``difference``: the slot's reward as it was minus
+#: its expectation over the sensor's own choice, every other action held (a slot model's,
+#: :class:`~itdt_rl.envs.counterfactual.SlotModel`).
+SENSOR_ADVANTAGES = ("team", "offloaded", "pair", "difference")
 #: The UAVs' advantage under ``reward=per_uav``: their own, or ``split`` (see the loss).
 UAV_ADVANTAGES = ("own", "split")
 #: The UAV's own advantage its weights get under the split: ``gae`` (its GAE against the
@@ -127,6 +129,27 @@ def check_weights_credit(weights_advantage: str, baseline: TensorDictModuleBase 
     if baseline is not None and OWN_TASKS_VALUE not in getattr(baseline, "out_keys", ()):
         raise ValueError(f"weights_baseline must write {OWN_TASKS_VALUE}, got one writing "
                          f"{getattr(baseline, 'out_keys', None)!r}")
+
+
+def check_slot_model(sensor_advantage: str, slot_model: object) -> None:
+    """A ValueError unless a ``slot_model`` (a callable of a batch) is given exactly when
+    ``sensor_advantage="difference"`` needs it.
+
+    Examples:
+        >>> check_slot_model("offloaded", None)
+        >>> check_slot_model("difference", None)
+        Traceback (most recent call last):
+        ...
+        ValueError: sensor_advantage='difference' needs a slot_model (a callable of a batch returning the counterfactual rewards [*, R, N], as itdt_rl.envs.counterfactual.SlotModel)
+    """
+    difference = sensor_advantage == "difference"
+    if difference and not callable(slot_model):
+        raise ValueError("sensor_advantage='difference' needs a slot_model (a callable of a "
+                         "batch returning the counterfactual rewards [*, R, N], as "
+                         f"itdt_rl.envs.counterfactual.SlotModel){'' if slot_model is None else f', got {slot_model!r}'}")
+    if not difference and slot_model is not None:
+        raise ValueError("a slot_model is used by sensor_advantage='difference' only, got "
+                         f"{sensor_advantage!r}")
 
 
 def check_flight_coeff(flight_coeff: float, uav_advantage: str) -> None:
