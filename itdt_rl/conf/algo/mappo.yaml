@@ -12,8 +12,11 @@ name: mappo
 # their flight held at the centroid prior's (no policy gradient on its own parameters);
 # the rates adapted to a KL of 0.01 from the collecting policy (the UAVs' from 5e-4, the
 # sensors' from 2e-3, a tenth of their default: "The sensors' drift and their rate").
-# HAPPO inherits all of it.
+# The sensors credited with the slot's difference reward: the slot's reward as it was
+# minus its expectation over the sensor's own choice, every other action held, from the
+# environment's slot model ("The sensors' difference credit"). HAPPO inherits all of it.
 objective:
+  sensor_advantage: difference
   uav_advantage: split
   weights_advantage: slot
   flight_coeff: 0.0
