@@ -82,8 +82,10 @@ PAPER_TRENDS = {"fig6a": "utility rises with N", "fig6b": "utility rises with R"
 #: and figure: the first (the UAVs' KL stop, fb2d745), the second (adaptive rates, the
 #: sensors at 2e-3, cd24dd9), the third (the same with the UAVs' split credit, 4e9cc96),
 #: the fourth (mappo.yaml's setting at dbcd78b: the UAVs' weights on their slot's share,
-#: their flight held; the setting's earlier forms were stopped: docs/algorithms.md).
-ON_POLICY_CAMPAIGNS = ("on_policy_kl_stop", "on_policy", "on_policy_split", "on_policy_slot")
+#: their flight held; the setting's earlier forms were stopped: docs/algorithms.md), the
+#: fifth (d43ebb7: the sensors' difference credit, beside SU-HATD3 and IPPO).
+ON_POLICY_CAMPAIGNS = ("on_policy_kl_stop", "on_policy", "on_policy_split", "on_policy_slot",
+                       "on_policy_difference")
 
 
 #: The page's image blocks and the files they show, under docs/results/.
