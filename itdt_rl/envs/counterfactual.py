@@ -20,7 +20,7 @@ from torch import Tensor
 
 from itdt_rl.envs.config import ITDTConfig
 from itdt_rl.envs.observation import STATE_KEYS
-from itdt_rl.envs.physics import _evaluate_slot, offloading_decision
+from itdt_rl.envs.physics import _evaluate_slot, offloading_decision, own_squared_distance
 
 #: Samples evaluated at once: ``chunk x R x N`` slots of ``R`` sensors (at R=40, N=5 a
 #: chunk of 64 is 512k entries a tensor).
@@ -78,9 +78,8 @@ def counterfactual_rewards(
         def alternatives(t: Tensor) -> Tensor:  # [c, ...] -> [c, R, N, ...], no copy
             return t.view(c, 1, 1, *t.shape[1:]).expand(c, r, n, *t.shape[1:])
 
-        dx = alternatives(uavs[..., 0]).gather(-1, moved).sub_(sensors[..., 0].view(c, 1, 1, r))
-        dy = alternatives(uavs[..., 1]).gather(-1, moved).sub_(sensors[..., 1].view(c, 1, 1, r))
-        squared = dx.square_().addcmul_(dy, dy).add_(config.altitude**2)
+        squared = own_squared_distance(alternatives(uavs), sensors.view(c, 1, 1, r, 2), moved,
+                                       config.altitude)
         outcome = _evaluate_slot(moved, squared, alternatives(action), alternatives(freq),
                                  alternatives(data), alternatives(smax), alternatives(fmax),
                                  config)

@@ -7,6 +7,7 @@ import torch
 
 from itdt_rl.envs import ITDTConfig, ITDTEnv, offloading_decision
 from itdt_rl.envs.counterfactual import SlotModel, counterfactual_rewards
+from itdt_rl.envs.observation import STATE_KEYS
 
 
 def _hand_slot():
@@ -42,10 +43,7 @@ def test_chunks_do_not_change_the_result():
     model = SlotModel(env.config)
     whole = model(td)
     index = offloading_decision(td["sensor", "action"])
-    state = {k: td[g, n] for k, (g, n) in {
-        "sensor_position": ("sensor", "position"), "data_size": ("sensor", "data_size"),
-        "s_max": ("sensor", "s_max"), "f_max": ("sensor", "f_max"),
-        "uav_position": ("uav", "position"), "frequency": ("uav", "frequency")}.items()}
+    state = {name: td[key] for name, key in STATE_KEYS.items()}
     pieces = counterfactual_rewards(index, td["uav", "action"], config=env.config, chunk=5,
                                     **state)
     assert whole.shape == (6, 2, 5, 3)
