@@ -43,6 +43,7 @@ from itdt_rl.objectives.ppo_arguments import (
     check_slot_model,
     check_weights_credit,
 )
+from itdt_rl.objectives.ppo_credit import credit_from_uavs, difference_credit, standardized
 
 #: The key of the centralized value's entries (``"state_value"`` and the like at the root).
 CENTRAL = "central"
@@ -53,16 +54,6 @@ SCALED_REWARD = "scaled_reward"
 PART_ADVANTAGES = {"flight": "team_advantage", "weights": "advantage"}
 #: The key of ``value_losses`` that holds the weights' baseline under ``slot``.
 OWN_TASKS = "own_tasks"
-
-
-def _standardized(advantage: Tensor) -> Tensor:
-    """Zero mean, unit standard deviation over the whole batch (MAPPO's normalization).
-
-    Examples:
-        >>> _standardized(torch.tensor([1.0, 3.0])).tolist()
-        [-0.7071067690849304, 0.7071067690849304]
-    """
-    return (advantage - advantage.mean()) / advantage.std().clamp_min(1e-4)
 
 
 class MultiGroupPPOLoss(nn.Module):
@@ -110,17 +101,13 @@ class MultiGroupPPOLoss(nn.Module):
             UAV, and UAV n's advantage its own (docs/algorithms.md, "Per-UAV credit");
             ``"shared"``, one value of the team reward and its advantage for every agent
             (per-agent local values, IPPO's, need it).
-        sensor_advantage: the sensors' advantage under ``reward="per_uav"``:
-            ``"offloaded"``, that of the UAV each sensor offloaded to, ``"team"``, the
-            sum of the UAVs' (the team's advantage: GAE is linear in the rewards and the
-            values), or ``"pair"``: the offloaded UAV's plus, where the sample left the
-            collecting policy's mode, the mode UAV's (the two shares a choice moves
-            most: docs/algorithms.md, "The sensors' credit from two UAVs"); or
-            ``"difference"``: the slot's reward as it was minus its expectation over the
-            sensor's own choice under the collecting policy, every other action held,
-            from ``slot_model`` (a difference reward; any ``reward``): exact for this
-            slot, blind to what the choice does to later ones (docs/algorithms.md, "The
-            sensors' difference credit").
+        sensor_advantage: the sensors' credit (:mod:`~itdt_rl.objectives.ppo_credit`):
+            under ``reward="per_uav"`` from the UAVs' advantages, ``"offloaded"`` (the
+            UAV the sensor offloaded to), ``"team"`` (their sum) or ``"pair"`` (and the
+            mode UAV's: docs/algorithms.md, "The sensors' credit from two UAVs"); under
+            any ``reward``, ``"difference"``: the slot's reward as it was minus its
+            expectation over the sensor's own choice, every other action held, from
+            ``slot_model`` (docs/algorithms.md, "The sensors' difference credit").
         uav_advantage: the UAVs' advantage under ``reward="per_uav"``: ``"own"``, UAV
             n's own on its whole acting density, or ``"split"``: two clipped terms, the
             flight's ratio on the team's advantage (a UAV's flight moves which sensors
@@ -307,16 +294,8 @@ class MultiGroupPPOLoss(nn.Module):
                 loss.value_estimator(batch)
         per_uav = batch.get(("uav", "advantage")) if self.per_uav else None
         for group in GROUPS:
-            if group == "sensor" and self.slot_model is not None:
-                advantage = self._difference_advantage(batch)
-            elif per_uav is not None:
-                advantage = self._per_uav_advantage(batch, group, per_uav)
-            elif self.central:
-                advantage = batch.get("advantage").unsqueeze(-2)
-                advantage = advantage.expand(*batch.get(group).batch_size, 1)
-            else:
-                advantage = batch.get((group, "advantage"))
-            batch.set((group, "advantage"), self._normalized(advantage))
+            batch.set((group, "advantage"),
+                      self._normalized(self._group_advantage(batch, group, per_uav)))
         if self.split_uav:
             team = per_uav.sum(-2, keepdim=True).expand_as(per_uav)
             batch.set(("uav", self.part_advantages["flight"]), self._normalized(team))
@@ -331,7 +310,33 @@ class MultiGroupPPOLoss(nn.Module):
 
     def _normalized(self, advantage: Tensor) -> Tensor:
         """Standardized over the whole batch if configured, contiguous."""
-        return (_standardized(advantage) if self.normalize_advantage else advantage).contiguous()
+        return (standardized(advantage) if self.normalize_advantage else advantage).contiguous()
+
+    def _group_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor | None
+                         ) -> Tensor:
+        """``[B, T, n, 1]`` before normalization: the sensors' credit where it is their
+        own, UAV n's own under ``reward="per_uav"``, else the centralized value's or each
+        agent's local value's advantage."""
+        if group == "sensor" and (self.slot_model is not None or per_uav is not None):
+            return self._sensor_advantage(batch, per_uav)
+        if per_uav is not None:
+            return per_uav
+        if self.central:
+            advantage = batch.get("advantage").unsqueeze(-2)
+            return advantage.expand(*batch.get(group).batch_size, 1)
+        return batch.get((group, "advantage"))
+
+    def _sensor_advantage(self, batch: TensorDictBase, per_uav: Tensor | None) -> Tensor:
+        """The sensors' credit ``[B, T, R, 1]`` of ``sensor_advantage``; the collecting
+        policy's distribution is the current one (the trainer estimates before any update)."""
+        chosen = batch.get(SAMPLE_KEYS["sensor"]).argmax(-1, keepdim=True)
+        if self.sensor_advantage in ("team", "offloaded"):
+            return credit_from_uavs(per_uav, chosen, self.sensor_advantage)
+        logits = self.policy.actor("sensor").get_dist(batch.clone(False)).logits
+        if self.sensor_advantage == "pair":
+            return credit_from_uavs(per_uav, chosen, "pair", mode=logits.argmax(-1, keepdim=True))
+        rewards = self.slot_model(batch)  # [B, T, R, N]
+        return difference_credit(rewards, logits.softmax(-1), chosen) * self.reward_scale
 
     def _slot_advantage(self, batch: TensorDictBase) -> Tensor:
         """``c share_n,t - b_n(o_n,t)`` ``[B, T, N, 1]`` (standardized if configured): the
@@ -342,34 +347,6 @@ class MultiGroupPPOLoss(nn.Module):
         baseline = self.value_losses[OWN_TASKS].critic_network(batch.clone(False))
         advantage = target - baseline.get(OWN_TASKS_VALUE)
         return self._normalized(advantage)
-
-    def _difference_advantage(self, batch: TensorDictBase) -> Tensor:
-        """``c (U(n(r)) - sum_m pi_r(m) U(m))`` ``[B, T, R, 1]``: the scaled slot reward as
-        it was minus its expectation over sensor r's choice under the collecting policy
-        (the trainer estimates before any update), the other actions held."""
-        rewards = self.slot_model(batch)  # [B, T, R, N]
-        probs = self.policy.actor("sensor").get_dist(batch.clone(False)).logits.softmax(-1)
-        chosen = batch.get(SAMPLE_KEYS["sensor"]).argmax(-1, keepdim=True)
-        advantage = rewards.gather(-1, chosen) - (probs * rewards).sum(-1, keepdim=True)
-        return advantage * self.reward_scale
-
-    def _per_uav_advantage(self, batch: TensorDictBase, group: str, per_uav: Tensor) -> Tensor:
-        """``[B, T, n, 1]`` from GAE's per-UAV ``[B, T, N, 1]``: UAV n's own advantage; a
-        sensor's, the team's (the sum over the UAVs) or its offloaded UAV's."""
-        if group == "uav":
-            return per_uav
-        sensors = batch.get("sensor").batch_size
-        if self.sensor_advantage == "team":
-            return per_uav.sum(-2, keepdim=True).expand(*sensors, 1)
-        per_uav = per_uav.squeeze(-1).unsqueeze(-2).expand(*sensors, per_uav.shape[-2])
-        chosen = batch.get(SAMPLE_KEYS["sensor"]).argmax(-1, keepdim=True)  # [B, T, R, 1]
-        advantage = per_uav.gather(-1, chosen)
-        if self.sensor_advantage == "pair":  # and the mode's, where the sample left it
-            # the collecting policy's mode: the trainer estimates before any update
-            logits = self.policy.actor("sensor").get_dist(batch.clone(False)).logits
-            mode = logits.argmax(-1, keepdim=True)
-            advantage = advantage + (chosen != mode) * per_uav.gather(-1, mode)
-        return advantage
 
     def actor_loss(self, batch: TensorDictBase, group: str, agent: int | None = None,
                    weight: Tensor | None = None) -> tuple[Tensor, dict[str, float]]:
